@@ -1,0 +1,82 @@
+//! Builds the two C++ bridges (OpenVDB, Manifold) with cxx.
+//!
+//! OpenVDB comes from the system (Debian's libopenvdb-dev); Manifold's static
+//! library is built and linked by the `manifold-rs` crate, whose vendored
+//! headers we compile our own bridge against.
+
+use std::path::{Path, PathBuf};
+
+const MIN_OPENVDB_MAJOR: u32 = 10;
+const MANIFOLD_RS_DIR: &str = "manifold-rs-0.7.0";
+const BRIDGES: [&str; 2] = ["src/ffi/vdb.rs", "src/ffi/manifold.rs"];
+const CPP_FILES: [&str; 2] = ["cpp/vdb_bridge.cc", "cpp/manifold_bridge.cc"];
+const CPP_HEADERS: [&str; 2] = ["cpp/vdb_bridge.h", "cpp/manifold_bridge.h"];
+const FIX_IT: &str = "run scripts/setup (or: apt-get install cmake ninja-build libopenvdb-dev libboost-dev)";
+
+fn main() {
+    for path in BRIDGES.iter().chain(&CPP_FILES).chain(&CPP_HEADERS) {
+        println!("cargo:rerun-if-changed={path}");
+    }
+    println!("cargo:rerun-if-env-changed=SWARMCAST_MANIFOLD_INCLUDE");
+    println!("cargo:rerun-if-env-changed=CARGO_HOME");
+
+    check_openvdb(Path::new("/usr/include"));
+    let manifold_include = find_manifold_include();
+
+    cxx_build::bridges(BRIDGES)
+        .files(CPP_FILES)
+        .std("c++17")
+        .opt_level(2)
+        .include(&manifold_include)
+        .flag_if_supported("-Wno-deprecated-declarations")
+        .flag_if_supported("-Wno-unused-parameter")
+        .compile("swarmcast_bridges");
+
+    for lib in ["openvdb", "tbb", "Imath"] {
+        println!("cargo:rustc-link-lib={lib}");
+    }
+}
+
+fn check_openvdb(include: &Path) {
+    let version_h = include.join("openvdb/version.h");
+    let text = std::fs::read_to_string(&version_h).unwrap_or_else(|_| {
+        panic!("OpenVDB headers not found at {}: {FIX_IT}", version_h.display())
+    });
+    let major = text
+        .lines()
+        .find_map(|l| l.strip_prefix("#define OPENVDB_LIBRARY_MAJOR_VERSION_NUMBER "))
+        .and_then(|v| v.trim().parse::<u32>().ok())
+        .unwrap_or_else(|| panic!("cannot read the OpenVDB version from {}", version_h.display()));
+    if major < MIN_OPENVDB_MAJOR {
+        panic!("OpenVDB {major} found, {MIN_OPENVDB_MAJOR} or newer needed: {FIX_IT}");
+    }
+    if !include.join("boost/version.hpp").exists() {
+        panic!("Boost headers (needed by OpenVDB's headers) not found: {FIX_IT}");
+    }
+}
+
+/// The `manifold/include` folder of the exact manifold-rs version we depend on.
+fn find_manifold_include() -> PathBuf {
+    if let Ok(dir) = std::env::var("SWARMCAST_MANIFOLD_INCLUDE") {
+        return PathBuf::from(dir);
+    }
+    let cargo_home = std::env::var_os("CARGO_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cargo")))
+        .expect("neither CARGO_HOME nor HOME is set");
+    let registry = cargo_home.join("registry/src");
+    let mut candidates: Vec<PathBuf> = std::fs::read_dir(&registry)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|index| index.path().join(MANIFOLD_RS_DIR).join("manifold/include"))
+        .filter(|p| p.join("manifold/manifold.h").exists())
+        .collect();
+    candidates.sort();
+    candidates.pop().unwrap_or_else(|| {
+        panic!(
+            "Manifold headers of {MANIFOLD_RS_DIR} not found under {}; set SWARMCAST_MANIFOLD_INCLUDE",
+            registry.display()
+        )
+    })
+}

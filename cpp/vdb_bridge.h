@@ -1,0 +1,63 @@
+// Translation layer between swarmcast (Rust) and OpenVDB 10.
+// Bulk calls only: every function takes or returns slices of many voxels, so a
+// hot loop never crosses the language boundary once per voxel. No geometry
+// logic lives here. See src/ffi/vdb.rs for the Rust side.
+//
+// Index-to-world transforms cross as 12 doubles, a row-major 3x4 matrix
+// [A | t] with world = A * ijk + t (A = rotation * voxel size).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include <openvdb/openvdb.h>
+
+#include "rust/cxx.h"
+
+namespace swarmcast {
+
+// Occupancy: active voxels are material.
+struct BoolGrid {
+  openvdb::BoolGrid::Ptr grid;
+};
+// Cluster ids, background -1.
+struct Int32Grid {
+  openvdb::Int32Grid::Ptr grid;
+};
+// Deflection and other scalar fields, background 0.
+struct FloatGrid {
+  openvdb::FloatGrid::Ptr grid;
+};
+// A set of named grids read from or about to be written to one .vdb file.
+struct VdbFile {
+  openvdb::GridPtrVec grids;
+};
+
+#define SWARMCAST_VDB_GRID_DECL(Name, RustValue)                                              \
+  std::unique_ptr<Name> Name##_new(RustValue background, rust::Slice<const double> affine);   \
+  std::unique_ptr<Name> Name##_clone(const Name& g);                                          \
+  void Name##_set(Name& g, rust::Slice<const int32_t> ijk, rust::Slice<const RustValue> values); \
+  void Name##_deactivate(Name& g, rust::Slice<const int32_t> ijk);                             \
+  void Name##_get(const Name& g, rust::Slice<const int32_t> ijk, rust::Slice<RustValue> values, \
+                  rust::Slice<uint8_t> active);                                                \
+  size_t Name##_active_count(const Name& g);                                                   \
+  size_t Name##_leaf_count(const Name& g);                                                     \
+  void Name##_active(const Name& g, rust::Vec<int32_t>& ijk, rust::Vec<RustValue>& values,     \
+                     rust::Vec<uint32_t>& leaf_starts);                                        \
+  RustValue Name##_background(const Name& g);                                                  \
+  void Name##_affine(const Name& g, rust::Slice<double> affine);                               \
+  void Name##_add_to(const Name& g, VdbFile& file, rust::Str name);                            \
+  std::unique_ptr<Name> Name##_from_file(const VdbFile& file, rust::Str name);
+
+SWARMCAST_VDB_GRID_DECL(BoolGrid, uint8_t)
+SWARMCAST_VDB_GRID_DECL(Int32Grid, int32_t)
+SWARMCAST_VDB_GRID_DECL(FloatGrid, float)
+
+std::unique_ptr<VdbFile> vdb_file_new();
+void vdb_file_write(const VdbFile& file, rust::Str path);
+std::unique_ptr<VdbFile> vdb_file_read(rust::Str path);
+rust::Vec<rust::String> vdb_file_grid_names(const VdbFile& file);
+rust::String vdb_file_grid_type(const VdbFile& file, rust::Str name);
+rust::String vdb_library_version();
+
+}  // namespace swarmcast

@@ -1,0 +1,44 @@
+//! Subcommands. User errors are printed as one readable message, never a
+//! backtrace; the exit code is 0 on success, 1 on any error, 2 on bad usage.
+
+mod fixtures;
+mod info;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// The sample building-model section, embedded so `demo` needs no files.
+pub(crate) const SAMPLE_MODEL: &[u8] = include_bytes!("../../fixtures/sample_model.obj");
+
+#[derive(Parser)]
+#[command(name = "swarmcast", version, about = "Cuts freeform concrete building elements into precast modules with 3D-printed formwork")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Per element: triangles, volume, area, bounds, closedness and repairs.
+    Info(info::InfoArgs),
+    /// Runs the main job on the embedded sample model (for now: `info`).
+    Demo(info::DemoArgs),
+    /// Regenerates the sample model and the bad-input files of fixtures/.
+    Fixtures(fixtures::FixturesArgs),
+}
+
+pub(crate) fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(args) => info::run(&args),
+        Command::Demo(args) => info::demo(&args),
+        Command::Fixtures(args) => fixtures::run(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}

@@ -1,0 +1,42 @@
+//! # swarmcast
+//!
+//! Cuts freeform concrete building elements into precast modules whose
+//! formwork is 3D printed, after *Additive Formwork in Precast Construction*
+//! (CAADRIA 2022). The pipeline, stage by stage:
+//!
+//! 1. **mesh** ([`mesh`]): read a building model (OBJ/STL/PLY), one triangle
+//!    mesh per element, repair and validate it → closed manifold elements.
+//! 2. **classify** *(planned)*: standard, combinatorial or custom, from three
+//!    geometric features and a Gaussian Naive Bayes classifier.
+//! 3. **voxel** ([`grid`], [`bvh`]): voxelize printed-formwork elements into
+//!    sparse OpenVDB grids of occupancy, deflection and cluster ids.
+//! 4. **agents** *(planned)*: agent pairs steer voxel clusters until every
+//!    module meets its limits of mass, size, deflection and print cost.
+//! 5. **cut** ([`solid`]): each cluster becomes a cutter that Manifold
+//!    intersects exactly with the designer's mesh → watertight modules that
+//!    fill the element exactly.
+//! 6. **print** *(planned)*: orientation, supports by ray casting
+//!    ([`bvh`]), the formwork shell and its print path.
+//!
+//! Shared foundations: [`Mesh`](mesh::Mesh) is the one interchange mesh type;
+//! [`Error`](error::Error) the one error type; [`output`] writes atomically;
+//! [`shapes`] builds the parametric elements of the sample model.
+//!
+//! Engines sit behind small safe types: Manifold ([`solid::Solid`]),
+//! OpenVDB ([`grid::Grid`]) and obvhs ([`bvh::TriangleBvh`]); the only
+//! `unsafe` code is in the cxx bridges (`src/ffi`).
+
+pub mod bvh;
+pub mod error;
+pub(crate) mod ffi;
+pub mod grid;
+pub mod mesh;
+pub mod output;
+pub mod shapes;
+pub mod solid;
+
+pub use error::{Error, Result};
+
+// Links the Manifold static library that manifold-rs builds; our own bridge
+// (src/ffi/manifold.rs) calls into it.
+use manifold_rs as _;

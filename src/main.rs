@@ -1,0 +1,9 @@
+//! The `swarmcast` command line.
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    cli::main()
+}

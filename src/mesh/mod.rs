@@ -1,0 +1,139 @@
+//! Mesh core: the one interchange mesh type, its measures, file I/O and hygiene.
+//!
+//! **Input → output:** a mesh file → [`Model`] of named [`Element`]s whose
+//! meshes are closed, edge- and vertex-manifold, consistently oriented
+//! outward, in metres.
+//!
+//! # The interchange type [`Mesh`]
+//! Like Manifold's `MeshGL`, [`Mesh`] is the only mesh shape that moves
+//! between stages and to or from tobj, Manifold, OpenVDB and obvhs:
+//! - `positions`: one `DVec3` per vertex, in metres (SI), world frame unless a
+//!   stage says otherwise.
+//! - `triangles`: three indices into `positions` per triangle, counter-clockwise
+//!   seen from outside (right-hand normal points out of the material).
+//! - `scalars`: optional per-vertex scalar properties (for example a PLY's
+//!   `deflection`), each exactly `positions.len()` long.
+//!
+//! A [`Mesh`] on its own promises nothing; an [`Element`] can only be made by
+//! [`hygiene::prepare_element`], so holding one means its mesh passed every
+//! check in [`hygiene`].
+
+pub mod hygiene;
+pub mod io;
+mod measure;
+mod topology;
+
+pub use hygiene::{prepare_element, HygieneParams, Repairs};
+pub use measure::Aabb;
+pub use topology::{split_nonmanifold_vertices, EdgeCensus};
+
+use glam::DVec3;
+
+/// A triangle mesh in the interchange layout described in the module docs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    /// Vertex positions, metres.
+    pub positions: Vec<DVec3>,
+    /// Vertex indices, three per triangle, counter-clockwise from outside.
+    pub triangles: Vec<[u32; 3]>,
+    /// Extra per-vertex scalar properties.
+    pub scalars: Vec<VertexScalar>,
+}
+
+/// A named per-vertex scalar property (one value per vertex).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VertexScalar {
+    /// Property name as in the source file.
+    pub name: String,
+    /// One value per vertex.
+    pub values: Vec<f64>,
+}
+
+impl Mesh {
+    /// A mesh from positions and triangles, no scalars.
+    pub fn new(positions: Vec<DVec3>, triangles: Vec<[u32; 3]>) -> Self {
+        Mesh { positions, triangles, scalars: Vec::new() }
+    }
+
+    /// The three corner positions of triangle `t`.
+    pub fn corners(&self, t: usize) -> [DVec3; 3] {
+        let [a, b, c] = self.triangles[t];
+        [self.positions[a as usize], self.positions[b as usize], self.positions[c as usize]]
+    }
+
+    /// Positions flattened to `x, y, z, x, y, z, …` (Manifold's layout).
+    pub fn flat_positions(&self) -> Vec<f64> {
+        self.positions.iter().flat_map(|p| p.to_array()).collect()
+    }
+
+    /// Triangle indices flattened to `a, b, c, a, b, c, …`.
+    pub fn flat_triangles(&self) -> Vec<u32> {
+        self.triangles.iter().flatten().copied().collect()
+    }
+
+    /// Builds a mesh from flat arrays (the inverse of the two flatteners).
+    pub fn from_flat(positions: &[f64], triangles: &[u32]) -> Self {
+        Mesh::new(
+            positions.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect(),
+            triangles.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+        )
+    }
+
+    /// This mesh with every position mapped by `f` (scalars kept).
+    pub fn map_positions(&self, f: impl Fn(DVec3) -> DVec3) -> Mesh {
+        Mesh {
+            positions: self.positions.iter().map(|&p| f(p)).collect(),
+            triangles: self.triangles.clone(),
+            scalars: self.scalars.clone(),
+        }
+    }
+
+    /// Appends `other`, re-indexing its triangles. Scalars are dropped unless
+    /// both meshes carry the same names.
+    pub fn append(&mut self, other: &Mesh) {
+        let offset = self.positions.len() as u32;
+        let same_scalars = self.scalars.len() == other.scalars.len()
+            && self.scalars.iter().zip(&other.scalars).all(|(a, b)| a.name == b.name);
+        if same_scalars {
+            for (a, b) in self.scalars.iter_mut().zip(&other.scalars) {
+                a.values.extend_from_slice(&b.values);
+            }
+        } else {
+            self.scalars.clear();
+        }
+        self.positions.extend_from_slice(&other.positions);
+        self.triangles.extend(other.triangles.iter().map(|t| t.map(|i| i + offset)));
+    }
+}
+
+/// One building element: a name and a mesh that passed hygiene.
+#[derive(Debug, Clone)]
+pub struct Element {
+    name: String,
+    mesh: Mesh,
+    repairs: Repairs,
+}
+
+impl Element {
+    /// The element's name (OBJ object or group, STL solid name, or file stem).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// Its closed, manifold, outward-oriented mesh in metres.
+    pub fn mesh(&self) -> &Mesh {
+        &self.mesh
+    }
+    /// What hygiene changed to get there.
+    pub fn repairs(&self) -> &Repairs {
+        &self.repairs
+    }
+}
+
+/// A building model: the elements of one file, in file order.
+#[derive(Debug, Clone)]
+pub struct Model {
+    /// The file it came from.
+    pub source: std::path::PathBuf,
+    /// Its elements.
+    pub elements: Vec<Element>,
+}
