@@ -14,7 +14,8 @@ use robust::{orient2d, orient3d, Coord, Coord3D};
 /// Where a vertical ray from a point meets a triangle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum ZCrossing {
-    /// The (perturbed) ray misses the triangle, or the triangle is vertical.
+    /// The (perturbed) ray misses the triangle, or runs along a vertical
+    /// triangle without touching the point.
     Miss,
     /// The ray crosses the triangle above the point.
     Above,
@@ -48,7 +49,7 @@ fn perturbed_side(u: DVec3, v: DVec3, p: DVec3) -> f64 {
 pub(crate) fn z_ray_crossing([a, b, c]: [DVec3; 3], p: DVec3) -> ZCrossing {
     let area = orient2d(c2(a), c2(b), c2(c));
     if area == 0.0 {
-        return ZCrossing::Miss;
+        return if on_vertical_triangle([a, b, c], p) { ZCrossing::OnSurface } else { ZCrossing::Miss };
     }
     let s = area.signum();
     if perturbed_side(a, b, p) != s || perturbed_side(b, c, p) != s || perturbed_side(c, a, p) != s {
@@ -61,6 +62,24 @@ pub(crate) fn z_ray_crossing([a, b, c]: [DVec3; 3], p: DVec3) -> ZCrossing {
         v if v < 0.0 => ZCrossing::Below,
         _ => ZCrossing::OnSurface,
     }
+}
+
+/// Exactly whether `p` lies on a triangle whose projection onto xy is a
+/// segment (or a point): tested in the xz or yz projection, boundary included.
+fn on_vertical_triangle([a, b, c]: [DVec3; 3], p: DVec3) -> bool {
+    if orient3d(c3(a), c3(b), c3(c), c3(p)) != 0.0 {
+        return false;
+    }
+    let drop_y = |q: DVec3| Coord { x: q.x, y: q.z };
+    let drop_x = |q: DVec3| Coord { x: q.y, y: q.z };
+    for project in [drop_y, drop_x] {
+        let area = orient2d(project(a), project(b), project(c));
+        if area != 0.0 {
+            let s = area.signum();
+            return [(a, b), (b, c), (c, a)].iter().all(|&(u, v)| orient2d(project(u), project(v), project(p)) * s >= 0.0);
+        }
+    }
+    false // a degenerate (zero-area) triangle
 }
 
 /// Height at which the vertical line through `p` meets the plane of the

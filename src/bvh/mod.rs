@@ -56,6 +56,7 @@ pub struct TriangleBvh {
     corners: Vec<[DVec3; 3]>,
     bvh: CwBvh,
     bottom_z: f64,
+    same_point: f64,
 }
 
 impl TriangleBvh {
@@ -75,7 +76,8 @@ impl TriangleBvh {
             .collect();
         let bvh = build_cwbvh(&boxes, BvhBuildParams::medium_build(), &mut Default::default());
         let bottom_z = mesh.bounds().map_or(0.0, |b| b.min.z - 1.0 - b.size().z);
-        TriangleBvh { corners, bvh, bottom_z }
+        let same_point = mesh.bounds().map_or(0.0, |b| b.diagonal() * 1e-9);
+        TriangleBvh { corners, bvh, bottom_z, same_point }
     }
 
     /// Number of triangles.
@@ -113,7 +115,10 @@ impl TriangleBvh {
         best
     }
 
-    /// Every hit with `0 <= t <= t_max`, nearest first (ties by triangle index).
+    /// Every surface crossing with `0 <= t <= t_max`, nearest first. A ray
+    /// through an edge or vertex meets several triangles at the same point;
+    /// such hits (within 1e-9 of the mesh size) count once, with the lowest
+    /// triangle index.
     pub fn all_hits(&self, origin: DVec3, direction: DVec3, t_max: f64) -> Vec<Hit> {
         let dir = direction.normalize();
         let mut hits = Vec::new();
@@ -126,6 +131,7 @@ impl TriangleBvh {
             }
         });
         hits.sort_by(|a, b| a.t.total_cmp(&b.t).then(a.triangle.cmp(&b.triangle)));
+        hits.dedup_by(|later, kept| later.t - kept.t <= self.same_point);
         hits
     }
 

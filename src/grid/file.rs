@@ -55,11 +55,11 @@ pub fn read_vdb(path: &Path) -> Result<VdbContents> {
 }
 
 impl VdbContents {
-    /// Grid names, in file order.
+    /// Grid names, sorted (OpenVDB indexes a file's grids by name).
     pub fn names(&self) -> Vec<String> {
         ffi::vdb_file_grid_names(&self.file).unwrap_or_default()
     }
-    /// OpenVDB's type name of grid `name` (for example `Int32Grid` is `int32`-valued: "Tree_int32_5_4_3").
+    /// OpenVDB's type name of grid `name` (for example `Tree_int32_5_4_3`).
     pub fn type_name(&self, name: &str) -> Result<String> {
         ffi::vdb_file_grid_type(&self.file, name).map_err(vdb_error(name))
     }

@@ -1,0 +1,12 @@
+//! All integration tests, one binary. Set `SWARMCAST_DUMP=DIR` to keep the
+//! meshes the tests write, for a human to open in MeshLab.
+
+mod common;
+
+mod bvh;
+mod cli;
+mod grid;
+mod hygiene;
+mod mesh_io;
+mod meshlab;
+mod solid;

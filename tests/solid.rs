@@ -1,0 +1,110 @@
+//! Manifold wrapper: booleans, measures, errors, and the full round trip
+//! mesh → Solid → boolean → mesh → file → reader.
+
+use crate::common::*;
+use glam::{DAffine3, DVec2, DVec3};
+use std::f64::consts::TAU;
+use swarmcast::error::{Error, ManifoldStatus};
+use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::mesh::{HygieneParams, Mesh};
+use swarmcast::shapes::{box_mesh, cylinder};
+use swarmcast::solid::{BooleanOp, Solid};
+
+const SEGMENTS: usize = 48;
+
+/// A 2 m cube centred on the origin minus a vertical 48-gon prism of radius 0.5.
+fn box_minus_cylinder() -> (Solid, f64) {
+    let cube = Solid::from_mesh(&box_mesh(DVec3::splat(-1.0), DVec3::splat(1.0)), "cube").unwrap();
+    let drill = Solid::from_mesh(&cylinder(DVec3::new(0.0, 0.0, -2.0), 0.5, 4.0, SEGMENTS), "drill").unwrap();
+    let n = SEGMENTS as f64;
+    let polygon_area = n / 2.0 * 0.25 * (TAU / n).sin();
+    (cube.difference(&drill, "cube − drill").unwrap(), 8.0 - polygon_area * 2.0)
+}
+
+#[test]
+fn boolean_volume_matches_analytic() {
+    let (result, expected) = box_minus_cylinder();
+    assert_close(result.volume(), expected, 1e-12, "volume");
+    assert_eq!(result.genus(), 1, "a drilled cube is a torus");
+    assert_eq!(result.component_count().unwrap(), 1);
+    let n = SEGMENTS as f64;
+    let side = 2.0 * 0.5 * (TAU / n / 2.0).sin();
+    let expected_area = 6.0 * 4.0 - 2.0 * (n / 2.0 * 0.25 * (TAU / n).sin()) + n * side * 2.0;
+    assert_close(result.surface_area(), expected_area, 1e-12, "area");
+}
+
+#[test]
+fn round_trip_through_every_file_format_stays_closed_and_exact() {
+    let dir = scratch("round_trip");
+    let (result, expected) = box_minus_cylinder();
+    let mesh = result.to_mesh().unwrap();
+    assert!(mesh.edge_census().is_closed_manifold());
+    let obj = dir.path("drilled.obj");
+    let stl = dir.path("drilled.stl");
+    let ply = dir.path("drilled.ply");
+    write_obj(&obj, &[ObjGroup { name: "drilled", mesh: &mesh, material: None }], None).unwrap();
+    write_stl(&stl, &mesh).unwrap();
+    write_ply(&ply, &mesh, None).unwrap();
+    for (path, tolerance) in [(&obj, 1e-12), (&ply, 1e-12), (&stl, 1e-6)] {
+        let model = load_model(path, Unit::M, &HygieneParams::default()).unwrap();
+        let back = model.elements[0].mesh();
+        assert!(back.edge_census().is_closed_manifold(), "{}", path.display());
+        assert_close(back.signed_volume(), expected, tolerance, &path.display().to_string());
+        let again = Solid::from_mesh(back, "re-read").unwrap();
+        assert_eq!(again.genus(), 1);
+        assert_close(again.volume(), expected, tolerance, "re-read solid");
+    }
+}
+
+#[test]
+fn intersection_union_and_transform() {
+    let a = Solid::from_mesh(&box_mesh(DVec3::ZERO, DVec3::splat(2.0)), "a").unwrap();
+    let b = a.transformed(&DAffine3::from_translation(DVec3::splat(1.0))).unwrap();
+    assert_close(a.intersection(&b, "a ∩ b").unwrap().volume(), 1.0, 1e-12, "intersection");
+    assert_close(a.union(&b, "a ∪ b").unwrap().volume(), 15.0, 1e-12, "union");
+    let turned = a.transformed(&DAffine3::from_rotation_z(0.3)).unwrap();
+    assert_close(turned.volume(), 8.0, 1e-12, "rotation keeps volume");
+    assert_close(a.hull().unwrap().volume(), 8.0, 1e-12, "hull of a box");
+}
+
+#[test]
+fn empty_results_are_errors_unless_asked_for() {
+    let a = Solid::from_mesh(&box_mesh(DVec3::ZERO, DVec3::ONE), "a").unwrap();
+    let far = Solid::from_mesh(&box_mesh(DVec3::splat(5.0), DVec3::splat(6.0)), "far").unwrap();
+    let err = a.intersection(&far, "module 3").err().expect("empty intersection must be an error");
+    assert!(matches!(err, Error::EmptyResult { .. }));
+    assert_eq!(err.to_string(), "module 3: the result is empty");
+    assert!(a.boolean(&far, BooleanOp::Intersection).unwrap().is_none());
+}
+
+#[test]
+fn manifold_rejects_open_and_non_manifold_meshes() {
+    let mut open = box_mesh(DVec3::ZERO, DVec3::ONE);
+    open.triangles.pop();
+    let err = Solid::from_mesh(&open, "wall_03").err().unwrap();
+    assert!(matches!(err, Error::Manifold { status: ManifoldStatus::NotManifold, .. }), "{err}");
+    assert_eq!(err.to_string(), "wall_03: Manifold reports NotManifold");
+    let mut bad_index: Mesh = box_mesh(DVec3::ZERO, DVec3::ONE);
+    bad_index.triangles[0][0] = 99;
+    let err = Solid::from_mesh(&bad_index, "x").err().unwrap();
+    assert!(matches!(err, Error::Manifold { status: ManifoldStatus::VertexOutOfBounds, .. }), "{err}");
+    let mut nan = box_mesh(DVec3::ZERO, DVec3::ONE);
+    nan.positions[0].x = f64::NAN;
+    let err = Solid::from_mesh(&nan, "x").err().unwrap();
+    assert!(matches!(err, Error::Manifold { status: ManifoldStatus::NonFiniteVertex, .. }), "{err}");
+}
+
+#[test]
+fn slices_and_extrusions() {
+    let square = vec![DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(1.0, 1.0), DVec2::new(0.0, 1.0)];
+    let hole = vec![DVec2::new(0.25, 0.25), DVec2::new(0.25, 0.75), DVec2::new(0.75, 0.75), DVec2::new(0.75, 0.25)];
+    let solid = Solid::extrude(&[square, hole], 2.0, 0, 0.0, DVec2::ONE).unwrap();
+    assert_close(solid.volume(), 2.0 * 0.75, 1e-12, "extruded volume");
+    let loops = solid.slice(1.0).unwrap();
+    assert_eq!(loops.len(), 2);
+    let area: f64 = loops
+        .iter()
+        .map(|l| 0.5 * (0..l.len()).map(|i| l[i].perp_dot(l[(i + 1) % l.len()])).sum::<f64>())
+        .sum();
+    assert_close(area, 0.75, 1e-12, "section area");
+}
