@@ -281,18 +281,16 @@ fn nesting_depths(mesh: &Mesh, component: &[u32], count: usize) -> Vec<usize> {
         return vec![0];
     }
     let mut probe = vec![(f64::NEG_INFINITY, DVec3::ZERO); count];
-    for t in 0..mesh.triangles.len() {
-        let area = mesh.triangle_area(t);
-        let c = component[t] as usize;
+    for (t, &c) in component.iter().enumerate() {
+        let (area, c) = (mesh.triangle_area(t), c as usize);
         if area > probe[c].0 {
             let [a, b, cc] = mesh.corners(t);
             probe[c] = (area, (a + b + cc) / 3.0);
         }
     }
     let mut crossings = vec![vec![0usize; count]; count];
-    for t in 0..mesh.triangles.len() {
-        let owner = component[t] as usize;
-        let corners = mesh.corners(t);
+    for (t, &owner) in component.iter().enumerate() {
+        let (owner, corners) = (owner as usize, mesh.corners(t));
         for (c, &(_, p)) in probe.iter().enumerate() {
             if c != owner && z_ray_crossing(corners, p) == ZCrossing::Above {
                 crossings[c][owner] += 1;
