@@ -69,6 +69,15 @@ std::unique_ptr<Solid> solid_transform(const Solid& s, rust::Slice<const double>
 
 std::unique_ptr<Solid> solid_hull(const Solid& s) { return wrap(s.m.Hull()); }
 
+std::unique_ptr<Solid> solid_hull_of_points(rust::Slice<const double> positions) {
+  if (positions.size() % 3 != 0) throw std::invalid_argument("positions must have a length divisible by 3");
+  std::vector<manifold::vec3> points;
+  points.reserve(positions.size() / 3);
+  for (size_t i = 0; i < positions.size(); i += 3)
+    points.push_back({positions[i], positions[i + 1], positions[i + 2]});
+  return wrap(manifold::Manifold::Hull(points));
+}
+
 void solid_to_mesh(const Solid& s, rust::Vec<double>& positions, rust::Vec<uint32_t>& triangles) {
   const manifold::MeshGL64 mesh = s.m.GetMeshGL64();
   positions.reserve(mesh.NumVert() * 3);

@@ -27,6 +27,7 @@
 //! `unsafe` code is in the cxx bridges (`src/ffi`).
 
 pub mod bvh;
+pub mod classify;
 pub mod error;
 pub(crate) mod ffi;
 pub mod grid;

@@ -1,8 +1,10 @@
 //! Subcommands. User errors are printed as one readable message, never a
 //! backtrace; the exit code is 0 on success, 1 on any error, 2 on bad usage.
 
+mod classify;
 mod fixtures;
 mod info;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -25,6 +27,10 @@ enum Command {
     Demo(info::DemoArgs),
     /// Regenerates the sample model and the bad-input files of fixtures/.
     Fixtures(fixtures::FixturesArgs),
+    /// Classifies every element as standard, combinatorial or custom.
+    Classify(classify::ClassifyArgs),
+    /// Regenerates the training set, fits and cross-validates the classifier.
+    Train(train::TrainArgs),
 }
 
 pub(crate) fn main() -> ExitCode {
@@ -33,6 +39,8 @@ pub(crate) fn main() -> ExitCode {
         Command::Info(args) => info::run(&args),
         Command::Demo(args) => info::demo(&args),
         Command::Fixtures(args) => fixtures::run(&args),
+        Command::Train(args) => train::run(&args),
+        Command::Classify(args) => classify::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -8,6 +8,7 @@
 //! thickened surface patches, built here directly.
 
 mod build;
+pub mod families;
 mod sample;
 
 pub use build::{box_mesh, cylinder, loft, prism, thickened_patch};

@@ -12,7 +12,7 @@ use crate::error::{Error, ManifoldStatus, Result};
 use crate::ffi::manifold as ffi;
 use crate::mesh::Mesh;
 use cxx::UniquePtr;
-use glam::{DAffine3, DVec2};
+use glam::{DAffine3, DVec2, DVec3};
 
 /// A closed, manifold solid.
 pub struct Solid {
@@ -121,6 +121,12 @@ impl Solid {
     /// Convex hull.
     pub fn hull(&self) -> Result<Solid> {
         Solid::checked(ffi::solid_hull(&self.inner).map_err(engine("hull"))?, "hull")
+    }
+
+    /// Convex hull of a point set (empty for fewer than four non-coplanar points).
+    pub fn hull_of_points(points: &[DVec3]) -> Result<Solid> {
+        let flat: Vec<f64> = points.iter().flat_map(|p| p.to_array()).collect();
+        Solid::checked(ffi::solid_hull_of_points(&flat).map_err(engine("hull of points"))?, "hull of points")
     }
 
     /// A deep copy.

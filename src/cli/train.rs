@@ -1,0 +1,87 @@
+//! `swarmcast train`: regenerates the training set, fits the classifier,
+//! cross-validates it and writes the model.
+
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use swarmcast::classify::training::{cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams};
+use swarmcast::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
+use swarmcast::output::write_atomically;
+use swarmcast::shapes::families::ParamRange;
+
+#[derive(Args)]
+pub(crate) struct TrainArgs {
+    /// Where to write the fitted model (JSON).
+    #[arg(long, default_value = "models/classifier.json")]
+    out: PathBuf,
+    /// Seed of the training set.
+    #[arg(long, default_value_t = 2022)]
+    seed: u64,
+    /// Generated elements per class.
+    #[arg(long, default_value_t = 200)]
+    per_class: usize,
+    /// Folds of the cross-validation.
+    #[arg(long, default_value_t = 10)]
+    folds: usize,
+    /// Also test on a second set with this seed and the hold-out parameter ranges.
+    #[arg(long, default_value_t = 7)]
+    holdout_seed: u64,
+    /// Write every sample's features as CSV here.
+    #[arg(long)]
+    dump: Option<PathBuf>,
+}
+
+fn print_evaluation(title: &str, e: &Evaluation) {
+    println!("{title}: accuracy {:.1} %", e.accuracy * 100.0);
+    println!("  {:<15} {:>9} {:>14} {:>7}   ← predicted", "true ↓", CLASS_NAMES[0], CLASS_NAMES[1], CLASS_NAMES[2]);
+    for (i, row) in e.confusion.iter().enumerate() {
+        println!("  {:<15} {:>9} {:>14} {:>7}", CLASS_NAMES[i], row[0], row[1], row[2]);
+    }
+}
+
+pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
+    let features = FeatureParams::default();
+    let params = TrainingSetParams { seed: args.seed, per_class: args.per_class, range: ParamRange::Training };
+    let samples = training_set(&params, &features)?;
+    let nb = swarmcast::classify::bayes::NbParams::default();
+    let cv = cross_validate(&samples, args.folds, args.seed, &nb);
+    print_evaluation(&format!("{}-fold cross-validation on {} elements (seed {})", args.folds, samples.len(), args.seed), &cv);
+    let model = fit(&samples, &nb);
+    let holdout_params = TrainingSetParams { seed: args.holdout_seed, per_class: args.per_class / 2, range: ParamRange::Holdout };
+    let holdout = training_set(&holdout_params, &features)?;
+    let held = evaluate(&model, &holdout);
+    print_evaluation(&format!("hold-out set of {} elements (seed {}, unseen parameter ranges)", holdout.len(), args.holdout_seed), &held);
+    if let Some(path) = &args.dump {
+        write_atomically(path, |w| {
+            writeln!(w, "set,class,family,volume_ratio,normal_deviation,contour_deviation,input_a,input_b,input_c")?;
+            for (set, list) in [("train", &samples), ("holdout", &holdout)] {
+                for s in list.iter() {
+                    let f = s.features;
+                    let m = model_input(&f);
+                    writeln!(w, "{set},{},{},{},{},{},{},{},{}", s.class.name(), s.family, f.volume_ratio, f.normal_deviation, f.contour_deviation, m[0], m[1], m[2])?;
+                }
+            }
+            Ok(())
+        })?;
+    }
+    let samples = samples.clone();
+    let file = ModelFile {
+        model,
+        training: TrainingInfo {
+            seed: args.seed,
+            samples: samples.len(),
+            folds: args.folds,
+            cv_accuracy: cv.accuracy,
+            cv_confusion: cv.confusion,
+            holdout_seed: args.holdout_seed,
+            holdout_samples: holdout.len(),
+            holdout_accuracy: held.accuracy,
+        },
+        samples,
+    };
+    let json = serde_json::to_string_pretty(&file)? + "\n";
+    write_atomically(&args.out, |w| w.write_all(json.as_bytes()))?;
+    println!("wrote {}", args.out.display());
+    Ok(ExitCode::SUCCESS)
+}
