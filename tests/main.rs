@@ -4,6 +4,7 @@
 mod common;
 
 mod bvh;
+mod classify;
 mod cli;
 mod grid;
 mod hygiene;

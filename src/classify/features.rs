@@ -14,14 +14,16 @@
 //!   intervals of its extent; each section's area centroid `c_i` is a point
 //!   of the centroid curve (a polyline in slice order) of length `L_k`. With
 //!   `d_line` the RMS distance of the `c_i` from their least-squares line and
-//!   `d_plane` the RMS distance from their least-squares plane,
+//!   `d_plane` the RMS distance from their least-squares plane (fits and RMS
+//!   weighted by section area, so end slivers, whose centroids depend most on
+//!   the facets, count little),
 //!   `c_k = (d_line + d_plane) / L_k` (curvature plus non-planarity, scale
 //!   free), and `c = (c_1 + c_2 + c_3) / 3`. 0 for prisms and cylinders
 //!   (sections along the axis are congruent, across it symmetric).
 //!   Sections are exact (Manifold slices), so `c` does not depend on the
 //!   tessellation beyond the geometry it describes.
 
-use super::linalg::{mean_and_covariance, symmetric_eigen};
+use super::linalg::symmetric_eigen;
 use super::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
 use crate::error::Result;
 use crate::mesh::Mesh;
@@ -101,28 +103,39 @@ fn axis_contour_deviation(solid: &Solid, mbb: &OrientedBox, k: usize, slices: us
     let local = solid.transformed(&map)?;
     let half = mbb.extents[k] * 0.5;
     let mut centroids = Vec::with_capacity(slices);
+    let mut weights = Vec::with_capacity(slices);
     for i in 0..slices {
         let z = -half + mbb.extents[k] * (i as f64 + 0.5) / slices as f64;
-        if let Some(c) = section_centroid(&local.slice(z)?) {
+        if let Some((c, area)) = section_centroid(&local.slice(z)?) {
             centroids.push(c.extend(z));
+            weights.push(area);
         }
     }
     if centroids.len() < 3 {
         return Ok(0.0);
     }
     let length: f64 = centroids.windows(2).map(|w| w[0].distance(w[1])).sum();
-    let (mean, cov) = mean_and_covariance(&centroids);
+    // Area-weighted fits: slivers near the ends, whose centroids depend most
+    // on the facets, count little.
+    let total: f64 = weights.iter().sum();
+    let mean = centroids.iter().zip(&weights).map(|(c, w)| *c * *w).sum::<DVec3>() / total;
+    let mut cov = DMat3::ZERO;
+    for (c, w) in centroids.iter().zip(&weights) {
+        let d = *c - mean;
+        cov += DMat3::from_cols(d * d.x, d * d.y, d * d.z) * (*w / total);
+    }
     let (_, axes) = symmetric_eigen(cov);
     let (line_dir, plane_normal) = (axes.x_axis, axes.z_axis);
-    let n = centroids.len() as f64;
-    let rms = |f: &dyn Fn(DVec3) -> f64| (centroids.iter().map(|&c| f(c - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let rms = |f: &dyn Fn(DVec3) -> f64| {
+        (centroids.iter().zip(&weights).map(|(&c, w)| w * f(c - mean).powi(2)).sum::<f64>() / total).sqrt()
+    };
     let d_line = rms(&|d| (d - line_dir * d.dot(line_dir)).length());
     let d_plane = rms(&|d| d.dot(plane_normal));
     Ok((d_line + d_plane) / length.max(1e-300))
 }
 
-/// Area centroid of a section (holes wind clockwise and count negative).
-pub(crate) fn section_centroid(loops: &[Vec<DVec2>]) -> Option<DVec2> {
+/// Area centroid and area of a section (holes wind clockwise and count negative).
+pub(crate) fn section_centroid(loops: &[Vec<DVec2>]) -> Option<(DVec2, f64)> {
     let (mut area, mut moment) = (0.0, DVec2::ZERO);
     for l in loops {
         for i in 0..l.len() {
@@ -132,5 +145,5 @@ pub(crate) fn section_centroid(loops: &[Vec<DVec2>]) -> Option<DVec2> {
             moment += (p + q) * cross;
         }
     }
-    (area.abs() > 1e-300).then(|| moment / (3.0 * area))
+    (area.abs() > 1e-300).then(|| (moment / (3.0 * area), area.abs() / 2.0))
 }

@@ -180,31 +180,45 @@ fn refine(points: &[DVec3], n: DVec3, volume: f64, min_step: f64) -> (f64, DVec3
     (best_v, best_n)
 }
 
-/// Andrew's monotone chain; counter-clockwise, without collinear or
-/// near-coincident points (turns below 1e-13 of the squared extent count as
-/// straight, so rounding noise cannot make the hull locally non-convex).
+/// Andrew's monotone chain with exact orientation tests; counter-clockwise,
+/// without collinear points. Vertices closer than 1e-12 of the extent to
+/// the previous one are then dropped, so rounding noise cannot leave tiny
+/// edges that make the polygon locally non-convex for the calipers.
 pub(crate) fn convex_hull_2d(mut points: Vec<DVec2>) -> Vec<DVec2> {
     points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     points.dedup();
     if points.len() < 3 {
         return points;
     }
-    let extent = (points[points.len() - 1] - points[0]).length().max(1e-300);
-    let eps = 1e-13 * extent * extent;
-    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o) - eps;
-    let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() * 2);
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 { Box::new(points.iter()) } else { Box::new(points.iter().rev()) };
-        for &p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(p);
+    let turn = |o: DVec2, a: DVec2, b: DVec2| {
+        robust::orient2d(robust::Coord { x: o.x, y: o.y }, robust::Coord { x: a.x, y: a.y }, robust::Coord { x: b.x, y: b.y })
+    };
+    let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() + 1);
+    for &p in &points {
+        while hull.len() >= 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            hull.pop();
         }
-        hull.pop();
+        hull.push(p);
     }
-    hull
+    let lower = hull.len() + 1;
+    for &p in points.iter().rev().skip(1) {
+        while hull.len() >= lower && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+            hull.pop();
+        }
+        hull.push(p);
+    }
+    hull.pop();
+    let extent = (points[points.len() - 1] - points[0]).length();
+    let mut merged: Vec<DVec2> = Vec::with_capacity(hull.len());
+    for p in hull {
+        if merged.last().is_none_or(|q: &DVec2| q.distance(p) > 1e-12 * extent) {
+            merged.push(p);
+        }
+    }
+    while merged.len() > 3 && merged[0].distance(*merged.last().unwrap()) <= 1e-12 * extent {
+        merged.pop();
+    }
+    merged
 }
 
 struct Rectangle {
@@ -300,13 +314,58 @@ fn canonical(b: OrientedBox) -> OrientedBox {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn brute_force_rectangle(hull: &[DVec2]) -> f64 {
+        let n = hull.len();
+        (0..n)
+            .map(|i| {
+                let e = (hull[(i + 1) % n] - hull[i]).normalize();
+                let span = |d: DVec2| {
+                    let (lo, hi) = hull.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(d)), hi.max(p.dot(d))));
+                    hi - lo
+                };
+                span(e) * span(e.perp())
+            })
+            .fold(f64::INFINITY, f64::min)
+    }
 
     #[test]
-    fn rectangle_of_a_square() {
-        let square = vec![DVec2::new(0.0, 0.0), DVec2::new(2.0, 0.0), DVec2::new(2.0, 1.0), DVec2::new(0.0, 1.0)];
-        let hull = convex_hull_2d(square);
-        let r = min_area_rectangle(&hull);
-        assert!((r.size.x * r.size.y - 2.0).abs() < 1e-12, "{:?} {:?}", r.size, hull);
+    fn hull_2d_contains_every_point() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..500 {
+            let n = rng.random_range(3..60);
+            let squash = rng.random_range(1e-9..1.0);
+            let pts: Vec<DVec2> = (0..n).map(|_| DVec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0) * squash)).collect();
+            let h = convex_hull_2d(pts.clone());
+            for q in &pts {
+                for i in 0..h.len() {
+                    let (a, b) = (h[i], h[(i + 1) % h.len()]);
+                    assert!((b - a).perp_dot(*q - a) > -1e-12, "{q} outside {h:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn calipers_match_brute_force_on_thin_projections() {
+        // A fine cylinder seen almost side-on: two very thin ellipses far apart.
+        let mesh = crate::shapes::cylinder(DVec3::ZERO, 0.2, 3.0, 256);
+        for k in 0..200 {
+            let n = glam::DQuat::from_rotation_z(k as f64 * 0.031) * DVec3::new(1.0, 0.0, 1e-7 * k as f64).normalize();
+            let (u, v) = basis(n);
+            let hull = convex_hull_2d(mesh.positions.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect());
+            let r = min_area_rectangle(&hull);
+            let brute = brute_force_rectangle(&hull);
+            assert!((r.size.x * r.size.y / brute - 1.0).abs() < 1e-9, "direction {k}");
+        }
+    }
+
+    #[test]
+    fn box_of_a_fine_cylinder_is_its_bounding_prism() {
+        let mesh = crate::shapes::cylinder(DVec3::ZERO, 0.2, 3.0, 256);
+        let b = minimum_bounding_box(&mesh.positions, &MbbParams::default()).unwrap();
+        assert!((b.extents.x - 3.0).abs() < 1e-9, "{b:?}");
+        assert!((b.volume() / (3.0 * 0.16) - 1.0).abs() < 1e-3, "{b:?}");
     }
 }
-
