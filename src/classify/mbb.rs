@@ -11,7 +11,8 @@
 //!    find the minimum-area rectangle (Freeman & Shapira: one rectangle side
 //!    is flush with a hull edge). Volume = that area × the width along `n`.
 //!    Hulls with more than [`MbbParams::max_directions`] distinct normals keep
-//!    the normal of the largest face in each cell of a fixed sphere grid.
+//!    the normal of the largest face in each cell of a fixed cube-map grid
+//!    on the sphere with at most that many cells.
 //! 3. The best few directions are refined on the sphere by a shrinking
 //!    pattern search (each step again exact in the remaining rotation), which
 //!    recovers optima with no face flush with a hull face.
@@ -96,7 +97,8 @@ pub fn minimum_bounding_box(points: &[DVec3], params: &MbbParams) -> Result<Orie
 }
 
 /// Distinct unit normals of the hull's faces; when there are more than
-/// `limit`, the largest face's normal per cell of a 24 × 24 × 6 cube-map grid.
+/// `limit`, the largest face's normal per cell of a cube-map grid of at most
+/// `limit` cells.
 fn hull_face_normals(hull: &crate::mesh::Mesh, limit: usize) -> Vec<DVec3> {
     let mut faces: Vec<(f64, DVec3)> = (0..hull.triangles.len())
         .filter_map(|t| {
@@ -112,12 +114,13 @@ fn hull_face_normals(hull: &crate::mesh::Mesh, limit: usize) -> Vec<DVec3> {
     if faces.len() <= limit {
         return faces.into_iter().map(|f| f.1).collect();
     }
+    let side = ((limit / 6) as f64).sqrt().floor().max(1.0) as usize;
     let cell = |n: DVec3| {
         let a = n.abs();
         let axis = if a.x >= a.y && a.x >= a.z { 0 } else if a.y >= a.z { 1 } else { 2 };
         let face = axis * 2 + usize::from(n[axis] < 0.0);
         let (u, v) = (n[(axis + 1) % 3] / a[axis], n[(axis + 2) % 3] / a[axis]);
-        let q = |x: f64| (((x + 1.0) * 12.0) as usize).min(23);
+        let q = |x: f64| (((x + 1.0) * 0.5 * side as f64) as usize).min(side - 1);
         (face, q(u), q(v))
     };
     faces.sort_by(|a, b| cell(a.1).cmp(&cell(b.1)).then(b.0.total_cmp(&a.0)));
@@ -164,14 +167,15 @@ fn refine(points: &[DVec3], n: DVec3, volume: f64, min_step: f64) -> (f64, DVec3
     let mut step = 0.05;
     while step > min_step {
         let (t1, t2) = basis(best_n);
-        let improved = (0..8)
+        let tried: Vec<(f64, DVec3)> = (0..8)
+            .into_par_iter()
             .map(|k| {
                 let phi = k as f64 * std::f64::consts::FRAC_PI_4;
-                (best_n + (t1 * phi.cos() + t2 * phi.sin()) * step).normalize()
+                let m = (best_n + (t1 * phi.cos() + t2 * phi.sin()) * step).normalize();
+                (box_for_direction(points, m).0, m)
             })
-            .map(|m| (box_for_direction(points, m).0, m))
-            .filter(|&(v, _)| v < best_v * (1.0 - 1e-12))
-            .min_by(|a, b| a.0.total_cmp(&b.0));
+            .collect();
+        let improved = tried.into_iter().filter(|&(v, _)| v < best_v * (1.0 - 1e-12)).min_by(|a, b| a.0.total_cmp(&b.0));
         match improved {
             Some((v, m)) => (best_v, best_n) = (v, m),
             None => step *= 0.5,
@@ -184,7 +188,8 @@ fn refine(points: &[DVec3], n: DVec3, volume: f64, min_step: f64) -> (f64, DVec3
 /// without collinear points. Vertices closer than 1e-12 of the extent to
 /// the previous one are then dropped, so rounding noise cannot leave tiny
 /// edges that make the polygon locally non-convex for the calipers.
-pub(crate) fn convex_hull_2d(mut points: Vec<DVec2>) -> Vec<DVec2> {
+pub(crate) fn convex_hull_2d(points: Vec<DVec2>) -> Vec<DVec2> {
+    let mut points = discard_interior(points);
     points.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
     points.dedup();
     if points.len() < 3 {
@@ -219,6 +224,37 @@ pub(crate) fn convex_hull_2d(mut points: Vec<DVec2>) -> Vec<DVec2> {
         merged.pop();
     }
     merged
+}
+
+/// Akl–Toussaint: drops points strictly inside the polygon of the eight
+/// extreme points (in x, y, x + y, x − y), which cannot be on the hull. Most
+/// points of a projected solid are, so the sort that follows is short.
+fn discard_interior(points: Vec<DVec2>) -> Vec<DVec2> {
+    if points.len() < 64 {
+        return points;
+    }
+    let keys: [fn(DVec2) -> f64; 4] = [|p| p.x, |p| p.x + p.y, |p| p.y, |p| p.y - p.x];
+    let extreme = |key: fn(DVec2) -> f64, max: bool| {
+        *points
+            .iter()
+            .max_by(|a, b| if max { key(**a).total_cmp(&key(**b)) } else { key(**b).total_cmp(&key(**a)) })
+            .unwrap()
+    };
+    // Counter-clockwise: max x, max x+y, max y, max y−x, min x, min x+y, min y, min y−x.
+    let mut octagon: Vec<DVec2> = keys.iter().map(|&k| extreme(k, true)).chain(keys.iter().map(|&k| extreme(k, false))).collect();
+    octagon.dedup();
+    while octagon.len() > 1 && octagon[0] == *octagon.last().unwrap() {
+        octagon.pop();
+    }
+    if octagon.len() < 3 {
+        return points;
+    }
+    let turn = |o: DVec2, a: DVec2, b: DVec2| {
+        robust::orient2d(robust::Coord { x: o.x, y: o.y }, robust::Coord { x: a.x, y: a.y }, robust::Coord { x: b.x, y: b.y })
+    };
+    let n = octagon.len();
+    let strictly_inside = |p: DVec2| (0..n).all(|i| turn(octagon[i], octagon[(i + 1) % n], p) > 0.0);
+    points.into_iter().filter(|&p| !strictly_inside(p)).collect()
 }
 
 struct Rectangle {
