@@ -6,6 +6,8 @@
 //!   mesh (target: under 1 s on 2 cores). `scripts/bench` times trimesh's
 //!   `bounds.oriented_bounds` on the same mesh in the same run for a ratio.
 
+#![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
+
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 use std::f64::consts::{PI, TAU};
@@ -16,7 +18,7 @@ use swarmcast::mesh::{HygieneParams, Mesh};
 use swarmcast::shapes::loft;
 
 /// A lumpy closed body with `2 · lat · lon` triangles (about).
-pub fn blob(lat: usize, lon: usize) -> Mesh {
+fn blob(lat: usize, lon: usize) -> Mesh {
     let rings: Vec<Vec<DVec3>> = (1..lat)
         .map(|i| {
             let theta = PI * i as f64 / lat as f64;
