@@ -6,7 +6,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::process::Command;
-use swarmcast::classify::{classify_model, element_features, minimum_bounding_box, shipped_model, Class, FeatureParams, Features, MbbParams};
+use swarmcast::classify::{classify_model, element_features, minimum_bounding_box, principal_axes_box, shipped_model, Class, FeatureParams, Features, MbbParams};
 use swarmcast::mesh::io::{load_model, Unit};
 use swarmcast::mesh::{HygieneParams, Mesh};
 use swarmcast::shapes::families::random_rotation;
@@ -131,6 +131,7 @@ fn minimum_box_beats_brute_force_pca_and_aabb_and_is_rotation_invariant() {
         assert!(ours.volume() <= brute * 1.001, "trial {trial}: ours {} vs brute force {brute}", ours.volume());
         let aabb = swarmcast::mesh::Aabb::around(points.iter().copied()).unwrap().size();
         assert!(ours.volume() <= aabb.x * aabb.y * aabb.z * (1.0 + 1e-12));
+        assert!(ours.volume() <= principal_axes_box(&points).unwrap().volume() * (1.0 + 1e-12));
         // Every point is inside the box.
         for p in &points {
             let l = ours.to_local(*p).abs();
@@ -153,6 +154,8 @@ fn minimum_box_beats_pca_on_a_shape_where_pca_fails() {
     mesh.append(&box_mesh(DVec3::ZERO, DVec3::new(0.3, 2.0, 0.1)));
     let b = minimum_bounding_box(&mesh.positions, &MbbParams::default()).unwrap();
     assert!((b.volume() - 2.0 * 2.0 * 0.1).abs() < 1e-9, "{b:?}");
+    let pca = principal_axes_box(&mesh.positions).unwrap();
+    assert!(pca.volume() > 1.1 * b.volume(), "PCA box {} vs minimum {}", pca.volume(), b.volume());
 }
 
 #[test]

@@ -76,7 +76,7 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in [vec!["--help"], vec!["info", "--help"], vec!["demo", "--help"], vec!["fixtures", "--help"]] {
+    for sub in [vec!["--help"], vec!["info", "--help"], vec!["demo", "--help"], vec!["fixtures", "--help"], vec!["train", "--help"], vec!["classify", "--help"]] {
         let out = swarmcast(&sub);
         assert!(out.status.success(), "{sub:?}");
         assert!(stdout(&out).contains("Usage: swarmcast"), "{sub:?}: {}", stdout(&out));

@@ -96,6 +96,18 @@ pub fn minimum_bounding_box(points: &[DVec3], params: &MbbParams) -> Result<Orie
     Ok(canonical(box_for_direction(vertices, refined.1).1))
 }
 
+/// The box along the principal axes of the hull's vertices (the common
+/// "PCA box"), for comparison: never smaller than [`minimum_bounding_box`].
+pub fn principal_axes_box(points: &[DVec3]) -> Result<OrientedBox> {
+    let hull = Solid::hull_of_points(points)?.to_mesh()?;
+    let (_, cov) = mean_and_covariance(&hull.positions);
+    let (_, axes) = symmetric_eigen(cov);
+    let local: Vec<DVec3> = hull.positions.iter().map(|p| axes.transpose() * *p).collect();
+    let lo = local.iter().fold(DVec3::INFINITY, |a, p| a.min(*p));
+    let hi = local.iter().fold(DVec3::NEG_INFINITY, |a, p| a.max(*p));
+    Ok(canonical(OrientedBox { center: axes * ((lo + hi) * 0.5), axes, extents: hi - lo }))
+}
+
 /// Distinct unit normals of the hull's faces; when there are more than
 /// `limit`, the largest face's normal per cell of a cube-map grid of at most
 /// `limit` cells.
