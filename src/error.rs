@@ -84,6 +84,18 @@ pub enum Error {
         /// The exception's message.
         message: String,
     },
+    /// A voxelization would need more voxels than allowed.
+    #[error("voxel size {voxel_size_m} m needs about {needed} voxels, over the limit of {limit}; a voxel size of {suggested_m:.4} m or larger fits")]
+    VoxelLimit {
+        /// The requested voxel size, metres.
+        voxel_size_m: f64,
+        /// About how many voxels it needs.
+        needed: usize,
+        /// The limit.
+        limit: usize,
+        /// The smallest voxel size that fits, metres.
+        suggested_m: f64,
+    },
     /// The output location cannot be used.
     #[error("{}: {reason}", path.display())]
     Output {

@@ -35,6 +35,8 @@ pub mod mesh;
 pub mod output;
 pub mod shapes;
 pub mod solid;
+pub mod voxel;
+pub mod cluster;
 
 pub use error::{Error, Result};
 

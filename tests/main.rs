@@ -11,3 +11,4 @@ mod hygiene;
 mod mesh_io;
 mod meshlab;
 mod solid;
+mod voxel;

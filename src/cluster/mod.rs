@@ -1,0 +1,187 @@
+//! Voxel-space distance and clustering through the material.
+//!
+//! **Input → output:** occupied voxels ([`VoxelGraph`]) and one source set
+//! per module → a cluster id per voxel: the source set nearest to it by
+//! distance measured *through occupied voxels*; and shortest voxel paths
+//! between two voxels (the agents' connecting graphs).
+//!
+//! Metric: the 26-neighbour chamfer distance with integer weights 10, 14 and
+//! 17 for face, edge and corner steps (≈ 1, √2, √3 × 10; it over-estimates
+//! straight-line distance by at most ~13 %). Integer weights let a bucket
+//! queue (Dial's algorithm) replace a heap: every voxel is settled once, in
+//! order of distance, ties by insertion order, so results are deterministic.
+//!
+//! Invariant: every voxel's cluster is that of the neighbour it was reached
+//! from, so each cluster is one 26-connected region containing its sources
+//! whenever its source set is 26-connected (a voxel path is).
+
+use crate::error::{Error, Result};
+use glam::{IVec3, UVec3};
+use std::collections::VecDeque;
+
+const NO_VOXEL: u32 = u32::MAX;
+/// Distance of a voxel no source reaches.
+pub const UNREACHED: u32 = u32::MAX;
+
+/// Occupied voxels with a dense index for neighbour look-ups.
+pub struct VoxelGraph {
+    dims: UVec3,
+    index: Vec<u32>,
+    coords: Vec<IVec3>,
+    /// Per voxel, the ids of its occupied 26-neighbours and step weights.
+    neighbours: Vec<[(u32, u8); 26]>,
+}
+
+fn steps() -> Vec<(IVec3, u8)> {
+    let mut s = Vec::with_capacity(26);
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let d = IVec3::new(dx, dy, dz);
+                let weight = match d.abs().element_sum() {
+                    0 => continue,
+                    1 => 10,
+                    2 => 14,
+                    _ => 17,
+                };
+                s.push((d, weight));
+            }
+        }
+    }
+    s
+}
+
+impl VoxelGraph {
+    /// The graph of `coords`, all inside `0 <= ijk < dims`.
+    pub fn new(coords: &[IVec3], dims: UVec3) -> Self {
+        let cell = |c: IVec3| (c.x as usize * dims.y as usize + c.y as usize) * dims.z as usize + c.z as usize;
+        let mut index = vec![NO_VOXEL; dims.x as usize * dims.y as usize * dims.z as usize];
+        for (id, &c) in coords.iter().enumerate() {
+            index[cell(c)] = id as u32;
+        }
+        let steps = steps();
+        let inside = |c: IVec3| c.cmpge(IVec3::ZERO).all() && c.cmplt(dims.as_ivec3()).all();
+        let neighbours = coords
+            .iter()
+            .map(|&c| {
+                let mut n = [(NO_VOXEL, 0u8); 26];
+                for (slot, &(d, w)) in n.iter_mut().zip(&steps) {
+                    let q = c + d;
+                    if inside(q) {
+                        *slot = (index[cell(q)], w);
+                    }
+                }
+                n
+            })
+            .collect();
+        VoxelGraph { dims, index, coords: coords.to_vec(), neighbours }
+    }
+
+    /// Number of voxels.
+    pub fn len(&self) -> usize {
+        self.coords.len()
+    }
+    /// True without voxels.
+    pub fn is_empty(&self) -> bool {
+        self.coords.is_empty()
+    }
+    /// Coordinates of voxel `id`.
+    pub fn coord(&self, id: u32) -> IVec3 {
+        self.coords[id as usize]
+    }
+    /// The id of the voxel at `c`, if occupied.
+    pub fn id(&self, c: IVec3) -> Option<u32> {
+        let d = self.dims.as_ivec3();
+        if c.cmplt(IVec3::ZERO).any() || c.cmpge(d).any() {
+            return None;
+        }
+        let i = (c.x as usize * self.dims.y as usize + c.y as usize) * self.dims.z as usize + c.z as usize;
+        (self.index[i] != NO_VOXEL).then_some(self.index[i])
+    }
+    /// Occupied 26-neighbours of voxel `id` with their step weights.
+    pub fn neighbours(&self, id: u32) -> impl Iterator<Item = (u32, u32)> + '_ {
+        self.neighbours[id as usize].iter().filter(|(n, _)| *n != NO_VOXEL).map(|&(n, w)| (n, w as u32))
+    }
+}
+
+/// Result of [`geodesic_clusters`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Clustering {
+    /// Cluster id per voxel, −1 where no source reaches.
+    pub labels: Vec<i32>,
+    /// Chamfer distance (10 per voxel step) to the nearest source.
+    pub distance: Vec<u32>,
+}
+
+/// Dial's algorithm from every source voxel at once.
+fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, stop_at: Option<u32>) -> (Vec<i32>, Vec<u32>, Vec<u32>) {
+    let n = graph.len();
+    let (mut label, mut dist, mut from) = (vec![-1; n], vec![UNREACHED; n], vec![NO_VOXEL; n]);
+    const RING: usize = 18; // > the largest step weight
+    let mut buckets: Vec<VecDeque<u32>> = vec![VecDeque::new(); RING];
+    let mut pending = 0usize;
+    for (v, l) in seeds {
+        if dist[v as usize] != 0 {
+            dist[v as usize] = 0;
+            label[v as usize] = l;
+            buckets[0].push_back(v);
+            pending += 1;
+        }
+    }
+    let mut current = 0u32;
+    let mut settled = vec![false; n];
+    while pending > 0 {
+        let slot = current as usize % RING;
+        while let Some(v) = buckets[slot].pop_front() {
+            pending -= 1;
+            if settled[v as usize] || dist[v as usize] != current {
+                continue;
+            }
+            settled[v as usize] = true;
+            if Some(v) == stop_at {
+                return (label, dist, from);
+            }
+            for (u, w) in graph.neighbours(v) {
+                let d = current + w;
+                if d < dist[u as usize] {
+                    dist[u as usize] = d;
+                    label[u as usize] = label[v as usize];
+                    from[u as usize] = v;
+                    buckets[d as usize % RING].push_back(u);
+                    pending += 1;
+                }
+            }
+        }
+        current += 1;
+    }
+    (label, dist, from)
+}
+
+/// Assigns every voxel to its nearest source set (cluster id = index of the
+/// set) by chamfer distance through occupied voxels.
+pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clustering> {
+    if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
+        return Err(Error::Engine { context: "clustering".into(), message: format!("source voxel {bad} does not exist") });
+    }
+    if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
+        return Err(Error::Engine { context: "clustering".into(), message: format!("source set {empty} is empty") });
+    }
+    let seeds = sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32)));
+    let (labels, distance, _) = multi_source(graph, seeds, None);
+    Ok(Clustering { labels, distance })
+}
+
+/// The shortest voxel path from `from` to `to` through occupied voxels
+/// (both ends included), or `None` when they are not connected.
+pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>> {
+    let (_, dist, pred) = multi_source(graph, std::iter::once((from, 0)), Some(to));
+    if dist[to as usize] == UNREACHED {
+        return None;
+    }
+    let mut path = vec![to];
+    while *path.last().unwrap() != from {
+        path.push(pred[*path.last().unwrap() as usize]);
+    }
+    path.reverse();
+    Some(path)
+}
