@@ -37,6 +37,7 @@ pub mod shapes;
 pub mod solid;
 pub mod voxel;
 pub mod cluster;
+pub mod cut;
 
 pub use error::{Error, Result};
 

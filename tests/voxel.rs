@@ -153,3 +153,50 @@ fn no_path_between_separate_pieces() {
     let c = geodesic_clusters(&graph, &[vec![0]]).unwrap();
     assert_eq!(c.labels.iter().filter(|&&l| l == -1).count(), 27);
 }
+
+fn random_clusters(graph: &VoxelGraph, k: usize, seed: u64) -> Vec<i32> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let sources: Vec<Vec<u32>> = (0..k)
+        .map(|_| {
+            let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
+            shortest_path(graph, a, b).unwrap()
+        })
+        .collect();
+    geodesic_clusters(graph, &sources).unwrap().labels
+}
+
+#[test]
+fn cutters_are_manifold_and_modules_partition_the_element_exactly() {
+    use swarmcast::cut::{cluster_cutters, extend_labels, extract_modules};
+    use swarmcast::solid::Solid;
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
+    for (name, k) in [("custom_column_twisted_01", 4), ("custom_node_branching_01", 6), ("custom_shell_01", 16)] {
+        let e = model.elements.iter().find(|e| e.name() == name).unwrap();
+        let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
+        let v = voxelize(e.mesh(), Some(&mbb), &params(0.04)).unwrap();
+        let graph = VoxelGraph::new(&v.coords, v.dims);
+        let labels = random_clusters(&graph, k, 17);
+        let mut cells = extend_labels(&v, &labels, 2);
+        swarmcast::cut::repair_checkerboards(&mut cells).unwrap();
+        let cutters = cluster_cutters(&cells, k, &v.frame);
+        let h3 = v.frame.voxel_size.powi(3);
+        for (i, c) in cutters.iter().enumerate() {
+            let census = c.edge_census();
+            assert!(census.is_closed_manifold(), "{name} cutter {i}: {census:?}");
+            let solid = Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("{name} cutter {i}: {err}"));
+            let cells_in = cells.labels.iter().filter(|&&l| l == i as i32).count();
+            assert_close(solid.volume(), cells_in as f64 * h3, 1e-9, "cutter volume");
+        }
+        let modules: Vec<_> = extract_modules(e.mesh(), &cutters, name).into_iter().map(|m| m.unwrap()).collect();
+        let total: f64 = modules.iter().map(|m| m.signed_volume()).sum();
+        assert_close(total, e.mesh().signed_volume(), 1e-6, &format!("{name}: module volumes"));
+        let solids: Vec<Solid> = modules.iter().map(|m| Solid::from_mesh(m, "module").unwrap()).collect();
+        for i in 0..k {
+            assert!(modules[i].edge_census().is_closed_manifold());
+            for j in i + 1..k {
+                let overlap = solids[i].boolean(&solids[j], swarmcast::solid::BooleanOp::Intersection).unwrap().map_or(0.0, |s| s.volume());
+                assert!(overlap < 1e-9 * e.mesh().signed_volume(), "{name}: modules {i} and {j} overlap by {overlap}");
+            }
+        }
+    }
+}

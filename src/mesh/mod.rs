@@ -25,7 +25,7 @@ mod topology;
 
 pub use hygiene::{prepare_element, HygieneParams, Repairs};
 pub use measure::Aabb;
-pub use topology::{split_nonmanifold_vertices, EdgeCensus};
+pub use topology::{split_nonmanifold_vertices, split_sheets, EdgeCensus};
 
 use glam::DVec3;
 

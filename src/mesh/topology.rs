@@ -135,6 +135,15 @@ impl UnionFind {
 /// (by lowest triangle corner) keeps the original index, so the result is
 /// deterministic. Per-vertex scalars are copied to the new vertices.
 pub fn split_nonmanifold_vertices(mesh: &mut Mesh) -> usize {
+    split_sheets(mesh, None)
+}
+
+/// Like [`split_nonmanifold_vertices`], and also separates sheets along
+/// edges used by more than two triangles: across such an edge only triangles
+/// with the same `owner` (for a voxel surface: the voxel they bound) stay
+/// connected. Two voxels of one cluster that touch only along an edge or at
+/// a corner thus get separate vertices there, and the surface is manifold.
+pub fn split_sheets(mesh: &mut Mesh, owner: Option<&[u32]>) -> usize {
     let corner = |t: u32, v: u32, mesh: &Mesh| -> u32 {
         let k = mesh.triangles[t as usize].iter().position(|&x| x == v).expect("vertex in triangle");
         t * 3 + k as u32
@@ -142,10 +151,17 @@ pub fn split_nonmanifold_vertices(mesh: &mut Mesh) -> usize {
     let mut fans = UnionFind((0..mesh.triangles.len() as u32 * 3).collect());
     let sides = sorted_sides(mesh);
     for run in edge_runs(&sides) {
-        let first = run[0].triangle;
-        for side in &run[1..] {
-            for v in [side.lo, side.hi] {
-                fans.union(corner(first, v, mesh), corner(side.triangle, v, mesh));
+        for (i, a) in run.iter().enumerate() {
+            for b in &run[i + 1..] {
+                let linked = match owner {
+                    Some(owner) if run.len() > 2 => owner[a.triangle as usize] == owner[b.triangle as usize],
+                    _ => i == 0,
+                };
+                if linked {
+                    for v in [a.lo, a.hi] {
+                        fans.union(corner(a.triangle, v, mesh), corner(b.triangle, v, mesh));
+                    }
+                }
             }
         }
     }

@@ -1,0 +1,226 @@
+//! Cutters from voxel clusters, and exact module extraction with Manifold.
+//!
+//! **Input → output:** an element mesh, its [`Voxelization`] and a cluster id
+//! per voxel → one closed cutter mesh per cluster ([`cluster_cutters`]) →
+//! modules = element ∩ cutter ([`extract_modules`]).
+//!
+//! Cutters must cover the whole element, including the sliver between the
+//! voxel staircase and the true surface, so labels are first extended
+//! outward through a band of empty cells ([`extend_labels`]) around the
+//! material. Cutters then tile that band without overlaps, so the modules
+//! partition the element exactly: their volumes sum to the element's, their
+//! outer faces are the element's own faces.
+//!
+//! A cutter is the boundary of its cells: one quad per cell face that borders
+//! another cluster or the outside, two triangles each, vertices on the
+//! lattice. Where two cells of one cluster touch only along an edge or at a
+//! corner, their sheets get separate vertices ([`split_sheets`] with the cell
+//! as owner), which Manifold needs to accept the cutter. One configuration
+//! cannot be separated that way: two cells of a cluster diagonal across an
+//! edge, whose sheets also meet around the edge's ends (the surface passes
+//! the edge twice). [`repair_checkerboards`] removes every such diagonal
+//! pair first by giving one of the two other cells around the edge to the
+//! cluster, so a cluster boundary never passes an edge twice.
+
+use crate::error::Result;
+use crate::grid::GridFrame;
+use crate::mesh::{split_sheets, Mesh};
+use crate::solid::Solid;
+use crate::voxel::Voxelization;
+use glam::IVec3;
+use rayon::prelude::*;
+use std::collections::{HashMap, VecDeque};
+
+/// Labelled cells of a padded index box: the material's voxels plus a band
+/// of empty cells, each with a cluster id.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LabelledCells {
+    /// Cell coordinates (may be negative: the band reaches outside the
+    /// voxelization's index box).
+    pub coords: Vec<IVec3>,
+    /// Cluster id per cell.
+    pub labels: Vec<i32>,
+}
+
+/// Extends cluster labels from the material's voxels to every empty cell
+/// within `band` steps (26-neighbour) of the material, each taking the label
+/// of the material voxel it was reached from (breadth first, deterministic).
+pub fn extend_labels(voxels: &Voxelization, labels: &[i32], band: u32) -> LabelledCells {
+    let pad = band as i32 + 1;
+    let dims = voxels.dims.as_ivec3() + IVec3::splat(2 * pad);
+    let cell = |c: IVec3| {
+        let q = c + IVec3::splat(pad);
+        (q.x as usize * dims.y as usize + q.y as usize) * dims.z as usize + q.z as usize
+    };
+    let mut label = vec![i32::MIN; (dims.x * dims.y * dims.z) as usize];
+    let mut depth = vec![0u32; label.len()];
+    let mut queue = VecDeque::new();
+    for (c, &l) in voxels.coords.iter().zip(labels) {
+        label[cell(*c)] = l;
+        queue.push_back(*c);
+    }
+    let mut coords = voxels.coords.clone();
+    let mut out_labels = labels.to_vec();
+    while let Some(c) = queue.pop_front() {
+        let (l, d) = (label[cell(c)], depth[cell(c)]);
+        if d == band {
+            continue;
+        }
+        for dz in -1..=1 {
+            for dy in -1..=1 {
+                for dx in -1..=1 {
+                    let q = c + IVec3::new(dx, dy, dz);
+                    if q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any() {
+                        continue;
+                    }
+                    if label[cell(q)] == i32::MIN {
+                        label[cell(q)] = l;
+                        depth[cell(q)] = d + 1;
+                        coords.push(q);
+                        out_labels.push(l);
+                        queue.push_back(q);
+                    }
+                }
+            }
+        }
+    }
+    LabelledCells { coords, labels: out_labels }
+}
+
+/// Removes every "checkerboard" edge — two cells of cluster X diagonal
+/// across an edge, the two other cells not in X. Each fix lowers one cell's
+/// label: an other cell with a higher label (or none) joins X; otherwise
+/// one of X's two cells joins the lower of the other labels. Labels only
+/// ever decrease, so the repair ends; cells are scanned in a fixed order, so
+/// it is deterministic. Cells that get a label without having one (only
+/// within one cell of the band) are added. Returns how many cells changed.
+///
+/// The repair moves single cells between neighbouring clusters, so a
+/// cluster can lose its 26-connectivity where it touched itself only across
+/// such an edge.
+pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
+    const NONE: i32 = i32::MAX;
+    let lo = cells.coords.iter().fold(IVec3::splat(i32::MAX), |a, c| a.min(*c)) - IVec3::ONE;
+    let hi = cells.coords.iter().fold(IVec3::splat(i32::MIN), |a, c| a.max(*c)) + IVec3::splat(2);
+    let dims = hi - lo;
+    let at = |c: IVec3| {
+        let q = c - lo;
+        (q.x as usize * dims.y as usize + q.y as usize) * dims.z as usize + q.z as usize
+    };
+    let mut label = vec![NONE; (dims.x * dims.y * dims.z) as usize];
+    let mut slot = vec![u32::MAX; label.len()];
+    for (i, (c, &l)) in cells.coords.iter().zip(&cells.labels).enumerate() {
+        label[at(*c)] = l;
+        slot[at(*c)] = i as u32;
+    }
+    let mut set = |cells: &mut LabelledCells, label: &mut Vec<i32>, q: IVec3, l: i32| {
+        label[at(q)] = l;
+        if slot[at(q)] == u32::MAX {
+            slot[at(q)] = cells.coords.len() as u32;
+            cells.coords.push(q);
+            cells.labels.push(l);
+        } else {
+            cells.labels[slot[at(q)] as usize] = l;
+        }
+    };
+    let axes = [(IVec3::Y, IVec3::Z), (IVec3::Z, IVec3::X), (IVec3::X, IVec3::Y)];
+    let mut changed = 0;
+    loop {
+        let mut fixes = 0;
+        for x in lo.x..hi.x - 1 {
+            for y in lo.y..hi.y - 1 {
+                for z in lo.z..hi.z - 1 {
+                    let c = IVec3::new(x, y, z);
+                    for (u, v) in axes {
+                        let square = [c, c + u, c + u + v, c + v];
+                        for (p, r) in [(0usize, 1usize), (1, 0)] {
+                            let l = square.map(|q| label[at(q)]);
+                            let x_label = l[p];
+                            if x_label == NONE || l[p + 2] != x_label || l[r] == x_label || l[r + 2] == x_label {
+                                continue;
+                            }
+                            if l[r] > x_label {
+                                set(cells, &mut label, square[r], x_label);
+                            } else if l[r + 2] > x_label {
+                                set(cells, &mut label, square[r + 2], x_label);
+                            } else {
+                                set(cells, &mut label, square[p], l[r].min(l[r + 2]));
+                            }
+                            fixes += 1;
+                        }
+                    }
+                }
+            }
+        }
+        changed += fixes;
+        if fixes == 0 {
+            return Ok(changed);
+        }
+    }
+}
+
+const FACES: [(IVec3, [IVec3; 4]); 6] = [
+    // Outward direction and the face's four lattice corners (offsets from the
+    // cell's min corner), counter-clockwise seen from outside.
+    (IVec3::new(-1, 0, 0), [IVec3::new(0, 0, 0), IVec3::new(0, 0, 1), IVec3::new(0, 1, 1), IVec3::new(0, 1, 0)]),
+    (IVec3::new(1, 0, 0), [IVec3::new(1, 0, 0), IVec3::new(1, 1, 0), IVec3::new(1, 1, 1), IVec3::new(1, 0, 1)]),
+    (IVec3::new(0, -1, 0), [IVec3::new(0, 0, 0), IVec3::new(1, 0, 0), IVec3::new(1, 0, 1), IVec3::new(0, 0, 1)]),
+    (IVec3::new(0, 1, 0), [IVec3::new(0, 1, 0), IVec3::new(0, 1, 1), IVec3::new(1, 1, 1), IVec3::new(1, 1, 0)]),
+    (IVec3::new(0, 0, -1), [IVec3::new(0, 0, 0), IVec3::new(0, 1, 0), IVec3::new(1, 1, 0), IVec3::new(1, 0, 0)]),
+    (IVec3::new(0, 0, 1), [IVec3::new(0, 0, 1), IVec3::new(1, 0, 1), IVec3::new(1, 1, 1), IVec3::new(0, 1, 1)]),
+];
+
+/// The closed boundary mesh (world coordinates) of the cells `members`.
+pub fn cells_mesh(members: &[IVec3], frame: &GridFrame) -> Mesh {
+    let set: std::collections::HashSet<IVec3> = members.iter().copied().collect();
+    let mut vertex: HashMap<IVec3, u32> = HashMap::new();
+    let mut mesh = Mesh::default();
+    let mut owner = Vec::new();
+    for (id, &c) in members.iter().enumerate() {
+        for (dir, corners) in FACES {
+            if set.contains(&(c + dir)) {
+                continue;
+            }
+            let idx = corners.map(|o| {
+                let lattice = c + o;
+                *vertex.entry(lattice).or_insert_with(|| {
+                    // Cell c spans [c - ½, c + ½] in index space.
+                    mesh.positions.push(frame.to_world(lattice.as_dvec3() - 0.5));
+                    mesh.positions.len() as u32 - 1
+                })
+            });
+            mesh.triangles.push([idx[0], idx[1], idx[2]]);
+            mesh.triangles.push([idx[0], idx[2], idx[3]]);
+            owner.extend([id as u32, id as u32]);
+        }
+    }
+    split_sheets(&mut mesh, Some(&owner));
+    mesh
+}
+
+/// One cutter mesh per cluster id `0..clusters`, from labelled cells.
+pub fn cluster_cutters(cells: &LabelledCells, clusters: usize, frame: &GridFrame) -> Vec<Mesh> {
+    let mut members = vec![Vec::new(); clusters];
+    for (c, &l) in cells.coords.iter().zip(&cells.labels) {
+        if l >= 0 && (l as usize) < clusters {
+            members[l as usize].push(*c);
+        }
+    }
+    members.par_iter().map(|m| cells_mesh(m, frame)).collect()
+}
+
+/// The modules: element ∩ each cutter, exact. `Err` per module travels with
+/// it; an empty module is an error (its cluster missed the material).
+pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Vec<Result<Mesh>> {
+    cutters
+        .par_iter()
+        .enumerate()
+        .map(|(i, cutter)| {
+            let context = format!("{name}: module {i}");
+            let element = Solid::from_mesh(element, name)?;
+            let cutter = Solid::from_mesh(cutter, &format!("{context} cutter"))?;
+            element.intersection(&cutter, &context)?.to_mesh()
+        })
+        .collect()
+}
+
