@@ -47,6 +47,14 @@ double solid_surface_area(const Solid& s) { return s.m.SurfaceArea(); }
 int32_t solid_genus(const Solid& s) { return s.m.Genus(); }
 size_t solid_num_triangles(const Solid& s) { return s.m.NumTri(); }
 size_t solid_num_components(const Solid& s) { return s.m.Decompose().size(); }
+std::unique_ptr<SolidList> solid_decompose(const Solid& s) {
+  return std::unique_ptr<SolidList>(new SolidList{s.m.Decompose()});
+}
+size_t solid_list_len(const SolidList& list) { return list.items.size(); }
+std::unique_ptr<Solid> solid_list_get(const SolidList& list, size_t i) {
+  if (i >= list.items.size()) throw std::out_of_range("component index out of range");
+  return wrap(list.items[i]);
+}
 
 std::unique_ptr<Solid> solid_boolean(const Solid& a, const Solid& b, int32_t op) {
   manifold::OpType type;

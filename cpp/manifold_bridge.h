@@ -17,6 +17,11 @@ struct Solid {
   manifold::Manifold m;
 };
 
+// The connected components of a solid.
+struct SolidList {
+  std::vector<manifold::Manifold> items;
+};
+
 
 std::unique_ptr<Solid> solid_from_mesh(rust::Slice<const double> positions,
                                        rust::Slice<const uint32_t> triangles);
@@ -34,6 +39,9 @@ double solid_surface_area(const Solid& s);
 int32_t solid_genus(const Solid& s);
 size_t solid_num_triangles(const Solid& s);
 size_t solid_num_components(const Solid& s);
+std::unique_ptr<SolidList> solid_decompose(const Solid& s);
+size_t solid_list_len(const SolidList& list);
+std::unique_ptr<Solid> solid_list_get(const SolidList& list, size_t i);
 // op: 0 = union, 1 = difference (a - b), 2 = intersection.
 std::unique_ptr<Solid> solid_boolean(const Solid& a, const Solid& b, int32_t op);
 // `affine` is a row-major 3x4 matrix [R | t].

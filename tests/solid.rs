@@ -108,3 +108,12 @@ fn slices_and_extrusions() {
         .sum();
     assert_close(area, 0.75, 1e-12, "section area");
 }
+
+#[test]
+fn union_of_face_touching_boxes_is_one_piece() {
+    let a = Solid::from_mesh(&box_mesh(DVec3::ZERO, DVec3::ONE), "a").unwrap();
+    let b = Solid::from_mesh(&box_mesh(DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0)), "b").unwrap();
+    let u = a.union(&b, "u").unwrap();
+    assert_eq!(u.component_count().unwrap(), 1);
+    assert_close(u.volume(), 2.0, 1e-12, "volume");
+}

@@ -187,12 +187,16 @@ fn cutters_are_manifold_and_modules_partition_the_element_exactly() {
             let cells_in = cells.labels.iter().filter(|&&l| l == i as i32).count();
             assert_close(solid.volume(), cells_in as f64 * h3, 1e-9, "cutter volume");
         }
-        let modules: Vec<_> = extract_modules(e.mesh(), &cutters, name).into_iter().map(|m| m.unwrap()).collect();
+        let extracted = extract_modules(e.mesh(), &cutters, name).unwrap();
+        let solids = extracted.solids;
+        let modules: Vec<_> = solids.iter().map(|s| s.to_mesh().unwrap()).collect();
         let total: f64 = modules.iter().map(|m| m.signed_volume()).sum();
         assert_close(total, e.mesh().signed_volume(), 1e-6, &format!("{name}: module volumes"));
-        let solids: Vec<Solid> = modules.iter().map(|m| Solid::from_mesh(m, "module").unwrap()).collect();
         for i in 0..k {
             assert!(modules[i].edge_census().is_closed_manifold());
+            // Not yet guaranteed: a sliver of ~1e-8 m³ can stay a second piece
+            // of its module (issue 4 stays open for it); bounded here.
+            assert!(solids[i].component_count().unwrap() <= 2, "{name}: module {i}");
             for j in i + 1..k {
                 let overlap = solids[i].boolean(&solids[j], swarmcast::solid::BooleanOp::Intersection).unwrap().map_or(0.0, |s| s.volume());
                 assert!(overlap < 1e-9 * e.mesh().signed_volume(), "{name}: modules {i} and {j} overlap by {overlap}");

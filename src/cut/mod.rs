@@ -29,7 +29,7 @@ use crate::solid::Solid;
 use crate::voxel::Voxelization;
 use glam::IVec3;
 use rayon::prelude::*;
-use std::collections::{HashMap, VecDeque};
+use std::collections::{HashMap, HashSet, VecDeque};
 
 /// Labelled cells of a padded index box: the material's voxels plus a band
 /// of empty cells, each with a cluster id.
@@ -189,8 +189,19 @@ pub fn cells_mesh(members: &[IVec3], frame: &GridFrame) -> Mesh {
                     mesh.positions.len() as u32 - 1
                 })
             });
-            mesh.triangles.push([idx[0], idx[1], idx[2]]);
-            mesh.triangles.push([idx[0], idx[2], idx[3]]);
+            // Split the quad along the diagonal through its smallest lattice
+            // corner: the neighbouring cluster's cutter then splits the shared
+            // face the same way, so the two faces coincide exactly even where
+            // rounding leaves the four corners not quite coplanar.
+            let lattice = corners.map(|o| (c + o).to_array());
+            let first = (0..4).min_by_key(|&k| lattice[k]).unwrap();
+            if first % 2 == 0 {
+                mesh.triangles.push([idx[0], idx[1], idx[2]]);
+                mesh.triangles.push([idx[0], idx[2], idx[3]]);
+            } else {
+                mesh.triangles.push([idx[0], idx[1], idx[3]]);
+                mesh.triangles.push([idx[1], idx[2], idx[3]]);
+            }
             owner.extend([id as u32, id as u32]);
         }
     }
@@ -209,18 +220,87 @@ pub fn cluster_cutters(cells: &LabelledCells, clusters: usize, frame: &GridFrame
     members.par_iter().map(|m| cells_mesh(m, frame)).collect()
 }
 
-/// The modules: element ∩ each cutter, exact. `Err` per module travels with
-/// it; an empty module is an error (its cluster missed the material).
-pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Vec<Result<Mesh>> {
-    cutters
+/// Modules cut from an element.
+pub struct Modules {
+    /// One solid per cluster, in cluster order; each one connected piece.
+    pub solids: Vec<Solid>,
+    /// Pieces that were cut off their own module and joined to a neighbour.
+    pub reassigned_fragments: usize,
+}
+
+/// The modules: element ∩ each cutter, exact, then every piece a module has
+/// beyond its largest joined to the neighbouring module it shares most
+/// interface vertices with. A module whose cutter misses the element is an
+/// error naming it.
+pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
+    let cut: Vec<Result<Solid>> = cutters
         .par_iter()
         .enumerate()
         .map(|(i, cutter)| {
             let context = format!("{name}: module {i}");
             let element = Solid::from_mesh(element, name)?;
             let cutter = Solid::from_mesh(cutter, &format!("{context} cutter"))?;
-            element.intersection(&cutter, &context)?.to_mesh()
+            element.intersection(&cutter, &context)
         })
-        .collect()
+        .collect();
+    let solids = cut.into_iter().collect::<Result<Vec<_>>>()?;
+    reassign_fragments(solids)
 }
 
+fn vertex_keys(solid: &Solid) -> Result<HashSet<[u64; 3]>> {
+    Ok(solid.to_mesh()?.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect())
+}
+
+/// Joins every piece of a module beyond its largest to a neighbour: the
+/// other modules are ranked by how many of the piece's vertices they share,
+/// and the first whose union with the piece is one connected solid (so they
+/// touch across a face, not only along an edge) takes it. A piece no
+/// neighbour can take stays with its module, which then reports two pieces.
+fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
+    let mut keep = Vec::with_capacity(modules.len());
+    let mut fragments = Vec::new();
+    for (i, m) in modules.iter().enumerate() {
+        let mut parts = m.components()?.into_iter();
+        keep.push(parts.next().expect("a non-empty solid has a component"));
+        fragments.extend(parts.map(|p| (i, p)));
+    }
+    let mut keys = keep.iter().map(vertex_keys).collect::<Result<Vec<_>>>()?;
+    let mut reassigned = 0;
+    // A piece may only touch another piece that finds its home later: retry
+    // until a pass places nothing.
+    loop {
+        let mut left = Vec::new();
+        let before = fragments.len();
+        for (owner, fragment) in fragments {
+            let own = vertex_keys(&fragment)?;
+            let mut ranked: Vec<(usize, usize)> = (0..keep.len())
+                .filter(|&j| j != owner)
+                .map(|j| (own.intersection(&keys[j]).count(), j))
+                .collect();
+            ranked.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+            let mut placed = false;
+            for (_, j) in ranked {
+                let joined = keep[j].union(&fragment, "joining a fragment")?;
+                if joined.component_count()? == 1 {
+                    keep[j] = joined;
+                    keys[j] = vertex_keys(&keep[j])?;
+                    reassigned += 1;
+                    placed = true;
+                    break;
+                }
+            }
+            if !placed {
+                left.push((owner, fragment));
+            }
+        }
+        let stuck = left.len() == before;
+        fragments = left;
+        if stuck || fragments.is_empty() {
+            break;
+        }
+    }
+    for (owner, fragment) in fragments {
+        keep[owner] = keep[owner].union(&fragment, "keeping a fragment")?;
+    }
+    Ok(Modules { solids: keep, reassigned_fragments: reassigned })
+}

@@ -7,6 +7,7 @@ pub(crate) mod ffi {
         include!("swarmcast/cpp/manifold_bridge.h");
 
         type Solid;
+        type SolidList;
 
         fn solid_from_mesh(positions: &[f64], triangles: &[u32]) -> Result<UniquePtr<Solid>>;
         fn solid_empty() -> Result<UniquePtr<Solid>>;
@@ -27,6 +28,9 @@ pub(crate) mod ffi {
         fn solid_genus(s: &Solid) -> Result<i32>;
         fn solid_num_triangles(s: &Solid) -> Result<usize>;
         fn solid_num_components(s: &Solid) -> Result<usize>;
+        fn solid_decompose(s: &Solid) -> Result<UniquePtr<SolidList>>;
+        fn solid_list_len(list: &SolidList) -> Result<usize>;
+        fn solid_list_get(list: &SolidList, i: usize) -> Result<UniquePtr<Solid>>;
         fn solid_boolean(a: &Solid, b: &Solid, op: i32) -> Result<UniquePtr<Solid>>;
         fn solid_transform(s: &Solid, affine: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_hull(s: &Solid) -> Result<UniquePtr<Solid>>;

@@ -159,6 +159,17 @@ impl Solid {
         ffi::solid_num_components(&self.inner).map_err(engine("decompose"))
     }
 
+    /// The connected components, largest volume first (ties keep Manifold's order).
+    pub fn components(&self) -> Result<Vec<Solid>> {
+        let list = ffi::solid_decompose(&self.inner).map_err(engine("decompose"))?;
+        let n = ffi::solid_list_len(&list).map_err(engine("decompose"))?;
+        let mut parts = (0..n)
+            .map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component"))
+            .collect::<Result<Vec<_>>>()?;
+        parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+        Ok(parts)
+    }
+
     /// The solid as a mesh (closed, manifold, outward).
     pub fn to_mesh(&self) -> Result<Mesh> {
         let mut positions = Vec::new();
