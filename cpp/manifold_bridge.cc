@@ -76,6 +76,9 @@ std::unique_ptr<Solid> solid_transform(const Solid& s, rust::Slice<const double>
 }
 
 std::unique_ptr<Solid> solid_hull(const Solid& s) { return wrap(s.m.Hull()); }
+std::unique_ptr<Solid> solid_set_tolerance(const Solid& s, double tolerance) {
+  return wrap(s.m.SetTolerance(tolerance));
+}
 
 std::unique_ptr<Solid> solid_hull_of_points(rust::Slice<const double> positions) {
   if (positions.size() % 3 != 0) throw std::invalid_argument("positions must have a length divisible by 3");

@@ -47,6 +47,8 @@ std::unique_ptr<Solid> solid_boolean(const Solid& a, const Solid& b, int32_t op)
 // `affine` is a row-major 3x4 matrix [R | t].
 std::unique_ptr<Solid> solid_transform(const Solid& s, rust::Slice<const double> affine);
 std::unique_ptr<Solid> solid_hull(const Solid& s);
+// A copy whose edges shorter than `tolerance` are collapsed.
+std::unique_ptr<Solid> solid_set_tolerance(const Solid& s, double tolerance);
 // Convex hull of points given as x, y, z triples.
 std::unique_ptr<Solid> solid_hull_of_points(rust::Slice<const double> positions);
 void solid_to_mesh(const Solid& s, rust::Vec<double>& positions, rust::Vec<uint32_t>& triangles);

@@ -9,15 +9,15 @@ use swarmcast::mesh::HygieneParams;
 use swarmcast::shapes::{box_mesh, cylinder};
 use swarmcast::solid::Solid;
 
-struct Verdict {
-    file: String,
-    two_manifold: bool,
-    boundary_edges: i64,
-    components: i64,
-    volume: Option<f64>,
+pub struct Verdict {
+    pub file: String,
+    pub two_manifold: bool,
+    pub boundary_edges: i64,
+    pub components: i64,
+    pub volume: Option<f64>,
 }
 
-fn meshlab(files: &[PathBuf]) -> Vec<Verdict> {
+pub fn meshlab(files: &[PathBuf]) -> Vec<Verdict> {
     let out = Command::new("python3")
         .arg(root().join("tests/meshlab_check.py"))
         .args(files)

@@ -165,42 +165,148 @@ fn random_clusters(graph: &VoxelGraph, k: usize, seed: u64) -> Vec<i32> {
     geodesic_clusters(graph, &sources).unwrap().labels
 }
 
+/// Distance from `p` to triangle `[a, b, c]` (Ericson, Real-Time Collision Detection 5.1.5).
+fn point_triangle_distance(p: DVec3, [a, b, c]: [DVec3; 3]) -> f64 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return p.distance(a);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return p.distance(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return p.distance(a + ab * (d1 / (d1 - d3)));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return p.distance(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return p.distance(a + ac * (d2 / (d2 - d6)));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
+}
+
 #[test]
-fn cutters_are_manifold_and_modules_partition_the_element_exactly() {
-    use swarmcast::cut::{cluster_cutters, extend_labels, extract_modules};
-    use swarmcast::solid::Solid;
+fn baseline_modules_partition_custom_elements_exactly() {
+    use swarmcast::cut::report::measure;
+    use swarmcast::cut::{random_line_modules, BaselineParams};
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
-    for (name, k) in [("custom_column_twisted_01", 4), ("custom_node_branching_01", 6), ("custom_shell_01", 16)] {
+    for (name, k) in [("custom_column_twisted_01", 4), ("custom_node_branching_01", 8), ("custom_shell_01", 16)] {
         let e = model.elements.iter().find(|e| e.name() == name).unwrap();
-        let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
-        let v = voxelize(e.mesh(), Some(&mbb), &params(0.04)).unwrap();
-        let graph = VoxelGraph::new(&v.coords, v.dims);
-        let labels = random_clusters(&graph, k, 17);
-        let mut cells = extend_labels(&v, &labels, 2);
-        swarmcast::cut::repair_checkerboards(&mut cells).unwrap();
-        let cutters = cluster_cutters(&cells, k, &v.frame);
-        let h3 = v.frame.voxel_size.powi(3);
-        for (i, c) in cutters.iter().enumerate() {
-            let census = c.edge_census();
-            assert!(census.is_closed_manifold(), "{name} cutter {i}: {census:?}");
-            let solid = Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("{name} cutter {i}: {err}"));
-            let cells_in = cells.labels.iter().filter(|&&l| l == i as i32).count();
-            assert_close(solid.volume(), cells_in as f64 * h3, 1e-9, "cutter volume");
+        let params = BaselineParams { modules: k, seed: 5, voxel: params(0.04), band: 2 };
+        let clustered = random_line_modules(e.mesh(), name, &params).unwrap();
+        let volume = e.mesh().signed_volume();
+        let (modules, report) = measure(name, volume, &clustered).unwrap();
+        assert_eq!(modules.len(), k);
+        assert_close(report.modules_volume_sum_m3, volume, 1e-6, &format!("{name}: volume sum"));
+        assert!(report.max_overlap_m3 < 1e-9 * volume, "{name}: overlap {}", report.max_overlap_m3);
+        let h = clustered.voxels.frame.voxel_size;
+        for m in &modules {
+            assert_eq!(m.pieces, 1, "{name}: module {} is one piece", m.id);
+            // Voxel count and volume agree up to the staircase sliver.
+            assert!((m.voxels as f64 * h.powi(3) - m.volume_m3).abs() < 0.35 * m.volume_m3, "{name}: module {}", m.id);
+            assert!(!m.neighbours.is_empty() || k == 1);
         }
-        let extracted = extract_modules(e.mesh(), &cutters, name).unwrap();
-        let solids = extracted.solids;
-        let modules: Vec<_> = solids.iter().map(|s| s.to_mesh().unwrap()).collect();
-        let total: f64 = modules.iter().map(|m| m.signed_volume()).sum();
-        assert_close(total, e.mesh().signed_volume(), 1e-6, &format!("{name}: module volumes"));
-        for i in 0..k {
-            assert!(modules[i].edge_census().is_closed_manifold());
-            // Not yet guaranteed: a sliver of ~1e-8 m³ can stay a second piece
-            // of its module (issue 4 stays open for it); bounded here.
-            assert!(solids[i].component_count().unwrap() <= 2, "{name}: module {i}");
-            for j in i + 1..k {
-                let overlap = solids[i].boolean(&solids[j], swarmcast::solid::BooleanOp::Intersection).unwrap().map_or(0.0, |s| s.volume());
-                assert!(overlap < 1e-9 * e.mesh().signed_volume(), "{name}: modules {i} and {j} overlap by {overlap}");
+        // Exterior faces are the designer's surface: every module vertex off
+        // the cutter lattice planes lies on the element's mesh.
+        let corners: Vec<[DVec3; 3]> = (0..e.mesh().triangles.len()).map(|t| e.mesh().corners(t)).collect();
+        for s in &clustered.modules.solids {
+            let mesh = s.to_mesh().unwrap();
+            for &p in &mesh.positions {
+                let ijk = clustered.voxels.frame.to_index(p) + DVec3::splat(0.5);
+                let on_lattice_plane = (ijk - ijk.round()).abs().min_element() < 1e-6;
+                if !on_lattice_plane {
+                    let d = corners.iter().map(|&t| point_triangle_distance(p, t)).fold(f64::INFINITY, f64::min);
+                    assert!(d < 1e-9, "{name}: exterior vertex {p} is {d} m off the surface");
+                }
             }
         }
+    }
+}
+
+#[test]
+fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
+    let dir = scratch("cluster_cli");
+    let run = |out: &std::path::Path, threads: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+            .env("RAYON_NUM_THREADS", threads)
+            .args(["cluster", fixture("sample_model.obj").to_str().unwrap(), "--element", "custom_column_twisted_01"])
+            .args(["--modules", "6", "--seed", "3", "--voxel", "0.04", "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    let (a, b) = (dir.path("a"), dir.path("b"));
+    let out = run(&a, "2");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(run(&b, "1").status.success());
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
+    let modules = report["modules"].as_array().unwrap();
+    assert_eq!(modules.len(), 6);
+    for m in modules {
+        for key in ["id", "voxels", "volume_m3", "surface_area_m2", "bbox_min", "bbox_max", "neighbours"] {
+            assert!(m.get(key).is_some(), "{key}");
+        }
+    }
+    for key in ["name", "volume_m3", "modules_volume_sum_m3", "max_overlap_m3"] {
+        assert!(report["element"].get(key).is_some(), "{key}");
+    }
+    // OBJ keeps the topology. Not yet guaranteed for STL: where the element's
+    // surface meets a cutter at a single point a module can pinch there, and
+    // STL, which has no topology, merges the two vertices (issue 4 stays open).
+    let files: Vec<std::path::PathBuf> = (0..6).map(|i| a.join(format!("modules/module_{i}.obj"))).collect();
+    for v in crate::meshlab::meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: {} {} {}", v.file, v.two_manifold, v.boundary_edges, v.components);
+        assert!(v.volume.unwrap() > 0.0);
+    }
+    // Same seed, one thread or two: byte-identical outputs.
+    for rel in ["report.json", "modules.ply", "grids.vdb", "modules/module_0.obj", "modules/module_5.stl"] {
+        assert_eq!(std::fs::read(a.join(rel)).unwrap(), std::fs::read(b.join(rel)).unwrap(), "{rel} differs");
+    }
+    let grids = swarmcast::grid::read_vdb(&a.join("grids.vdb")).unwrap();
+    assert_eq!(grids.names(), ["cluster_id", "occupancy"]);
+    assert_eq!(grids.cluster("cluster_id").unwrap().active_count(), report["voxels"].as_u64().unwrap() as usize);
+    // A wrong element name lists the right ones and writes nothing.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+        .args(["cluster", fixture("sample_model.obj").to_str().unwrap(), "--element", "nope", "--out", dir.path("c").to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no element named 'nope' (elements: standard_slab_01,"));
+    assert!(!dir.path("c").exists());
+}
+
+#[test]
+fn cutters_are_closed_manifolds_of_exactly_their_cells() {
+    use swarmcast::cut::{cluster_cutters, extend_labels, repair_checkerboards};
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
+    let e = model.elements.iter().find(|e| e.name() == "custom_node_branching_01").unwrap();
+    let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
+    let v = voxelize(e.mesh(), Some(&mbb), &params(0.03)).unwrap();
+    let graph = VoxelGraph::new(&v.coords, v.dims);
+    let k = 12;
+    // Raw labels, no face-connectivity repair: cutters must cope with cells
+    // that touch only along edges and at corners.
+    let labels = random_clusters(&graph, k, 23);
+    let mut cells = extend_labels(&v, &labels, 2);
+    let changed = repair_checkerboards(&mut cells).unwrap();
+    assert!(changed > 0, "this configuration has diagonal contacts to repair");
+    let h3 = v.frame.voxel_size.powi(3);
+    for (i, c) in cluster_cutters(&cells, k, &v.frame).iter().enumerate() {
+        assert!(c.edge_census().is_closed_manifold(), "cutter {i}");
+        let solid = swarmcast::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("cutter {i}: {err}"));
+        let n = cells.labels.iter().filter(|&&l| l == i as i32).count();
+        assert_close(solid.volume(), n as f64 * h3, 1e-9, "cutter volume");
     }
 }

@@ -2,6 +2,7 @@
 //! backtrace; the exit code is 0 on success, 1 on any error, 2 on bad usage.
 
 mod classify;
+mod cluster;
 mod fixtures;
 mod info;
 mod train;
@@ -29,6 +30,8 @@ enum Command {
     Fixtures(fixtures::FixturesArgs),
     /// Classifies every element as standard, combinatorial or custom.
     Classify(classify::ClassifyArgs),
+    /// Cuts one element into modules along random-line voxel clusters (the baseline).
+    Cluster(cluster::ClusterArgs),
     /// Regenerates the training set, fits and cross-validates the classifier.
     Train(train::TrainArgs),
 }
@@ -41,6 +44,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Fixtures(args) => fixtures::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Classify(args) => classify::run(&args),
+        Command::Cluster(args) => cluster::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -22,6 +22,11 @@
 //! pair first by giving one of the two other cells around the edge to the
 //! cluster, so a cluster boundary never passes an edge twice.
 
+pub mod baseline;
+pub mod report;
+
+pub use baseline::{random_line_modules, BaselineParams, Clustered};
+
 use crate::error::Result;
 use crate::grid::GridFrame;
 use crate::mesh::{split_sheets, Mesh};
@@ -152,11 +157,76 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
                 }
             }
         }
+        // Corners: within each 2×2×2 block, a cluster's cells (and the other
+        // cells) must be face-connected, or the boundary pinches at the centre.
+        for x in lo.x..hi.x - 1 {
+            for y in lo.y..hi.y - 1 {
+                for z in lo.z..hi.z - 1 {
+                    let base = IVec3::new(x, y, z);
+                    let block: [IVec3; 8] = std::array::from_fn(|i| base + IVec3::new((i & 1) as i32, ((i >> 1) & 1) as i32, ((i >> 2) & 1) as i32));
+                    let l = block.map(|q| label[at(q)]);
+                    if let Some((cell, new_label)) = pinch_fix(&l) {
+                        set(cells, &mut label, block[cell], new_label);
+                        fixes += 1;
+                    }
+                }
+            }
+        }
         changed += fixes;
         if fixes == 0 {
             return Ok(changed);
         }
     }
+}
+
+/// Face-connected groups of the block cells (bit i = cell i, cells indexed
+/// by bits x, y, z) selected by `mask`.
+fn block_components(mask: u8) -> u32 {
+    let mut seen = 0u8;
+    let mut count = 0;
+    for start in 0..8 {
+        if mask & (1 << start) == 0 || seen & (1 << start) != 0 {
+            continue;
+        }
+        count += 1;
+        let mut stack = vec![start];
+        seen |= 1 << start;
+        while let Some(c) = stack.pop() {
+            for bit in [1, 2, 4] {
+                let n = c ^ bit;
+                if mask & (1 << n) != 0 && seen & (1 << n) == 0 {
+                    seen |= 1 << n;
+                    stack.push(n);
+                }
+            }
+        }
+    }
+    count
+}
+
+/// For a 2×2×2 block of labels, a relabelling that removes a pinch of some
+/// cluster (its cells, or the cells around it, in more than one
+/// face-connected group), lowering one label: a cell with a higher label
+/// joins the cluster, else one of the cluster's cells takes the lowest
+/// other label in the block.
+fn pinch_fix(l: &[i32; 8]) -> Option<(usize, i32)> {
+    const NONE: i32 = i32::MAX;
+    let mut clusters: Vec<i32> = l.iter().copied().filter(|&x| x != NONE).collect();
+    clusters.sort_unstable();
+    clusters.dedup();
+    for x in clusters {
+        let mask = (0..8).filter(|&i| l[i] == x).fold(0u8, |m, i| m | (1 << i));
+        if block_components(mask) <= 1 && block_components(!mask) <= 1 {
+            continue;
+        }
+        if let Some(i) = (0..8).find(|&i| l[i] > x) {
+            return Some((i, x));
+        }
+        let lowest = l.iter().copied().filter(|&y| y != x).min()?;
+        let i = (0..8).find(|&i| l[i] == x)?;
+        return Some((i, lowest));
+    }
+    None
 }
 
 const FACES: [(IVec3, [IVec3; 4]); 6] = [
@@ -243,7 +313,10 @@ pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<M
             element.intersection(&cutter, &context)
         })
         .collect();
-    let solids = cut.into_iter().collect::<Result<Vec<_>>>()?;
+    // Intersections leave some edges far below a millimetre; collapsed, the
+    // modules survive single-precision files (STL) and slicers unchanged.
+    let tolerance = element.bounds().map_or(0.0, |b| b.diagonal() * 1e-6).max(1e-6);
+    let solids = cut.into_iter().map(|s| s?.simplified(tolerance)).collect::<Result<Vec<_>>>()?;
     reassign_fragments(solids)
 }
 

@@ -34,6 +34,7 @@ pub(crate) mod ffi {
         fn solid_boolean(a: &Solid, b: &Solid, op: i32) -> Result<UniquePtr<Solid>>;
         fn solid_transform(s: &Solid, affine: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_hull(s: &Solid) -> Result<UniquePtr<Solid>>;
+        fn solid_set_tolerance(s: &Solid, tolerance: f64) -> Result<UniquePtr<Solid>>;
         fn solid_hull_of_points(positions: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_to_mesh(s: &Solid, positions: &mut Vec<f64>, triangles: &mut Vec<u32>) -> Result<()>;
         fn solid_slice(s: &Solid, z: f64, xy: &mut Vec<f64>, loop_lengths: &mut Vec<u32>) -> Result<()>;

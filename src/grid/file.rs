@@ -38,8 +38,27 @@ pub fn write_vdb(path: &Path, grids: &[(&str, GridRef<'_>)]) -> Result<()> {
         ffi::vdb_file_write(&file, path_str(temp)?).map_err(|e| Error::Vdb {
             context: format!("writing {}", path.display()),
             message: e.what().to_string(),
-        })
+        })?;
+        fix_file_uuid(temp).map_err(|e| Error::io(path, e))
     })
+}
+
+/// OpenVDB stamps every file with a random UUID (36 ASCII characters after
+/// the 21-byte header start); a fixed one makes equal grids byte-identical
+/// files. Readers use it only to tell files apart in caches.
+fn fix_file_uuid(path: &Path) -> std::io::Result<()> {
+    use std::io::{Read, Seek, SeekFrom, Write};
+    const AT: u64 = 8 + 4 + 4 + 4 + 1;
+    let mut f = std::fs::OpenOptions::new().read(true).write(true).open(path)?;
+    let mut uuid = [0u8; 36];
+    f.seek(SeekFrom::Start(AT))?;
+    f.read_exact(&mut uuid)?;
+    let looks_like_uuid = uuid.iter().enumerate().all(|(i, &b)| if [8, 13, 18, 23].contains(&i) { b == b'-' } else { b.is_ascii_hexdigit() });
+    if looks_like_uuid {
+        f.seek(SeekFrom::Start(AT))?;
+        f.write_all(b"5ec0ca57-0000-4000-8000-000000000000")?;
+    }
+    Ok(())
 }
 
 /// The grids of a `.vdb` file.

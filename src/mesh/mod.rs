@@ -88,6 +88,41 @@ impl Mesh {
         }
     }
 
+    /// The same mesh with vertices sorted by position and triangles sorted
+    /// (each rotated to start at its smallest index, winding kept): a
+    /// canonical order, so equal geometry is written byte-identically
+    /// whatever order an engine produced it in. Scalars follow their vertices.
+    pub fn canonical(&self) -> Mesh {
+        let mut order: Vec<u32> = (0..self.positions.len() as u32).collect();
+        order.sort_by(|&a, &b| {
+            let (p, q) = (self.positions[a as usize], self.positions[b as usize]);
+            p.x.total_cmp(&q.x).then(p.y.total_cmp(&q.y)).then(p.z.total_cmp(&q.z)).then(a.cmp(&b))
+        });
+        let mut remap = vec![0u32; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            remap[old as usize] = new as u32;
+        }
+        let mut triangles: Vec<[u32; 3]> = self
+            .triangles
+            .iter()
+            .map(|t| {
+                let t = t.map(|i| remap[i as usize]);
+                let k = (0..3).min_by_key(|&k| t[k]).unwrap();
+                [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+            })
+            .collect();
+        triangles.sort_unstable();
+        Mesh {
+            positions: order.iter().map(|&i| self.positions[i as usize]).collect(),
+            triangles,
+            scalars: self
+                .scalars
+                .iter()
+                .map(|s| VertexScalar { name: s.name.clone(), values: order.iter().map(|&i| s.values[i as usize]).collect() })
+                .collect(),
+        }
+    }
+
     /// Appends `other`, re-indexing its triangles. Scalars are dropped unless
     /// both meshes carry the same names.
     pub fn append(&mut self, other: &Mesh) {

@@ -118,6 +118,12 @@ impl Solid {
         Solid::checked(inner, "transform")
     }
 
+    /// A copy in which edges shorter than `tolerance` (metres) are collapsed,
+    /// so no two vertices are closer than a file format or slicer resolves.
+    pub fn simplified(&self, tolerance: f64) -> Result<Solid> {
+        Solid::checked(ffi::solid_set_tolerance(&self.inner, tolerance).map_err(engine("simplify"))?, "simplify")
+    }
+
     /// Convex hull.
     pub fn hull(&self) -> Result<Solid> {
         Solid::checked(ffi::solid_hull(&self.inner).map_err(engine("hull"))?, "hull")
@@ -170,12 +176,14 @@ impl Solid {
         Ok(parts)
     }
 
-    /// The solid as a mesh (closed, manifold, outward).
+    /// The solid as a mesh (closed, manifold, outward), in canonical order
+    /// ([`Mesh::canonical`]): Manifold orders its output by internal mesh ids
+    /// that depend on how threads interleaved, the canonical order does not.
     pub fn to_mesh(&self) -> Result<Mesh> {
         let mut positions = Vec::new();
         let mut triangles = Vec::new();
         ffi::solid_to_mesh(&self.inner, &mut positions, &mut triangles).map_err(engine("to mesh"))?;
-        Ok(Mesh::from_flat(&positions, &triangles))
+        Ok(Mesh::from_flat(&positions, &triangles).canonical())
     }
 
     /// The section at height `z`: closed loops of points, counter-clockwise

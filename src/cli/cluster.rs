@@ -1,0 +1,130 @@
+//! `swarmcast cluster`: the random-line baseline modularization of one element.
+
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
+use swarmcast::cut::{random_line_modules, BaselineParams};
+use swarmcast::error::Error;
+use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
+use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::mesh::{HygieneParams, Mesh};
+use swarmcast::output::{write_atomically, OutputDir};
+use swarmcast::voxel::VoxelParams;
+
+#[derive(Args)]
+pub(crate) struct ClusterArgs {
+    /// Building model (.obj, .stl or .ply).
+    mesh: PathBuf,
+    /// Name of the element to cut.
+    #[arg(long)]
+    element: String,
+    /// Number of modules.
+    #[arg(long, default_value_t = 8)]
+    modules: usize,
+    /// Seed of the random lines.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Voxel size, metres.
+    #[arg(long, default_value_t = 0.05)]
+    voxel: f64,
+    /// Most voxels allowed.
+    #[arg(long, default_value_t = 8_000_000)]
+    max_voxels: usize,
+    /// Length unit of the model file.
+    #[arg(long, value_enum, default_value_t = Unit::M)]
+    unit: Unit,
+    /// Output folder (created; replaced only if swarmcast wrote it).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    element: &'a ElementReport,
+    params: BaselineParams,
+    voxel_frame: swarmcast::grid::GridFrame,
+    voxels: usize,
+    modules: &'a [ModuleReport],
+}
+
+/// Distinct colours for up to many modules (golden-angle hues).
+fn colour(id: usize) -> [u8; 3] {
+    let h = (id as f64 * 137.508).rem_euclid(360.0) / 60.0;
+    let x = 1.0 - (h % 2.0 - 1.0).abs();
+    let (r, g, b) = match h as u32 {
+        0 => (1.0, x, 0.0),
+        1 => (x, 1.0, 0.0),
+        2 => (0.0, 1.0, x),
+        3 => (0.0, x, 1.0),
+        4 => (x, 0.0, 1.0),
+        _ => (1.0, 0.0, x),
+    };
+    [r, g, b].map(|c: f64| (40.0 + 200.0 * c) as u8)
+}
+
+pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.modules >= 1, "--modules must be at least 1");
+    anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
+    let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
+    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
+        path: args.mesh.clone(),
+        name: args.element.clone(),
+        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
+    })?;
+    let params = BaselineParams {
+        modules: args.modules,
+        seed: args.seed,
+        voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels },
+        band: 2,
+    };
+    let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
+    let (modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
+
+    let out = OutputDir::create(&args.out)?;
+    let dir = out.subdir("modules")?;
+    let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<_>>()?;
+    let mut combined = Mesh::default();
+    let mut colours = Vec::new();
+    for (id, mesh) in meshes.iter().enumerate() {
+        let name = format!("module_{id}");
+        write_obj(&dir.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
+        write_stl(&dir.join(format!("{name}.stl")), mesh)?;
+        combined.append(mesh);
+        colours.extend(std::iter::repeat_n(colour(id), mesh.positions.len()));
+    }
+    write_ply(&out.path("modules.ply"), &combined, Some(&colours))?;
+    let occupancy = clustered.voxels.to_mask_grid()?;
+    let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
+    ids.set(&clustered.voxels.coords, &clustered.labels)?;
+    write_vdb(&out.path("grids.vdb"), &[("occupancy", GridRef::Mask(&occupancy)), ("cluster_id", GridRef::Cluster(&ids))])?;
+    let report = Report {
+        element: &element_report,
+        params,
+        voxel_frame: clustered.voxels.frame,
+        voxels: clustered.voxels.coords.len(),
+        modules: &modules,
+    };
+    let json = serde_json::to_string_pretty(&report)? + "\n";
+    write_atomically(&out.path("report.json"), |w| w.write_all(json.as_bytes()))?;
+    let target = out.commit()?;
+
+    println!("{}: {} voxels of {} m, {} modules", element.name(), report.voxels, args.voxel, modules.len());
+    println!("{:>4} {:>8} {:>11} {:>10} {:>6} neighbours", "id", "voxels", "volume m³", "area m²", "pieces");
+    for m in &modules {
+        let n: Vec<String> = m.neighbours.iter().map(|n| format!("{} ({:.3} m²)", n.id, n.interface_area_m2)).collect();
+        println!("{:>4} {:>8} {:>11.5} {:>10.4} {:>6} {}", m.id, m.voxels, m.volume_m3, m.surface_area_m2, m.pieces, n.join(", "));
+    }
+    let e = &element_report;
+    println!(
+        "element {:.6} m³, modules {:.6} m³ (relative difference {:.1e}), largest overlap {:.1e} m³; wrote {}",
+        e.volume_m3,
+        e.modules_volume_sum_m3,
+        (e.modules_volume_sum_m3 - e.volume_m3).abs() / e.volume_m3,
+        e.max_overlap_m3,
+        target.display()
+    );
+    Ok(ExitCode::SUCCESS)
+}

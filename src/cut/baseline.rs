@@ -1,0 +1,69 @@
+//! The random-line baseline (the paper's Figure 4): K seeded random paths
+//! inside the element as cluster sources, then voxel clustering, cutters and
+//! exact extraction.
+
+use super::{cluster_cutters, extend_labels, extract_modules, repair_checkerboards, Modules};
+use crate::classify::{minimum_bounding_box, MbbParams};
+use crate::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use crate::error::{Error, Result};
+use crate::mesh::Mesh;
+use crate::voxel::{voxelize, VoxelParams, Voxelization};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Settings of a baseline clustering.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BaselineParams {
+    /// Number of modules.
+    pub modules: usize,
+    /// RNG seed for the random lines.
+    pub seed: u64,
+    /// Voxelization.
+    pub voxel: VoxelParams,
+    /// Empty cells around the material that cutters reach into.
+    pub band: u32,
+}
+
+/// An element cut into modules.
+pub struct Clustered {
+    /// The voxels, in the element's MBB frame.
+    pub voxels: Voxelization,
+    /// Cluster id per voxel (after the cutter repair).
+    pub labels: Vec<i32>,
+    /// The modules, one per cluster.
+    pub modules: Modules,
+}
+
+/// Cuts `element` along clusters grown from `modules` random paths: each
+/// path is the shortest voxel path between two seeded random voxels of the
+/// element, so it stays inside the material.
+pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) -> Result<Clustered> {
+    let mbb = minimum_bounding_box(&element.positions, &MbbParams::default())?;
+    let voxels = voxelize(element, Some(&mbb), &params.voxel)?;
+    if voxels.coords.len() < params.modules.max(1) * 2 {
+        return Err(Error::Engine {
+            context: name.to_string(),
+            message: format!("{} voxels at {} m are too few for {} modules; use a smaller --voxel", voxels.coords.len(), params.voxel.voxel_size, params.modules),
+        });
+    }
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let mut sources = Vec::with_capacity(params.modules);
+    while sources.len() < params.modules {
+        let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
+        // Pieces of an element that are not connected through voxels cannot share a path.
+        if let Some(path) = shortest_path(&graph, a, b) {
+            sources.push(path);
+        }
+    }
+    let mut labels = geodesic_clusters(&graph, &sources)?.labels;
+    make_face_connected(&graph, &mut labels);
+    let mut cells = extend_labels(&voxels, &labels, params.band);
+    repair_checkerboards(&mut cells)?;
+    // The first cells are the material voxels, in voxel order.
+    let labels = cells.labels[..voxels.coords.len()].to_vec();
+    let cutters = cluster_cutters(&cells, params.modules, &voxels.frame);
+    let modules = extract_modules(element, &cutters, name)?;
+    Ok(Clustered { voxels, labels, modules })
+}
