@@ -10,28 +10,18 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
-use std::f64::consts::{PI, TAU};
 use std::path::Path;
 use swarmcast::classify::{classify_model, minimum_bounding_box, shipped_model, FeatureParams, MbbParams};
 use swarmcast::mesh::io::{load_model, write_stl, Unit};
 use swarmcast::mesh::{HygieneParams, Mesh};
-use swarmcast::shapes::loft;
+use swarmcast::shapes::star_body;
 
-/// A lumpy closed body with `2 · lat · lon` triangles (about).
+/// A lumpy closed body with about `2 · lat · lon` triangles.
 fn blob(lat: usize, lon: usize) -> Mesh {
-    let rings: Vec<Vec<DVec3>> = (1..lat)
-        .map(|i| {
-            let theta = PI * i as f64 / lat as f64;
-            (0..lon)
-                .map(|j| {
-                    let phi = TAU * j as f64 / lon as f64;
-                    let r = 1.0 + 0.2 * (3.0 * theta).sin() * (2.0 * phi).cos() + 0.1 * (5.0 * phi + theta).sin();
-                    DVec3::new(theta.sin() * phi.cos() * 1.6, theta.sin() * phi.sin(), theta.cos() * 0.8) * r
-                })
-                .collect()
-        })
-        .collect();
-    loft(&rings)
+    star_body(lat, lon, |theta, phi| {
+        let r = 1.0 + 0.2 * (3.0 * theta).sin() * (2.0 * phi).cos() + 0.1 * (5.0 * phi + theta).sin();
+        DVec3::new(1.6, 1.0, 0.8) * r
+    })
 }
 
 fn benches(c: &mut Criterion) {

@@ -86,6 +86,24 @@ fn orient_outward(mut mesh: Mesh) -> Mesh {
     mesh
 }
 
+/// A closed body star-shaped about the origin: on a `lat × lon` grid of
+/// directions (θ from the +z pole, φ around z), the point is the direction
+/// scaled per axis by `scale(θ, φ)`. The poles are capped by flat fans.
+pub fn star_body(lat: usize, lon: usize, scale: impl Fn(f64, f64) -> DVec3) -> Mesh {
+    let rings: Vec<Vec<DVec3>> = (1..lat)
+        .map(|i| {
+            let theta = std::f64::consts::PI * i as f64 / lat as f64;
+            (0..lon)
+                .map(|j| {
+                    let phi = TAU * j as f64 / lon as f64;
+                    DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos()) * scale(theta, phi)
+                })
+                .collect()
+        })
+        .collect();
+    loft(&rings)
+}
+
 /// A plate of `thickness` around the surface `point(u, v)`, `u, v ∈ [0, 1]`,
 /// sampled on a `nu × nv` grid of quads; the surface is the mid-plane.
 pub fn thickened_patch(point: impl Fn(f64, f64) -> DVec3, nu: usize, nv: usize, thickness: f64) -> Mesh {

@@ -6,7 +6,7 @@
 //! [`ParamRange::Training`] and [`ParamRange::Holdout`], so a second set can
 //! test the classifier on shape parameters it never saw.
 
-use super::build::{box_mesh, circle, loft, prism, thickened_patch};
+use super::build::{box_mesh, circle, loft, prism, star_body, thickened_patch};
 use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::solid::Solid;
@@ -322,18 +322,8 @@ fn blob(d: &mut Draw<impl Rng>) -> Mesh {
         .map(|_| (d.pick((0.05, 0.25), (0.03, 0.3)), d.int((1, 4), (2, 6)) as f64, d.int((1, 4), (1, 6)) as f64, d.unit() * TAU))
         .collect();
     let (lat, lon) = (d.int((12, 40), (16, 56)), d.int((16, 64), (24, 96)));
-    let rings: Vec<Vec<DVec3>> = (1..lat)
-        .map(|i| {
-            let theta = PI * i as f64 / lat as f64;
-            (0..lon)
-                .map(|j| {
-                    let phi = TAU * j as f64 / lon as f64;
-                    let bump: f64 = terms.iter().map(|&(a, m, n, ph)| a * (m * theta + ph).sin() * (n * phi + ph).cos()).sum();
-                    let dir = DVec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos());
-                    dir * stretch * r * (1.0 + bump).max(0.3)
-                })
-                .collect()
-        })
-        .collect();
-    loft(&rings)
+    star_body(lat, lon, |theta, phi| {
+        let bump: f64 = terms.iter().map(|&(a, m, n, ph)| a * (m * theta + ph).sin() * (n * phi + ph).cos()).sum();
+        stretch * r * (1.0 + bump).max(0.3)
+    })
 }
