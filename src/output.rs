@@ -100,26 +100,26 @@ impl OutputDir {
         let marker = self.path(Self::MARKER);
         std::fs::write(&marker, b"written by swarmcast; this folder is replaced by the next run\n")
             .map_err(|e| Error::io(&marker, e))?;
-        let staging = self.staging.keep();
-        let target = self.target;
+        let target = self.target.clone();
         if target.exists() {
             let old = tempfile::Builder::new()
                 .prefix(".swarmcast-old-")
                 .tempdir_in(parent_of(&target))
-                .map_err(|e| Error::io(&target, e))?
-                .keep();
-            let previous = old.join("out");
+                .map_err(|e| Error::io(&target, e))?;
+            let previous = old.path().join("out");
             std::fs::rename(&target, &previous).map_err(|e| Error::io(&target, e))?;
-            if let Err(e) = std::fs::rename(&staging, &target) {
+            if let Err(e) = std::fs::rename(self.staging.path(), &target) {
                 // Put the earlier output back rather than leave nothing.
                 let _ = std::fs::rename(&previous, &target);
-                let _ = std::fs::remove_dir_all(&staging);
                 return Err(Error::io(&target, e));
             }
-            std::fs::remove_dir_all(&old).map_err(|e| Error::io(&old, e))?;
-        } else if let Err(e) = std::fs::rename(&staging, &target) {
-            let _ = std::fs::remove_dir_all(&staging);
-            return Err(Error::io(&target, e));
+            let _ = self.staging.keep();
+            // `old` (holding the earlier output) is removed on drop; a failure
+            // there leaves a hidden folder but the new output is in place.
+            drop(old);
+        } else {
+            std::fs::rename(self.staging.path(), &target).map_err(|e| Error::io(&target, e))?;
+            let _ = self.staging.keep();
         }
         Ok(target)
     }

@@ -155,3 +155,11 @@ fn units_scale_to_metres() {
     let raw = read_raw(&path, Unit::Cm).unwrap();
     assert_close(raw[0].mesh.bounds().unwrap().max.x, 1e-2, 1e-12, "cm");
 }
+
+#[test]
+fn a_mesh_collapsed_to_one_point_is_a_defect_not_a_panic() {
+    let p = DVec3::splat(5.0);
+    let mesh = Mesh::new(vec![p, p, p, p], vec![[0, 1, 2], [0, 2, 3], [0, 3, 1], [1, 3, 2]]);
+    let err = prepare_element("dot", mesh, &HygieneParams::default()).unwrap_err();
+    assert_eq!(err.to_string(), "dot: no triangles");
+}

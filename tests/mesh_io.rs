@@ -119,7 +119,14 @@ element face 6\nproperty list uchar int vertex_indices\nproperty uchar flags\nel
 #[test]
 fn unsupported_inputs_say_why() {
     let dir = scratch("unsupported");
-    let cases: [(&str, &[u8], &str); 4] = [
+    let header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+    let huge_count = format!("{header}1e30 0 1 2\n");
+    let fractional = format!("{header}3 0 1.5 2\n");
+    let twice = "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nproperty float x\nend_header\n0 0 0 0\n";
+    let cases: [(&str, &[u8], &str); 7] = [
+        ("count.ply", huge_count.as_bytes(), "corner count 1000000000000000000000000000000 is not a whole number"),
+        ("frac.ply", fractional.as_bytes(), "vertex index 1.5 is not a valid index"),
+        ("twice.ply", twice.as_bytes(), "element 'vertex' has property 'x' twice"),
         ("a.ply", b"ply\nformat binary_big_endian 1.0\nend_header\n", "PLY format 'binary_big_endian' is not supported"),
         ("a.3ds", b"whatever", "unknown mesh format (expected .obj, .stl or .ply)"),
         ("short.stl", b"abc", "too short for an STL file (3 bytes)"),
@@ -149,4 +156,24 @@ fn writers_leave_no_temporary_files() {
     // A write into a folder that does not exist fails and creates nothing.
     assert!(write_stl(&dir.path("nope/a.stl"), &mesh).is_err());
     assert!(!dir.path("nope").exists());
+}
+
+#[test]
+fn upper_case_ascii_stl_reads() {
+    let dir = scratch("upper_stl");
+    let m = box_mesh(DVec3::ZERO, DVec3::ONE);
+    let mut text = String::from("SOLID BOX\n");
+    for t in 0..m.triangles.len() {
+        text += "FACET NORMAL 0 0 0\nOUTER LOOP\n";
+        for p in m.corners(t) {
+            text += &format!("VERTEX {} {} {}\n", p.x, p.y, p.z);
+        }
+        text += "ENDLOOP\nENDFACET\n";
+    }
+    text += "ENDSOLID BOX\n";
+    let path = dir.path("upper.stl");
+    std::fs::write(&path, text).unwrap();
+    let raw = read_raw(&path, Unit::M).unwrap();
+    assert_eq!(raw[0].name, "BOX");
+    assert_close(element("b", raw[0].mesh.clone()).mesh().signed_volume(), 1.0, 1e-12, "volume");
 }

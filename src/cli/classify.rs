@@ -35,7 +35,6 @@ struct ClassificationReport<'a> {
     file: String,
     classifier: String,
     elements: &'a [ElementClass],
-    failures: Vec<Failure>,
 }
 
 #[derive(Serialize)]
@@ -62,12 +61,16 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
             Err(err) => failures.push(Failure { name: e.name().to_string(), error: err.to_string() }),
         }
     }
+    if !failures.is_empty() {
+        // Nothing is written for a model that could not be classified whole.
+        let list: Vec<String> = failures.iter().map(|f| format!("{}: {}", f.name, f.error)).collect();
+        anyhow::bail!("{}: {} elements could not be classified:\n  {}", args.model.display(), failures.len(), list.join("\n  "));
+    }
     let out = OutputDir::create(&args.out)?;
     let report = ClassificationReport {
         file: args.model.display().to_string(),
         classifier: args.model_file.as_ref().map_or("shipped".into(), |p| p.display().to_string()),
         elements: &elements,
-        failures,
     };
     let json = serde_json::to_string_pretty(&report)? + "\n";
     write_atomically(&out.path("classification.json"), |w| w.write_all(json.as_bytes()))?;
@@ -105,9 +108,6 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
         }
         let count = |k: Class| elements.iter().filter(|c| c.class == k).count();
         println!("{} {}, {} {}, {} {}; wrote {}", count(Class::Standard), CLASS_NAMES[0], count(Class::Combinatorial), CLASS_NAMES[1], count(Class::Custom), CLASS_NAMES[2], target.display());
-    }
-    if !report.failures.is_empty() {
-        anyhow::bail!("{} elements could not be classified:\n  {}", report.failures.len(), report.failures.iter().map(|f| format!("{}: {}", f.name, f.error)).collect::<Vec<_>>().join("\n  "));
     }
     Ok(ExitCode::SUCCESS)
 }

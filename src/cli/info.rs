@@ -6,6 +6,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use swarmcast::mesh::io::{read_raw, read_raw_bytes, Format, RawElement, Unit};
+use swarmcast::error::MeshDefect;
 use swarmcast::mesh::{prepare_element, HygieneParams, Repairs};
 
 #[derive(Args)]
@@ -72,7 +73,9 @@ fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
             surface_area_m2: (bounds.is_some() && indices_valid).then(|| raw.mesh.surface_area()),
             bbox_min,
             bbox_max,
-            closed: false,
+            // A closed 2-manifold whose only defect is enclosing no volume is
+            // still closed; the size checks stop before topology is known.
+            closed: failure.defects.iter().all(|d| matches!(d, MeshDefect::ZeroVolume { .. })),
             repairs: Vec::new(),
             repair_counts: None,
             defects: failure.defects.iter().map(|d| d.to_string()).collect(),
@@ -92,7 +95,7 @@ fn report(path: &Path, raw: Vec<RawElement>, json: bool) -> Result<ExitCode> {
     let bad: Vec<String> = report
         .elements
         .iter()
-        .filter(|e| !e.closed)
+        .filter(|e| !e.defects.is_empty())
         .map(|e| format!("{}: {}", e.name, e.defects.join("; ")))
         .collect();
     if bad.is_empty() {
@@ -109,7 +112,7 @@ fn print_table(report: &InfoReport) {
     );
     let fmt3 = |p: Option<[f64; 3]>| p.map_or("-".into(), |p| format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]));
     for e in &report.elements {
-        let notes = if e.closed { e.repairs.join(", ") } else { e.defects.join("; ") };
+        let notes = if e.defects.is_empty() { e.repairs.join(", ") } else { e.defects.join("; ") };
         println!(
             "{:<34} {:>9} {:>11} {:>10}  {:<40} {:<6} {}",
             e.name,

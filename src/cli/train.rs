@@ -41,6 +41,8 @@ fn print_evaluation(title: &str, e: &Evaluation) {
 }
 
 pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.folds >= 2, "--folds must be at least 2");
+    anyhow::ensure!(args.per_class >= 2 * args.folds, "--per-class must be at least twice --folds, so every fold trains on every class");
     let features = FeatureParams::default();
     let params = TrainingSetParams { seed: args.seed, per_class: args.per_class, range: ParamRange::Training };
     let samples = training_set(&params, &features)?;

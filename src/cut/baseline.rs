@@ -49,15 +49,34 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     }
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
-    let mut sources = Vec::with_capacity(params.modules);
+    let mut sources: Vec<Vec<u32>> = Vec::with_capacity(params.modules);
+    let mut used = vec![false; graph.len()];
+    let mut attempts = 0;
     while sources.len() < params.modules {
+        attempts += 1;
+        if attempts > 1000 * params.modules {
+            return Err(Error::Engine { context: name.to_string(), message: format!("could not place {} distinct source paths; use fewer --modules or a smaller --voxel", params.modules) });
+        }
         let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
-        // Pieces of an element that are not connected through voxels cannot share a path.
+        // Pieces of an element that are not connected through voxels cannot
+        // share a path; a path must bring at least one new voxel, or its
+        // cluster would be empty.
         if let Some(path) = shortest_path(&graph, a, b) {
-            sources.push(path);
+            let fresh: Vec<u32> = path.into_iter().filter(|&v| !used[v as usize]).collect();
+            if !fresh.is_empty() {
+                fresh.iter().for_each(|&v| used[v as usize] = true);
+                sources.push(fresh);
+            }
         }
     }
     let mut labels = geodesic_clusters(&graph, &sources)?.labels;
+    let unreached = labels.iter().filter(|&&l| l < 0).count();
+    if unreached > 0 {
+        return Err(Error::Engine {
+            context: name.to_string(),
+            message: format!("{unreached} voxels are not connected to the sources through the material (the element has separate parts at {} m); use a smaller --voxel", params.voxel.voxel_size),
+        });
+    }
     make_face_connected(&graph, &mut labels);
     let mut cells = extend_labels(&voxels, &labels, params.band);
     repair_checkerboards(&mut cells)?;

@@ -115,7 +115,8 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
     let mut label = vec![NONE; (dims.x * dims.y * dims.z) as usize];
     let mut slot = vec![u32::MAX; label.len()];
     for (i, (c, &l)) in cells.coords.iter().zip(&cells.labels).enumerate() {
-        label[at(*c)] = l;
+        // Cells of no cluster (negative labels) count as empty.
+        label[at(*c)] = if l < 0 { NONE } else { l };
         slot[at(*c)] = i as u32;
     }
     let mut set = |cells: &mut LabelledCells, label: &mut Vec<i32>, q: IVec3, l: i32| {
@@ -316,7 +317,17 @@ pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<M
     // Intersections leave some edges far below a millimetre; collapsed, the
     // modules survive single-precision files (STL) and slicers unchanged.
     let tolerance = element.bounds().map_or(0.0, |b| b.diagonal() * 1e-6).max(1e-6);
-    let solids = cut.into_iter().map(|s| s?.simplified(tolerance)).collect::<Result<Vec<_>>>()?;
+    let solids = cut
+        .into_iter()
+        .enumerate()
+        .map(|(i, s)| {
+            let simplified = s?.simplified(tolerance)?;
+            if simplified.is_empty() {
+                return Err(crate::error::Error::EmptyResult { context: format!("{name}: module {i} (thinner than {tolerance:.1e} m)") });
+            }
+            Ok(simplified)
+        })
+        .collect::<Result<Vec<_>>>()?;
     reassign_fragments(solids)
 }
 

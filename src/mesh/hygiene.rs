@@ -153,7 +153,10 @@ fn basic_defects(mesh: &Mesh, params: &HygieneParams) -> Vec<MeshDefect> {
 
 /// Merges vertices within `tolerance` of an earlier vertex; returns how many.
 fn weld(mesh: &mut Mesh, tolerance: f64) -> usize {
-    let cell = tolerance.max(f64::MIN_POSITIVE);
+    // A degenerate element (all vertices in one point) has no size to be
+    // relative to: weld exact duplicates only, on a unit grid.
+    let tolerance = if tolerance > 0.0 { tolerance } else { 0.0 };
+    let cell = if tolerance > 0.0 { tolerance } else { 1.0 };
     let key = |p: DVec3| (p / cell).floor().as_i64vec3().to_array();
     let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(mesh.positions.len());
     let mut remap = Vec::with_capacity(mesh.positions.len());
@@ -164,7 +167,7 @@ fn weld(mesh: &mut Mesh, tolerance: f64) -> usize {
         'search: for dx in -1..=1 {
             for dy in -1..=1 {
                 for dz in -1..=1 {
-                    let probe = [k[0] + dx, k[1] + dy, k[2] + dz];
+                    let probe = [k[0].saturating_add(dx), k[1].saturating_add(dy), k[2].saturating_add(dz)];
                     for &j in cells.get(&probe).into_iter().flatten() {
                         if mesh.positions[kept[j as usize] as usize].distance(p) <= tolerance {
                             found = Some(j);

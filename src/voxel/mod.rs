@@ -80,17 +80,27 @@ pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelPara
     let span = local_bounds.max.max(extents);
     // An extent of 1.0000000000002 voxels is one voxel: rounding must not add a layer.
     let dims = (span / h - DVec3::splat(1e-9)).ceil().max(DVec3::ONE).as_uvec3();
-    let estimate = (mesh.signed_volume().abs() / h.powi(3)).ceil() as usize;
-    let columns = dims.x as usize * dims.y as usize;
-    if estimate > params.max_voxels || columns > params.max_voxels {
-        let needed = estimate.max(columns);
+    if params.max_voxels == 0 || !(h > 0.0 && h.is_finite()) {
+        return Err(Error::Engine { context: "voxelize".into(), message: format!("voxel size {h} m and a limit of {} voxels are not usable", params.max_voxels) });
+    }
+    // Three budgets, each with the voxel size that fits it: solid voxels
+    // (∝ 1/h³), columns (∝ 1/h²), and the dense index box later stages
+    // allocate (∝ 1/h³, at most 16 × the voxel limit).
+    let cells = |d: UVec3| d.x as f64 * d.y as f64 * d.z as f64;
+    let budgets = [
+        (mesh.signed_volume().abs() / h.powi(3), params.max_voxels as f64, 3.0),
+        (dims.x as f64 * dims.y as f64, params.max_voxels as f64, 2.0),
+        (cells(dims), 16.0 * params.max_voxels as f64, 3.0),
+    ];
+    if let Some(&(needed, limit, power)) = budgets.iter().find(|(needed, limit, _)| needed > limit) {
         return Err(Error::VoxelLimit {
             voxel_size_m: h,
-            needed,
-            limit: params.max_voxels,
-            suggested_m: h * (needed as f64 / params.max_voxels as f64).cbrt() * 1.01,
+            needed: needed.ceil() as usize,
+            limit: limit as usize,
+            suggested_m: h * (needed / limit).powf(1.0 / power) * 1.01,
         });
     }
+    let columns = dims.x as usize * dims.y as usize;
     // Centre the voxel lattice on the box.
     let offset = (dims.as_dvec3() * h - span) * 0.5;
     let centre = |i: u32, axis: usize| (i as f64 + 0.5) * h - offset[axis];

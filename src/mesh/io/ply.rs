@@ -148,6 +148,19 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Mesh> {
         let text = std::str::from_utf8(&bytes[body_start..]).map_err(|_| err("ASCII body is not text".into()))?;
         Body::Ascii { words: text.split_ascii_whitespace() }
     };
+    let mut seen = std::collections::HashSet::new();
+    for decl in &decls {
+        if !seen.insert(decl.name.as_str()) {
+            return Err(err(format!("element '{}' is declared twice", decl.name)));
+        }
+        let mut names = std::collections::HashSet::new();
+        for p in &decl.properties {
+            let (Property::Scalar { name, .. } | Property::List { name, .. }) = p;
+            if !names.insert(name.as_str()) {
+                return Err(err(format!("element '{}' has property '{name}' twice", decl.name)));
+            }
+        }
+    }
     let mut mesh = Mesh::default();
     for decl in &decls {
         match decl.name.as_str() {
@@ -167,7 +180,7 @@ fn read_vertices(decl: &ElementDecl, body: &mut Body, mesh: &mut Mesh) -> std::r
                 "x" => xyz[0] = Some(i),
                 "y" => xyz[1] = Some(i),
                 "z" => xyz[2] = Some(i),
-                _ => mesh.scalars.push(VertexScalar { name: name.clone(), values: Vec::with_capacity(decl.count) }),
+                _ => mesh.scalars.push(VertexScalar { name: name.clone(), values: Vec::new() }),
             },
             Property::List { name, .. } => return Err(format!("list property '{name}' on vertices is not supported")),
         }
@@ -193,12 +206,16 @@ fn read_faces(decl: &ElementDecl, body: &mut Body, mesh: &mut Mesh) -> std::resu
         for p in &decl.properties {
             match p {
                 Property::List { name, count, item } if name == "vertex_indices" || name == "vertex_index" => {
-                    let n = body.next(*count).map_err(|e| format!("face {f}: {e}"))? as usize;
-                    let mut corners = Vec::with_capacity(n);
+                    let n = body.next(*count).map_err(|e| format!("face {f}: {e}"))?;
+                    if !(0.0..=1024.0).contains(&n) || n.fract() != 0.0 {
+                        return Err(format!("face {f}: corner count {n} is not a whole number from 3 to 1024"));
+                    }
+                    let n = n as usize;
+                    let mut corners = Vec::new();
                     for _ in 0..n {
                         let i = body.next(*item).map_err(|e| format!("face {f}: {e}"))?;
-                        if i < 0.0 || i >= u32::MAX as f64 {
-                            return Err(format!("face {f}: vertex index {i} is out of range"));
+                        if !(0.0..u32::MAX as f64).contains(&i) || i.fract() != 0.0 {
+                            return Err(format!("face {f}: vertex index {i} is not a valid index"));
                         }
                         corners.push(i as u32);
                     }

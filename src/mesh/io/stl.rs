@@ -17,7 +17,7 @@ pub(super) fn read(path: &Path, bytes: &[u8], stem: &str) -> Result<Vec<RawEleme
     if binary_size == Some(bytes.len()) {
         return Ok(vec![RawElement { name: stem.to_string(), mesh: read_binary(bytes) }]);
     }
-    let looks_ascii = bytes.trim_ascii_start().starts_with(b"solid") && std::str::from_utf8(bytes).is_ok();
+    let looks_ascii = bytes.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid")) && std::str::from_utf8(bytes).is_ok();
     if looks_ascii {
         return read_ascii(path, std::str::from_utf8(bytes).unwrap(), stem);
     }
@@ -52,7 +52,9 @@ fn read_ascii(path: &Path, text: &str, stem: &str) -> Result<Vec<RawElement>> {
     for (n, line) in text.lines().enumerate() {
         let n = n + 1;
         let mut words = line.split_whitespace();
-        match words.next() {
+        // Keywords are matched case-insensitively (some exporters write SOLID, FACET, VERTEX).
+        let keyword = words.next().map(str::to_ascii_lowercase);
+        match keyword.as_deref() {
             Some("solid") => {
                 if current.is_some() {
                     return Err(err(n, "'solid' inside a solid (missing 'endsolid')".into()));
@@ -82,7 +84,12 @@ fn read_ascii(path: &Path, text: &str, stem: &str) -> Result<Vec<RawElement>> {
             Some("endsolid") => {
                 elements.push(current.take().ok_or_else(|| err(n, "'endsolid' without 'solid'".into()))?);
             }
-            Some("facet" | "outer" | "endfacet") | None => {}
+            Some("facet") => {
+                if !corners.is_empty() {
+                    return Err(err(n, format!("'facet' after {} stray vertices", corners.len())));
+                }
+            }
+            Some("outer" | "endfacet") | None => {}
             Some(other) => return Err(err(n, format!("unexpected '{other}'"))),
         }
     }
