@@ -23,15 +23,21 @@ const NO_VOXEL: u32 = u32::MAX;
 /// Distance of a voxel no source reaches.
 pub const UNREACHED: u32 = u32::MAX;
 
-/// Occupied voxels with a dense index for neighbour look-ups.
+/// Occupied voxels with a dense index for neighbour look-ups. The index box
+/// is padded by one cell on every side, so a neighbour's cell is the voxel's
+/// cell plus a fixed offset, with no bounds checks in the hot loop.
 pub struct VoxelGraph {
     dims: UVec3,
+    /// Padded dense index: voxel id per cell, `NO_VOXEL` where empty.
     index: Vec<u32>,
+    /// Linear padded cell of each voxel.
+    cell_of: Vec<u32>,
     coords: Vec<IVec3>,
-    /// Per voxel, the ids of its occupied 26-neighbours and step weights.
-    neighbours: Vec<[(u32, u8); 26]>,
+    offsets: [i64; 26],
+    weights: [u32; 26],
 }
 
+/// The 26 neighbour steps with chamfer weights 10, 14, 17.
 fn steps() -> Vec<(IVec3, u8)> {
     let mut s = Vec::with_capacity(26);
     for dz in -1..=1 {
@@ -54,27 +60,20 @@ fn steps() -> Vec<(IVec3, u8)> {
 impl VoxelGraph {
     /// The graph of `coords`, all inside `0 <= ijk < dims`.
     pub fn new(coords: &[IVec3], dims: UVec3) -> Self {
-        let cell = |c: IVec3| (c.x as usize * dims.y as usize + c.y as usize) * dims.z as usize + c.z as usize;
-        let mut index = vec![NO_VOXEL; dims.x as usize * dims.y as usize * dims.z as usize];
-        for (id, &c) in coords.iter().enumerate() {
-            index[cell(c)] = id as u32;
+        let padded = dims.as_i64vec3() + 2;
+        let cell = |c: IVec3| ((c.x as i64 + 1) * padded.y + (c.y as i64 + 1)) * padded.z + (c.z as i64 + 1);
+        let mut index = vec![NO_VOXEL; (padded.x * padded.y * padded.z) as usize];
+        let cell_of: Vec<u32> = coords.iter().map(|&c| cell(c) as u32).collect();
+        for (id, &k) in cell_of.iter().enumerate() {
+            index[k as usize] = id as u32;
         }
         let steps = steps();
-        let inside = |c: IVec3| c.cmpge(IVec3::ZERO).all() && c.cmplt(dims.as_ivec3()).all();
-        let neighbours = coords
-            .iter()
-            .map(|&c| {
-                let mut n = [(NO_VOXEL, 0u8); 26];
-                for (slot, &(d, w)) in n.iter_mut().zip(&steps) {
-                    let q = c + d;
-                    if inside(q) {
-                        *slot = (index[cell(q)], w);
-                    }
-                }
-                n
-            })
-            .collect();
-        VoxelGraph { dims, index, coords: coords.to_vec(), neighbours }
+        let offsets = std::array::from_fn(|k| {
+            let d = steps[k].0.as_i64vec3();
+            (d.x * padded.y + d.y) * padded.z + d.z
+        });
+        let weights = std::array::from_fn(|k| steps[k].1 as u32);
+        VoxelGraph { dims, index, cell_of, coords: coords.to_vec(), offsets, weights }
     }
 
     /// Number of voxels.
@@ -91,16 +90,21 @@ impl VoxelGraph {
     }
     /// The id of the voxel at `c`, if occupied.
     pub fn id(&self, c: IVec3) -> Option<u32> {
-        let d = self.dims.as_ivec3();
-        if c.cmplt(IVec3::ZERO).any() || c.cmpge(d).any() {
+        if c.cmplt(IVec3::ZERO).any() || c.cmpge(self.dims.as_ivec3()).any() {
             return None;
         }
-        let i = (c.x as usize * self.dims.y as usize + c.y as usize) * self.dims.z as usize + c.z as usize;
-        (self.index[i] != NO_VOXEL).then_some(self.index[i])
+        let padded = self.dims.as_i64vec3() + 2;
+        let k = ((c.x as i64 + 1) * padded.y + (c.y as i64 + 1)) * padded.z + (c.z as i64 + 1);
+        let id = self.index[k as usize];
+        (id != NO_VOXEL).then_some(id)
     }
     /// Occupied 26-neighbours of voxel `id` with their step weights.
     pub fn neighbours(&self, id: u32) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.neighbours[id as usize].iter().filter(|(n, _)| *n != NO_VOXEL).map(|&(n, w)| (n, w as u32))
+        let base = self.cell_of[id as usize] as i64;
+        self.offsets.iter().zip(&self.weights).filter_map(move |(&o, &w)| {
+            let n = self.index[(base + o) as usize];
+            (n != NO_VOXEL).then_some((n, w))
+        })
     }
 }
 
@@ -119,6 +123,7 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
     let (mut label, mut dist, mut from) = (vec![-1; n], vec![UNREACHED; n], vec![NO_VOXEL; n]);
     const RING: usize = 18; // > the largest step weight
     let mut buckets: Vec<VecDeque<u32>> = vec![VecDeque::new(); RING];
+    let (weights, offsets) = (graph.weights, graph.offsets);
     let mut pending = 0usize;
     for (v, l) in seeds {
         if dist[v as usize] != 0 {
@@ -141,7 +146,12 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
             if Some(v) == stop_at {
                 return (label, dist, from);
             }
-            for (u, w) in graph.neighbours(v) {
+            let base = graph.cell_of[v as usize] as i64;
+            for (&o, &w) in offsets.iter().zip(&weights) {
+                let u = graph.index[(base + o) as usize];
+                if u == NO_VOXEL || settled[u as usize] {
+                    continue;
+                }
                 let d = current + w;
                 if d < dist[u as usize] {
                     dist[u as usize] = d;
