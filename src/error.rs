@@ -84,6 +84,14 @@ pub enum Error {
         /// The exception's message.
         message: String,
     },
+    /// Clusters cannot be formed as asked (sources, connectivity).
+    #[error("{element}: {reason}")]
+    Clustering {
+        /// The element (or stage) concerned.
+        element: String,
+        /// What is wrong and what to change.
+        reason: String,
+    },
     /// A voxelization would need more voxels than allowed.
     #[error("voxel size {voxel_size_m} m needs about {needed} voxels, over the limit of {limit}; a voxel size of {suggested_m:.4} m or larger fits")]
     VoxelLimit {

@@ -171,10 +171,10 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
 /// set) by chamfer distance through occupied voxels.
 pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clustering> {
     if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
-        return Err(Error::Engine { context: "clustering".into(), message: format!("source voxel {bad} does not exist") });
+        return Err(Error::Clustering { element: "clustering".into(), reason: format!("source voxel {bad} does not exist") });
     }
     if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
-        return Err(Error::Engine { context: "clustering".into(), message: format!("source set {empty} is empty") });
+        return Err(Error::Clustering { element: "clustering".into(), reason: format!("source set {empty} is empty") });
     }
     let seeds = sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32)));
     let (labels, distance, _) = multi_source(graph, seeds, None);

@@ -42,9 +42,9 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     let mbb = minimum_bounding_box(&element.positions, &MbbParams::default())?;
     let voxels = voxelize(element, Some(&mbb), &params.voxel)?;
     if voxels.coords.len() < params.modules.max(1) * 2 {
-        return Err(Error::Engine {
-            context: name.to_string(),
-            message: format!("{} voxels at {} m are too few for {} modules; use a smaller --voxel", voxels.coords.len(), params.voxel.voxel_size, params.modules),
+        return Err(Error::Clustering {
+            element: name.to_string(),
+            reason: format!("{} voxels at {} m are too few for {} modules; use a smaller --voxel", voxels.coords.len(), params.voxel.voxel_size, params.modules),
         });
     }
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
@@ -55,7 +55,7 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     while sources.len() < params.modules {
         attempts += 1;
         if attempts > 1000 * params.modules {
-            return Err(Error::Engine { context: name.to_string(), message: format!("could not place {} distinct source paths; use fewer --modules or a smaller --voxel", params.modules) });
+            return Err(Error::Clustering { element: name.to_string(), reason: format!("could not place {} distinct source paths; use fewer --modules or a smaller --voxel", params.modules) });
         }
         let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
         // Pieces of an element that are not connected through voxels cannot
@@ -72,9 +72,9 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     let mut labels = geodesic_clusters(&graph, &sources)?.labels;
     let unreached = labels.iter().filter(|&&l| l < 0).count();
     if unreached > 0 {
-        return Err(Error::Engine {
-            context: name.to_string(),
-            message: format!("{unreached} voxels are not connected to the sources through the material (the element has separate parts at {} m); use a smaller --voxel", params.voxel.voxel_size),
+        return Err(Error::Clustering {
+            element: name.to_string(),
+            reason: format!("{unreached} voxels are not connected to the sources through the material (the element has separate parts at {} m); use a smaller --voxel", params.voxel.voxel_size),
         });
     }
     make_face_connected(&graph, &mut labels);

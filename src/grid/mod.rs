@@ -40,8 +40,6 @@ pub struct ActiveVoxels<V> {
 pub trait VoxelValue: Copy + Send + sealed::Sealed {
     #[doc(hidden)]
     type Raw: cxx::memory::UniquePtrTarget;
-    #[doc(hidden)]
-    const TYPE_NAME: &'static str;
 }
 
 mod sealed {
@@ -70,12 +68,11 @@ fn flat(coords: &[IVec3]) -> &[i32] {
 // One implementation, stamped out for each OpenVDB grid type: the bridge
 // functions differ only in their prefix.
 macro_rules! grid_impl {
-    ($value:ty, $raw:ident, $name:literal, $to:expr, $from:expr,
+    ($value:ty, $raw:ident, $to:expr, $from:expr,
      $new:ident, $clone:ident, $set:ident, $deactivate:ident, $get:ident, $count:ident,
      $leaves:ident, $active:ident, $background:ident, $affine:ident) => {
         impl VoxelValue for $value {
             type Raw = ffi::$raw;
-            const TYPE_NAME: &'static str = $name;
         }
 
         impl Grid<$value> {
@@ -142,13 +139,13 @@ macro_rules! grid_impl {
     };
 }
 
-grid_impl!(bool, BoolGrid, "bool", u8::from, |v: u8| v != 0,
+grid_impl!(bool, BoolGrid, u8::from, |v: u8| v != 0,
     BoolGrid_new, BoolGrid_clone, BoolGrid_set, BoolGrid_deactivate, BoolGrid_get, BoolGrid_active_count,
     BoolGrid_leaf_count, BoolGrid_active, BoolGrid_background, BoolGrid_affine);
-grid_impl!(i32, Int32Grid, "int32", |v: i32| v, |v: i32| v,
+grid_impl!(i32, Int32Grid, |v: i32| v, |v: i32| v,
     Int32Grid_new, Int32Grid_clone, Int32Grid_set, Int32Grid_deactivate, Int32Grid_get, Int32Grid_active_count,
     Int32Grid_leaf_count, Int32Grid_active, Int32Grid_background, Int32Grid_affine);
-grid_impl!(f32, FloatGrid, "float", |v: f32| v, |v: f32| v,
+grid_impl!(f32, FloatGrid, |v: f32| v, |v: f32| v,
     FloatGrid_new, FloatGrid_clone, FloatGrid_set, FloatGrid_deactivate, FloatGrid_get, FloatGrid_active_count,
     FloatGrid_leaf_count, FloatGrid_active, FloatGrid_background, FloatGrid_affine);
 
