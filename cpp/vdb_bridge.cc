@@ -13,7 +13,9 @@ namespace {
 
 void ensure_initialized() { openvdb::initialize(); }
 
-openvdb::math::Transform::Ptr transform_from_affine(rust::Slice<const double> a) {
+}  // namespace
+
+openvdb::math::Transform::Ptr detail::transform_from_affine(rust::Slice<const double> a) {
   if (a.size() != 12) throw std::invalid_argument("affine must have 12 entries");
   // OpenVDB multiplies row vectors: world = ijk * M, translation in the last row.
   openvdb::math::Mat4d m = openvdb::math::Mat4d::identity();
@@ -23,6 +25,8 @@ openvdb::math::Transform::Ptr transform_from_affine(rust::Slice<const double> a)
   }
   return openvdb::math::Transform::createLinearTransform(m);
 }
+
+namespace {
 
 void affine_from_transform(const openvdb::math::Transform& xf, rust::Slice<double> a) {
   if (a.size() != 12) throw std::invalid_argument("affine must have 12 entries");
@@ -61,7 +65,7 @@ inline uint8_t to_rust(bool v) { return v ? 1 : 0; }
   std::unique_ptr<Name> Name##_new(RustValue background, rust::Slice<const double> affine) {    \
     ensure_initialized();                                                                      \
     auto grid = VdbGrid::create(static_cast<VdbGrid::ValueType>(background));                  \
-    grid->setTransform(transform_from_affine(affine));                                         \
+    grid->setTransform(detail::transform_from_affine(affine));                                         \
     return std::unique_ptr<Name>(new Name{grid});                                               \
   }                                                                                            \
   std::unique_ptr<Name> Name##_clone(const Name& g) {                                          \

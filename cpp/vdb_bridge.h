@@ -60,4 +60,21 @@ rust::Vec<rust::String> vdb_file_grid_names(const VdbFile& file);
 rust::String vdb_file_grid_type(const VdbFile& file, rust::Str name);
 rust::String vdb_library_version();
 
+// Level-set tools (cpp/vdb_tools.cc, a translation unit of its own because
+// these headers are the slow ones). Points cross as x,y,z world coordinates,
+// triangles and quads as vertex indices.
+std::unique_ptr<FloatGrid> mesh_to_level_set(rust::Slice<const double> affine, rust::Slice<const double> points,
+                                             rust::Slice<const uint32_t> triangles, float half_width);
+std::unique_ptr<BoolGrid> sdf_interior_mask(const FloatGrid& level_set, double isovalue);
+std::unique_ptr<FloatGrid> topology_to_level_set(const BoolGrid& mask, int32_t half_width, int32_t closing_steps,
+                                                 int32_t dilation, int32_t smoothing_steps);
+std::unique_ptr<FloatGrid> resample_level_set(const FloatGrid& level_set, rust::Slice<const double> affine,
+                                              float half_width);
+void volume_to_mesh(const FloatGrid& grid, double isovalue, double adaptivity, rust::Vec<double>& points,
+                    rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads);
+
+namespace detail {
+openvdb::math::Transform::Ptr transform_from_affine(rust::Slice<const double> affine);
+}
+
 }  // namespace swarmcast

@@ -89,3 +89,73 @@ pub fn assert_close(actual: f64, expected: f64, rel: f64, what: &str) {
 pub fn exists(p: &Path) -> bool {
     p.exists()
 }
+
+/// Triangles of several meshes bucketed in a uniform grid, for "is this
+/// point on that surface" queries.
+pub struct SurfaceIndex {
+    cell: f64,
+    buckets: std::collections::HashMap<[i64; 3], Vec<(usize, [DVec3; 3])>>,
+}
+
+impl SurfaceIndex {
+    /// Triangles of `meshes` (tagged by index); `cell` must exceed the
+    /// largest query tolerance (below 1e-5).
+    pub fn new(meshes: &[&Mesh], cell: f64) -> Self {
+        let mut buckets: std::collections::HashMap<[i64; 3], Vec<(usize, [DVec3; 3])>> = Default::default();
+        for (tag, m) in meshes.iter().enumerate() {
+            for t in 0..m.triangles.len() {
+                let c = m.corners(t);
+                let lo = c[0].min(c[1]).min(c[2]) - 1e-5;
+                let hi = c[0].max(c[1]).max(c[2]) + 1e-5;
+                let (a, b) = ((lo / cell).floor().as_i64vec3(), (hi / cell).floor().as_i64vec3());
+                for x in a.x..=b.x {
+                    for y in a.y..=b.y {
+                        for z in a.z..=b.z {
+                            buckets.entry([x, y, z]).or_default().push((tag, c));
+                        }
+                    }
+                }
+            }
+        }
+        SurfaceIndex { cell, buckets }
+    }
+
+    /// Whether `p` is within `tol` of a triangle of a mesh other than `skip`.
+    pub fn near(&self, p: DVec3, tol: f64, skip: Option<usize>) -> bool {
+        let k = (p / self.cell).floor().as_i64vec3();
+        self.buckets.get(&[k.x, k.y, k.z]).is_some_and(|ts| ts.iter().any(|(tag, t)| Some(*tag) != skip && point_triangle_distance(p, *t) < tol))
+    }
+}
+
+/// Distance from `p` to triangle `[a, b, c]` (Ericson, Real-Time Collision Detection 5.1.5).
+pub fn point_triangle_distance(p: DVec3, [a, b, c]: [DVec3; 3]) -> f64 {
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return p.distance(a);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return p.distance(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return p.distance(a + ab * (d1 / (d1 - d3)));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return p.distance(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return p.distance(a + ac * (d2 / (d2 - d6)));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
+}

@@ -116,3 +116,40 @@ fn reading_a_bad_vdb_is_an_error() {
     let err = read_vdb(&path).err().expect("garbage must not read").to_string();
     assert!(err.contains("bad.vdb"), "{err}");
 }
+
+#[test]
+fn openvdb_interior_mask_agrees_with_our_voxelization() {
+    use swarmcast::classify::{minimum_bounding_box, MbbParams};
+    use swarmcast::grid::mesh_to_level_set;
+    use swarmcast::voxel::{voxelize, VoxelParams};
+    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let e = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
+    let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
+    let ours = voxelize(e.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.02, ..Default::default() }).unwrap();
+    let level_set = mesh_to_level_set(e.mesh(), &ours.frame, 3.0).unwrap();
+    let theirs = level_set.interior_mask(0.0).unwrap().active_voxels().unwrap().coords;
+    let mine: std::collections::HashSet<IVec3> = ours.coords.iter().copied().collect();
+    let common = theirs.iter().filter(|c| mine.contains(c)).count();
+    // The same voxels up to single-precision distances at the surface.
+    let differ = ours.coords.len() + theirs.len() - 2 * common;
+    assert!(differ * 200 < ours.coords.len(), "{differ} of {} voxels differ", ours.coords.len());
+}
+
+#[test]
+fn smoothed_level_set_of_voxels_meshes_closed_and_outward() {
+    use swarmcast::grid::TopologyLevelSet;
+    let frame = GridFrame { voxel_size: 0.1, origin: DVec3::new(3.0, -2.0, 1.0), rotation: DMat3::from_rotation_z(0.3) };
+    let cells: Vec<IVec3> = (0..10).flat_map(|x| (0..6).flat_map(move |y| (0..4).map(move |z| IVec3::new(x, y, z)))).collect();
+    let mut mask = MaskGrid::new_mask(&frame).unwrap();
+    mask.activate(&cells).unwrap();
+    let params = TopologyLevelSet { half_width: 3, closing_steps: 1, dilation: 0, smoothing_steps: 2 };
+    let level_set = mask.to_level_set(&params).unwrap();
+    let fine = GridFrame { voxel_size: 0.025, ..frame };
+    for ls in [level_set.try_clone().unwrap(), level_set.resampled(&fine, 3.0).unwrap()] {
+        let mesh = ls.to_mesh(0.0, 0.0).unwrap();
+        assert!(mesh.edge_census().is_closed_manifold());
+        let volume = mesh.signed_volume();
+        // A 1 × 0.6 × 0.4 m block of voxels, corners rounded by smoothing.
+        assert!(volume > 0.8 * 0.24 && volume < 1.02 * 0.24, "volume {volume}");
+    }
+}

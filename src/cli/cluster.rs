@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::cut::{random_line_modules, BaselineParams};
+use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
 use swarmcast::error::Error;
 use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
 use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
@@ -33,6 +33,16 @@ pub(crate) struct ClusterArgs {
     /// Most voxels allowed.
     #[arg(long, default_value_t = 8_000_000)]
     max_voxels: usize,
+    /// Interface shape: voxel faces, voxel faces re-derived --refine times
+    /// finer next to interfaces, or smoothed level sets.
+    #[arg(long, value_enum, default_value_t = InterfaceArg::Fine)]
+    interface: InterfaceArg,
+    /// Fine cells per voxel edge near interfaces (fine and smooth).
+    #[arg(long, default_value_t = 4)]
+    refine: u32,
+    /// Smoothing steps (smooth).
+    #[arg(long, default_value_t = 4)]
+    smoothing: u32,
     /// Length unit of the model file.
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
@@ -41,12 +51,21 @@ pub(crate) struct ClusterArgs {
     out: PathBuf,
 }
 
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum InterfaceArg {
+    Voxel,
+    Fine,
+    Smooth,
+}
+
 #[derive(Serialize)]
 struct Report<'a> {
     element: &'a ElementReport,
     params: BaselineParams,
     voxel_frame: swarmcast::grid::GridFrame,
     voxels: usize,
+    cutter_triangles: usize,
+    refined_cells: usize,
     modules: &'a [ModuleReport],
 }
 
@@ -68,6 +87,7 @@ fn colour(id: usize) -> [u8; 3] {
 pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.modules >= 1, "--modules must be at least 1");
     anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
+    anyhow::ensure!((1..=16).contains(&args.refine), "--refine must be between 1 and 16");
     let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
     let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
         path: args.mesh.clone(),
@@ -78,7 +98,16 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
         modules: args.modules,
         seed: args.seed,
         voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels },
-        band: 2,
+        cut: CutParams {
+            interface: match args.interface {
+                InterfaceArg::Voxel => Interface::Voxel,
+                InterfaceArg::Fine => Interface::Fine,
+                InterfaceArg::Smooth => Interface::Smooth,
+            },
+            refine: args.refine,
+            smoothing_steps: args.smoothing,
+            ..CutParams::default()
+        },
     };
     let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
     let (modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
@@ -105,6 +134,8 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
         params,
         voxel_frame: clustered.voxels.frame,
         voxels: clustered.voxels.coords.len(),
+        cutter_triangles: clustered.cutter_triangles,
+        refined_cells: clustered.refined_cells,
         modules: &modules,
     };
     let json = serde_json::to_string_pretty(&report)? + "\n";
@@ -113,9 +144,13 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
 
     println!("{}: {} voxels of {} m, {} modules", element.name(), report.voxels, args.voxel, modules.len());
     println!("{:>4} {:>8} {:>11} {:>10} {:>6} neighbours", "id", "voxels", "volume m³", "area m²", "pieces");
+    let contacts: Vec<String> = modules.iter().filter(|m| m.self_contacts > 0).map(|m| format!("{} ({})", m.id, m.self_contacts)).collect();
     for m in &modules {
         let n: Vec<String> = m.neighbours.iter().map(|n| format!("{} ({:.3} m²)", n.id, n.interface_area_m2)).collect();
         println!("{:>4} {:>8} {:>11.5} {:>10.4} {:>6} {}", m.id, m.voxels, m.volume_m3, m.surface_area_m2, m.pieces, n.join(", "));
+    }
+    if !contacts.is_empty() {
+        println!("note: modules whose surface touches itself where single precision merges points (STL may show non-manifold vertices there; the OBJ is exact): {}", contacts.join(", "));
     }
     let e = &element_report;
     println!(

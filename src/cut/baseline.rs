@@ -2,7 +2,7 @@
 //! inside the element as cluster sources, then voxel clustering, cutters and
 //! exact extraction.
 
-use super::{cluster_cutters, extend_labels, extract_modules, repair_checkerboards, Modules};
+use super::{cut_element, CutParams, Modules};
 use crate::classify::{minimum_bounding_box, MbbParams};
 use crate::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::error::{Error, Result};
@@ -21,8 +21,8 @@ pub struct BaselineParams {
     pub seed: u64,
     /// Voxelization.
     pub voxel: VoxelParams,
-    /// Empty cells around the material that cutters reach into.
-    pub band: u32,
+    /// Cutting.
+    pub cut: CutParams,
 }
 
 /// An element cut into modules.
@@ -33,6 +33,10 @@ pub struct Clustered {
     pub labels: Vec<i32>,
     /// The modules, one per cluster.
     pub modules: Modules,
+    /// Triangles of all cutters together.
+    pub cutter_triangles: usize,
+    /// Cells split into fine cells near interfaces.
+    pub refined_cells: usize,
 }
 
 /// Cuts `element` along clusters grown from `modules` random paths: each
@@ -69,7 +73,8 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
             }
         }
     }
-    let mut labels = geodesic_clusters(&graph, &sources)?.labels;
+    let clustering = geodesic_clusters(&graph, &sources)?;
+    let mut labels = clustering.labels;
     let unreached = labels.iter().filter(|&&l| l < 0).count();
     if unreached > 0 {
         return Err(Error::Clustering {
@@ -78,11 +83,7 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
         });
     }
     make_face_connected(&graph, &mut labels);
-    let mut cells = extend_labels(&voxels, &labels, params.band);
-    repair_checkerboards(&mut cells)?;
-    // The first cells are the material voxels, in voxel order.
-    let labels = cells.labels[..voxels.coords.len()].to_vec();
-    let cutters = cluster_cutters(&cells, params.modules, &voxels.frame);
-    let modules = extract_modules(element, &cutters, name)?;
-    Ok(Clustered { voxels, labels, modules })
+    let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    let cut = cut_element(element, &voxels, &labels, &distance, params.modules, &params.cut, name)?;
+    Ok(Clustered { voxels, labels: cut.labels, modules: cut.modules, cutter_triangles: cut.cutter_triangles, refined_cells: cut.refined_cells })
 }

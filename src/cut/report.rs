@@ -32,6 +32,10 @@ pub struct ModuleReport {
     pub bbox_max: [f64; 3],
     /// Connected pieces (1 unless a sliver could not be joined).
     pub pieces: usize,
+    /// Points where the surface touches itself so closely that single
+    /// precision (STL) merges them: 0 unless a sliver could only be joined
+    /// that way. The OBJ keeps them apart.
+    pub self_contacts: usize,
     /// Modules it shares an interface with.
     pub neighbours: Vec<Neighbour>,
 }
@@ -45,31 +49,34 @@ pub struct ElementReport {
     pub volume_m3: f64,
     /// Sum of the module volumes, m³.
     pub modules_volume_sum_m3: f64,
-    /// Largest intersection volume of two neighbouring modules, m³.
+    /// Largest intersection volume of two modules, m³.
     pub max_overlap_m3: f64,
     /// Pieces that were joined to a neighbouring module.
     pub reassigned_fragments: usize,
+    /// Vertices merged because single precision cannot tell them apart.
+    pub welded_vertices: usize,
 }
 
 /// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
-/// = twice the shared area) and overlaps, for voxel-adjacent clusters.
+/// = twice the shared area) and overlaps, for every pair of modules whose
+/// bounding boxes touch.
 pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result<(Vec<ModuleReport>, ElementReport)> {
     let solids: &[Solid] = &clustered.modules.solids;
-    let graph = crate::cluster::VoxelGraph::new(&clustered.voxels.coords, clustered.voxels.dims);
+    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
+    let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
     let mut adjacent = BTreeSet::new();
-    for v in 0..graph.len() as u32 {
-        let a = clustered.labels[v as usize];
-        for (u, _) in graph.neighbours(v) {
-            let b = clustered.labels[u as usize];
-            if a >= 0 && b >= 0 && a != b {
-                adjacent.insert((a.min(b) as usize, a.max(b) as usize));
+    for i in 0..boxes.len() {
+        for j in i + 1..boxes.len() {
+            let (a, b) = (&boxes[i], &boxes[j]);
+            if (a.min - slack).cmple(b.max).all() && (b.min - slack).cmple(a.max).all() {
+                adjacent.insert((i, j));
             }
         }
     }
     let mut reports = Vec::with_capacity(solids.len());
     for (id, s) in solids.iter().enumerate() {
-        let mesh = s.to_mesh()?;
-        let b = mesh.bounds().expect("non-empty module");
+        let b = &boxes[id];
         reports.push(ModuleReport {
             id,
             voxels: clustered.labels.iter().filter(|&&l| l == id as i32).count(),
@@ -78,6 +85,7 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
             bbox_min: b.min.to_array(),
             bbox_max: b.max.to_array(),
             pieces: s.component_count()?,
+            self_contacts: super::self_contacts(s)?,
             neighbours: Vec::new(),
         });
     }
@@ -99,6 +107,7 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
         modules_volume_sum_m3: solids.iter().map(|s| s.volume()).sum(),
         max_overlap_m3: max_overlap,
         reassigned_fragments: clustered.modules.reassigned_fragments,
+        welded_vertices: clustered.modules.welded_vertices,
     };
     Ok((reports, element))
 }

@@ -58,6 +58,12 @@ pub(crate) mod ffi {
         fn vdb_file_grid_names(file: &VdbFile) -> Result<Vec<String>>;
         fn vdb_file_grid_type(file: &VdbFile, name: &str) -> Result<String>;
         fn vdb_library_version() -> Result<String>;
+
+        fn mesh_to_level_set(affine: &[f64], points: &[f64], triangles: &[u32], half_width: f32) -> Result<UniquePtr<FloatGrid>>;
+        fn sdf_interior_mask(level_set: &FloatGrid, isovalue: f64) -> Result<UniquePtr<BoolGrid>>;
+        fn topology_to_level_set(mask: &BoolGrid, half_width: i32, closing_steps: i32, dilation: i32, smoothing_steps: i32) -> Result<UniquePtr<FloatGrid>>;
+        fn resample_level_set(level_set: &FloatGrid, affine: &[f64], half_width: f32) -> Result<UniquePtr<FloatGrid>>;
+        fn volume_to_mesh(grid: &FloatGrid, isovalue: f64, adaptivity: f64, points: &mut Vec<f64>, triangles: &mut Vec<u32>, quads: &mut Vec<u32>) -> Result<()>;
     }
 }
 

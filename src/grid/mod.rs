@@ -12,9 +12,11 @@
 
 mod file;
 mod frame;
+mod level_set;
 
 pub use file::{read_vdb, vdb_version, write_vdb, GridRef, VdbContents};
 pub use frame::GridFrame;
+pub use level_set::{mesh_to_level_set, TopologyLevelSet};
 
 use crate::error::{Error, Result};
 use crate::ffi::vdb as ffi;

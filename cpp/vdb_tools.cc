@@ -1,0 +1,76 @@
+// OpenVDB level-set tools behind the bridge: mesh → level set, level set →
+// interior mask, voxel topology → smoothed level set, resampling, and level
+// set → mesh. Each function translates its arguments and calls one tool; the
+// loops only copy arrays. Declared in vdb_bridge.h.
+#include <stdexcept>
+#include <vector>
+
+#include <openvdb/tools/GridTransformer.h>
+#include <openvdb/tools/LevelSetUtil.h>
+#include <openvdb/tools/MeshToVolume.h>
+#include <openvdb/tools/TopologyToLevelSet.h>
+#include <openvdb/tools/VolumeToMesh.h>
+
+#include "swarmcast/cpp/vdb_bridge.h"
+
+namespace swarmcast {
+
+std::unique_ptr<FloatGrid> mesh_to_level_set(rust::Slice<const double> affine, rust::Slice<const double> points,
+                                             rust::Slice<const uint32_t> triangles, float half_width) {
+  openvdb::initialize();
+  if (points.size() % 3 != 0 || triangles.size() % 3 != 0)
+    throw std::invalid_argument("points and triangles must hold 3 entries each");
+  const size_t n = points.size() / 3;
+  std::vector<openvdb::Vec3s> p(n);
+  for (size_t i = 0; i < n; ++i) p[i] = openvdb::Vec3s(points[3 * i], points[3 * i + 1], points[3 * i + 2]);
+  std::vector<openvdb::Vec3I> t(triangles.size() / 3);
+  for (size_t i = 0; i < t.size(); ++i) {
+    for (int k = 0; k < 3; ++k)
+      if (triangles[3 * i + k] >= n) throw std::invalid_argument("triangle index out of range");
+    t[i] = openvdb::Vec3I(triangles[3 * i], triangles[3 * i + 1], triangles[3 * i + 2]);
+  }
+  auto xf = detail::transform_from_affine(affine);
+  auto grid = openvdb::tools::meshToLevelSet<openvdb::FloatGrid>(*xf, p, t, half_width);
+  return std::unique_ptr<FloatGrid>(new FloatGrid{grid});
+}
+
+std::unique_ptr<BoolGrid> sdf_interior_mask(const FloatGrid& level_set, double isovalue) {
+  auto mask = openvdb::tools::sdfInteriorMask(*level_set.grid, static_cast<float>(isovalue));
+  mask->tree().voxelizeActiveTiles();
+  return std::unique_ptr<BoolGrid>(new BoolGrid{mask});
+}
+
+std::unique_ptr<FloatGrid> topology_to_level_set(const BoolGrid& mask, int32_t half_width, int32_t closing_steps,
+                                                 int32_t dilation, int32_t smoothing_steps) {
+  auto grid = openvdb::tools::topologyToLevelSet(*mask.grid, half_width, closing_steps, dilation, smoothing_steps);
+  return std::unique_ptr<FloatGrid>(new FloatGrid{grid});
+}
+
+std::unique_ptr<FloatGrid> resample_level_set(const FloatGrid& level_set, rust::Slice<const double> affine,
+                                              float half_width) {
+  auto xf = detail::transform_from_affine(affine);
+  auto out = openvdb::FloatGrid::create(static_cast<float>(half_width * xf->voxelSize()[0]));
+  out->setTransform(xf);
+  out->setGridClass(openvdb::GRID_LEVEL_SET);
+  openvdb::tools::resampleToMatch<openvdb::tools::BoxSampler>(*level_set.grid, *out);
+  return std::unique_ptr<FloatGrid>(new FloatGrid{out});
+}
+
+void volume_to_mesh(const FloatGrid& grid, double isovalue, double adaptivity, rust::Vec<double>& points,
+                    rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads) {
+  std::vector<openvdb::Vec3s> p;
+  std::vector<openvdb::Vec3I> t;
+  std::vector<openvdb::Vec4I> q;
+  openvdb::tools::volumeToMesh(*grid.grid, p, t, q, isovalue, adaptivity);
+  points.reserve(3 * p.size());
+  for (const auto& v : p)
+    for (int k = 0; k < 3; ++k) points.push_back(v[k]);
+  triangles.reserve(3 * t.size());
+  for (const auto& f : t)
+    for (int k = 0; k < 3; ++k) triangles.push_back(f[k]);
+  quads.reserve(4 * q.size());
+  for (const auto& f : q)
+    for (int k = 0; k < 4; ++k) quads.push_back(f[k]);
+}
+
+}  // namespace swarmcast

@@ -1,0 +1,269 @@
+//! Cutter meshes from labelled cells: every lattice face between two
+//! labels, coplanar faces merged into rectangles, rectangles shared by the
+//! two clusters they separate.
+//!
+//! Faces between the same two labels in one lattice plane are merged
+//! greedily into maximal rectangles. Each rectangle is triangulated once
+//! and used by both of its clusters (reversed for one), so neighbouring
+//! cutters meet on identical triangles; every lattice point any rectangle
+//! has as a corner is inserted into the edges of the rectangles it lies
+//! on, so no rectangle has a T-junction and every cutter is watertight.
+
+use super::labels::NONE;
+use super::refine::RefinedLabels;
+use crate::grid::GridFrame;
+use crate::mesh::{split_sheets, Mesh};
+use glam::IVec3;
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// An axis-aligned rectangle of the fine lattice between two labels:
+/// `back` on its −axis side, `front` on its +axis side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Rect {
+    axis: usize,
+    plane: i32,
+    lo: [i32; 2],
+    hi: [i32; 2],
+    back: i32,
+    front: i32,
+}
+
+/// Key of a group of coplanar faces between the same labels.
+type FaceKey = (usize, i32, i32, i32);
+/// A unit lattice face: its group and its (u, v) position in the plane.
+type Face = (FaceKey, i32, i32);
+
+fn axes(axis: usize) -> (usize, usize) {
+    ((axis + 1) % 3, (axis + 2) % 3)
+}
+
+fn point(axis: usize, plane: i32, u: i32, v: i32) -> IVec3 {
+    let (ua, va) = axes(axis);
+    let mut p = [0; 3];
+    p[axis] = plane;
+    p[ua] = u;
+    p[va] = v;
+    IVec3::from_array(p)
+}
+
+/// Faces of the lattice between different labels, as (key, u, v): those
+/// between two unrefined coarse cells in coarse units, the others in fine
+/// units.
+fn faces(labels: &RefinedLabels) -> (Vec<Face>, Vec<Face>) {
+    let r = labels.refine;
+    let cells = labels.cells();
+    let present = |c: IVec3| labels.coarse_label(c) != NONE || labels.is_refined(c);
+    let per_cell: Vec<(Vec<_>, Vec<_>)> = cells
+        .par_iter()
+        .map(|&c| {
+            let (mut coarse, mut fine) = (Vec::new(), Vec::new());
+            let refined = labels.is_refined(c);
+            for axis in 0..3 {
+                let (ua, va) = axes(axis);
+                let e = IVec3::from_array(std::array::from_fn(|k| (k == axis) as i32));
+                for positive in [true, false] {
+                    let n = if positive { c + e } else { c - e };
+                    if !positive && present(n) {
+                        continue; // n emits this face as its +axis face
+                    }
+                    if !refined && !labels.is_refined(n) {
+                        let (a, b) = (labels.coarse_label(c), labels.coarse_label(n));
+                        if a != b {
+                            let (plane, back, front) = if positive { (c[axis] + 1, a, b) } else { (c[axis], b, a) };
+                            coarse.push(((axis, plane, back, front), c[ua], c[va]));
+                        }
+                        continue;
+                    }
+                    for s in 0..r {
+                        for t in 0..r {
+                            let mut local = [0; 3];
+                            local[axis] = if positive { r - 1 } else { 0 };
+                            local[ua] = s;
+                            local[va] = t;
+                            let f = c * r + IVec3::from_array(local);
+                            let g = if positive { f + e } else { f - e };
+                            let (a, b) = (labels.fine_label(f), labels.fine_label(g));
+                            if a != b {
+                                let (plane, back, front) = if positive { (f[axis] + 1, a, b) } else { (f[axis], b, a) };
+                                fine.push(((axis, plane, back, front), f[ua], f[va]));
+                            }
+                        }
+                    }
+                }
+                if refined {
+                    for i in 0..r - 1 {
+                        for s in 0..r {
+                            for t in 0..r {
+                                let mut local = [0; 3];
+                                local[axis] = i;
+                                local[ua] = s;
+                                local[va] = t;
+                                let f = c * r + IVec3::from_array(local);
+                                let (a, b) = (labels.fine_label(f), labels.fine_label(f + e));
+                                if a != b {
+                                    fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+            (coarse, fine)
+        })
+        .collect();
+    let (coarse, fine): (Vec<_>, Vec<_>) = per_cell.into_iter().unzip();
+    (coarse.concat(), fine.concat())
+}
+
+/// Greedy maximal rectangles over unit squares grouped by key, scaled by
+/// `scale` into fine lattice units.
+fn merge(mut faces: Vec<Face>, scale: i32) -> Vec<Rect> {
+    faces.par_sort_unstable_by_key(|&(k, u, v)| (k, v, u));
+    let groups: Vec<&[Face]> = faces.chunk_by(|a, b| a.0 == b.0).collect();
+    let rects: Vec<Vec<Rect>> = groups
+        .par_iter()
+        .map(|group| {
+            let (axis, plane, back, front) = group[0].0;
+            let mut left: HashSet<(i32, i32)> = group.iter().map(|&(_, u, v)| (u, v)).collect();
+            let mut out = Vec::new();
+            for &(_, u, v) in group.iter() {
+                if !left.contains(&(u, v)) {
+                    continue;
+                }
+                let mut w = 1;
+                while left.contains(&(u + w, v)) {
+                    w += 1;
+                }
+                let mut h = 1;
+                while (0..w).all(|i| left.contains(&(u + i, v + h))) {
+                    h += 1;
+                }
+                for j in 0..h {
+                    for i in 0..w {
+                        left.remove(&(u + i, v + j));
+                    }
+                }
+                let s = scale;
+                out.push(Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + w) * s, (v + h) * s], back, front });
+            }
+            out
+        })
+        .collect();
+    rects.concat()
+}
+
+/// Lattice points on each lattice line: (direction, the two other
+/// coordinates) → sorted coordinates along the line.
+type Lines = HashMap<(usize, i32, i32), Vec<i32>>;
+
+fn line_key(p: IVec3, d: usize) -> (usize, i32, i32) {
+    (d, p[(d + 1) % 3], p[(d + 2) % 3])
+}
+
+fn corners(r: &Rect) -> [IVec3; 4] {
+    [
+        point(r.axis, r.plane, r.lo[0], r.lo[1]),
+        point(r.axis, r.plane, r.hi[0], r.lo[1]),
+        point(r.axis, r.plane, r.hi[0], r.hi[1]),
+        point(r.axis, r.plane, r.lo[0], r.hi[1]),
+    ]
+}
+
+/// Triangles of a rectangle (doubled lattice coordinates, so centres are
+/// lattice points too), counter-clockwise seen from +axis: a fan from a
+/// corner whose two edges have no inserted points, else from the centre.
+fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
+    let c = corners(rect);
+    let (ua, va) = axes(rect.axis);
+    // Points strictly inside the edge from corner a to corner b along d.
+    let inside = |a: IVec3, b: IVec3, d: usize| -> Vec<IVec3> {
+        let (lo, hi) = (a[d].min(b[d]), a[d].max(b[d]));
+        let on = lines.get(&line_key(a, d)).map_or(&[][..], |v| v.as_slice());
+        let start = on.partition_point(|&x| x <= lo);
+        let end = on.partition_point(|&x| x < hi);
+        let mut pts: Vec<IVec3> = on[start..end]
+            .iter()
+            .map(|&x| {
+                let mut p = a;
+                p[d] = x;
+                p
+            })
+            .collect();
+        if a[d] > b[d] {
+            pts.reverse();
+        }
+        pts
+    };
+    let edges = [inside(c[0], c[1], ua), inside(c[1], c[2], va), inside(c[2], c[3], ua), inside(c[3], c[0], va)];
+    let mut ring = Vec::new();
+    for k in 0..4 {
+        ring.push(c[k] * 2);
+        ring.extend(edges[k].iter().map(|p| *p * 2));
+    }
+    let starts = [0, 1 + edges[0].len(), 2 + edges[0].len() + edges[1].len(), 3 + edges[0].len() + edges[1].len() + edges[2].len()];
+    let free = |k: usize| edges[k].is_empty() && edges[(k + 3) % 4].is_empty();
+    let n = ring.len();
+    match (0..4).find(|&k| free(k)) {
+        Some(k) => {
+            let s = starts[k];
+            (1..n - 1).map(|i| [ring[s], ring[(s + i) % n], ring[(s + i + 1) % n]]).collect()
+        }
+        None => {
+            let centre = c[0] + c[2];
+            (0..n).map(|i| [centre, ring[i], ring[(i + 1) % n]]).collect()
+        }
+    }
+}
+
+/// One closed cutter mesh per cluster id `0..clusters` (world
+/// coordinates).
+pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame) -> Vec<Mesh> {
+    let r = labels.refine;
+    let (coarse, fine) = faces(labels);
+    let mut rects = merge(coarse, r);
+    rects.extend(merge(fine, 1));
+    let mut lines: Lines = HashMap::new();
+    for rect in &rects {
+        for p in corners(rect) {
+            for d in 0..3 {
+                let (key, x) = (line_key(p, d), p[d]);
+                lines.entry(key).or_default().push(x);
+            }
+        }
+    }
+    lines.par_iter_mut().for_each(|(_, v)| {
+        v.sort_unstable();
+        v.dedup();
+    });
+    let triangles: Vec<Vec<[IVec3; 3]>> = rects.par_iter().map(|rect| triangulate(rect, &lines)).collect();
+    let mut sides: Vec<Vec<(usize, bool)>> = vec![Vec::new(); clusters];
+    for (i, rect) in rects.iter().enumerate() {
+        for (l, reversed) in [(rect.back, false), (rect.front, true)] {
+            if l >= 0 && (l as usize) < clusters {
+                sides[l as usize].push((i, reversed));
+            }
+        }
+    }
+    let scale = 1.0 / (2 * r) as f64;
+    sides
+        .par_iter()
+        .map(|side| {
+            let mut mesh = Mesh::default();
+            let mut vertex: HashMap<IVec3, u32> = HashMap::new();
+            for &(i, reversed) in side {
+                for t in &triangles[i] {
+                    let idx = t.map(|p| {
+                        *vertex.entry(p).or_insert_with(|| {
+                            mesh.positions.push(frame.to_world(p.as_dvec3() * scale - 0.5));
+                            mesh.positions.len() as u32 - 1
+                        })
+                    });
+                    mesh.triangles.push(if reversed { [idx[0], idx[2], idx[1]] } else { idx });
+                }
+            }
+            split_sheets(&mut mesh, None);
+            mesh
+        })
+        .collect()
+}

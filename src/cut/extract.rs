@@ -1,0 +1,214 @@
+//! Exact module extraction with Manifold: element ∩ cutter, then every
+//! stray piece of a module joined to a neighbour.
+
+use crate::error::{Error, Result};
+use crate::mesh::{split_nonmanifold_vertices, Mesh};
+use glam::DVec3;
+use crate::solid::{BooleanOp, Solid};
+use rayon::prelude::*;
+use std::collections::{HashMap, HashSet};
+
+/// Modules cut from an element.
+pub struct Modules {
+    /// One solid per cluster, in cluster order; each one connected piece.
+    pub solids: Vec<Solid>,
+    /// Pieces that were cut off their own module and joined to a neighbour.
+    pub reassigned_fragments: usize,
+    /// Vertices merged because single precision cannot tell them apart.
+    pub welded_vertices: usize,
+}
+
+/// The modules: element ∩ each cutter, exact, then every piece a module has
+/// beyond its largest joined to the neighbouring module it shares most
+/// interface vertices with. A module whose cutter misses the element is an
+/// error naming it.
+pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
+    // Manifold numbers every mesh it is given, and its simplification
+    // depends on those numbers: they are handed out here in a fixed order,
+    // the intersections then run in parallel.
+    let pairs = cutters
+        .iter()
+        .enumerate()
+        .map(|(i, cutter)| Ok((Solid::from_mesh(element, name)?, Solid::from_mesh(cutter, &format!("{name}: module {i} cutter"))?)))
+        .collect::<Result<Vec<_>>>()?;
+    let cut: Vec<Result<Solid>> = pairs
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, (element, cutter))| element.intersection(&cutter, &format!("{name}: module {i}")))
+        .collect();
+    finish(element, cut)
+}
+
+/// Modules cut one after another: module i is what is left of the element
+/// after modules 0..i, intersected with cutter i; the last module is all
+/// that is left. Cutters may overlap or leave gaps (smoothed cutters do) and
+/// the modules still partition the element exactly.
+pub fn extract_modules_sequentially(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
+    let mut rest = Solid::from_mesh(element, name)?;
+    let mut cut = Vec::with_capacity(cutters.len());
+    for (i, cutter) in cutters.iter().enumerate() {
+        let context = format!("{name}: module {i}");
+        if i + 1 == cutters.len() {
+            cut.push(if rest.is_empty() { Err(Error::EmptyResult { context }) } else { Ok(rest) });
+            break;
+        }
+        let cutter = Solid::from_mesh(cutter, &format!("{context} cutter"))?;
+        cut.push(rest.intersection(&cutter, &context));
+        rest = match rest.boolean(&cutter, BooleanOp::Difference)? {
+            Some(r) => r,
+            None => Solid::empty()?,
+        };
+    }
+    finish(element, cut)
+}
+
+fn finish(element: &Mesh, cut: Vec<Result<Solid>>) -> Result<Modules> {
+    // Not Manifold's simplification (SetTolerance): it is not deterministic
+    // from run to run and moves the designer's surface.
+    let (solids, welded) = weld_single_precision(element, cut.into_iter().collect::<Result<Vec<_>>>()?)?;
+    let mut modules = reassign_fragments(solids)?;
+    modules.welded_vertices = welded;
+    Ok(modules)
+}
+
+/// Merges the vertices of every module that single precision cannot tell
+/// apart (the ends of edges far below a micrometre, which intersections
+/// leave where a cutter passes close to an element vertex), so modules
+/// survive STL files and slicers. Each merged group moves to one position
+/// shared by all modules (an element vertex where the group has one), so
+/// interfaces still coincide. A module whose merge would not be a closed
+/// 2-manifold (its surface really touches itself there) stays as it was.
+/// Returns the modules and how many vertices were merged away.
+fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Solid>, usize)> {
+    let key = |p: &DVec3| p.as_vec3().to_array().map(f32::to_bits);
+    let originals: HashSet<[u64; 3]> = element.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect();
+    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    // Representative of every single-precision position: an element vertex
+    // if one falls there, else the first position seen (modules in order,
+    // vertices in canonical order).
+    let mut representative: HashMap<[u32; 3], DVec3> = HashMap::new();
+    for m in &meshes {
+        for p in &m.positions {
+            let is_original = originals.contains(&p.to_array().map(f64::to_bits));
+            representative.entry(key(p)).and_modify(|r| if is_original { *r = *p }).or_insert(*p);
+        }
+    }
+    let mut welded = 0;
+    let mut out = Vec::with_capacity(solids.len());
+    for (solid, mesh) in solids.into_iter().zip(meshes) {
+        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
+        let mut merged = Mesh::default();
+        let remap: Vec<u32> = mesh
+            .positions
+            .iter()
+            .map(|p| {
+                *index.entry(key(p)).or_insert_with(|| {
+                    merged.positions.push(representative[&key(p)]);
+                    merged.positions.len() as u32 - 1
+                })
+            })
+            .collect();
+        let moved = merged.positions.len() < mesh.positions.len() || mesh.positions.iter().any(|p| representative[&key(p)] != *p);
+        if !moved {
+            out.push(solid);
+            continue;
+        }
+        merged.triangles = mesh
+            .triangles
+            .iter()
+            .map(|t| t.map(|i| remap[i as usize]))
+            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0])
+            .collect();
+        let mut check = merged.clone();
+        let manifold = merged.edge_census().is_closed_manifold() && split_nonmanifold_vertices(&mut check) == 0;
+        match manifold.then(|| Solid::from_mesh(&merged, "welded module")) {
+            Some(Ok(w)) if w.component_count()? == solid.component_count()? => {
+                welded += mesh.positions.len() - merged.positions.len();
+                out.push(w);
+            }
+            _ => out.push(solid),
+        }
+    }
+    Ok((out, welded))
+}
+
+/// Places where a solid's surface touches itself: distinct vertices at the
+/// same position once rounded to single precision, as a single-precision
+/// file (STL) would merge them into a non-manifold vertex or edge.
+pub fn self_contacts(solid: &Solid) -> Result<usize> {
+    let mesh = solid.to_mesh()?;
+    let mut seen = HashSet::with_capacity(mesh.positions.len());
+    Ok(mesh.positions.iter().filter(|p| !seen.insert(p.as_vec3().to_array().map(f32::to_bits))).count())
+}
+
+fn vertex_keys(solid: &Solid) -> Result<HashSet<[u64; 3]>> {
+    Ok(solid.to_mesh()?.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect())
+}
+
+/// Joins every piece of a module beyond its largest to a neighbour: the
+/// other modules are ranked by how many of the piece's vertices they share,
+/// and the first whose union with the piece is one connected solid (so they
+/// touch across a face, not only along an edge) without [`self_contacts`]
+/// takes it; failing that, the one whose union touches itself least. A piece no
+/// neighbour can take stays with its module, which then reports two pieces.
+fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
+    let mut keep = Vec::with_capacity(modules.len());
+    let mut fragments = Vec::new();
+    for (i, m) in modules.iter().enumerate() {
+        let mut parts = m.components()?.into_iter();
+        keep.push(parts.next().expect("a non-empty solid has a component"));
+        fragments.extend(parts.map(|p| (i, p)));
+    }
+    let mut keys = keep.iter().map(vertex_keys).collect::<Result<Vec<_>>>()?;
+    let mut reassigned = 0;
+    // A piece may only touch another piece that finds its home later: retry
+    // until a pass places nothing.
+    loop {
+        let mut left = Vec::new();
+        let before = fragments.len();
+        for (owner, fragment) in fragments {
+            let own = vertex_keys(&fragment)?;
+            let mut ranked: Vec<(usize, usize)> = (0..keep.len())
+                .filter(|&j| j != owner)
+                .map(|j| (own.intersection(&keys[j]).count(), j))
+                .collect();
+            ranked.retain(|&(shared, _)| shared > 0);
+            ranked.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+            let mut placed = false;
+            let mut fallback = None;
+            for (_, j) in ranked {
+                let joined = keep[j].union(&fragment, "joining a fragment")?;
+                if joined.component_count()? != 1 {
+                    continue;
+                }
+                let contacts = self_contacts(&joined)?;
+                if fallback.as_ref().is_none_or(|f: &(usize, usize, Solid)| contacts < f.0) {
+                    fallback = Some((contacts, j, joined));
+                }
+                if contacts == 0 {
+                    break;
+                }
+            }
+            // Joined where the surface does not touch itself if possible,
+            // else where it touches itself least: one piece either way.
+            if let Some((_, j, joined)) = fallback {
+                keep[j] = joined;
+                keys[j] = vertex_keys(&keep[j])?;
+                reassigned += 1;
+                placed = true;
+            }
+            if !placed {
+                left.push((owner, fragment));
+            }
+        }
+        let stuck = left.len() == before;
+        fragments = left;
+        if stuck || fragments.is_empty() {
+            break;
+        }
+    }
+    for (owner, fragment) in fragments {
+        keep[owner] = keep[owner].union(&fragment, "keeping a fragment")?;
+    }
+    Ok(Modules { solids: keep, reassigned_fragments: reassigned, welded_vertices: 0 })
+}

@@ -1,0 +1,179 @@
+//! High-resolution interfaces: labels re-derived at a finer voxel size only
+//! in the cells next to an interface.
+//!
+//! **Input → output:** labelled coarse cells with their distances to the
+//! sources → [`RefinedLabels`]: every coarse cell that has a 26-neighbour
+//! of another cluster is split into `r³` fine cells, each labelled by the
+//! cluster whose source is nearest: the coarse distance of a neighbouring
+//! cell of that cluster plus the straight distance from that cell's centre
+//! (one step of a fast-marching update). Coarse cells away from interfaces
+//! stay whole, so memory grows with interface area, not element volume.
+//!
+//! The fine labels are then repaired like the coarse ones, so every
+//! cluster's boundary on the mixed lattice is a 2-manifold.
+
+use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE};
+use crate::error::{Error, Result};
+use glam::{IVec3, Vec3};
+use rayon::prelude::*;
+
+const NO_BLOCK: u32 = u32::MAX;
+
+/// Labels on a two-level lattice: coarse cells, some split into `r³` fine
+/// cells. Fine cell `f` lies in coarse cell `f.div_euclid(r)`.
+pub struct RefinedLabels {
+    /// Fine cells per coarse cell edge (1: nothing refined).
+    pub refine: i32,
+    coarse: DenseLabels,
+    block_of: Vec<u32>,
+    blocks: Vec<(IVec3, Vec<i32>)>,
+}
+
+impl RefinedLabels {
+    /// The coarse labels alone.
+    pub fn uniform(cells: &LabelledCells) -> Self {
+        let coarse = DenseLabels::new(cells, 2);
+        let block_of = vec![NO_BLOCK; coarse.label.len()];
+        RefinedLabels { refine: 1, coarse, block_of, blocks: Vec::new() }
+    }
+
+    /// Coarse labels with the cells next to interfaces refined `refine`
+    /// times and relabelled by distance, then repaired.
+    pub fn refined(cells: &LabelledCells, refine: u32) -> Result<Self> {
+        let mut out = Self::uniform(cells);
+        if refine <= 1 {
+            return Ok(out);
+        }
+        let r = refine as i32;
+        out.refine = r;
+        let coarse = &out.coarse;
+        let mut distance = vec![f32::INFINITY; coarse.label.len()];
+        for (c, &d) in cells.coords.iter().zip(&cells.distance) {
+            distance[coarse.at(*c).expect("cell inside its box")] = d;
+        }
+        let label = |c: IVec3| coarse.at(c).map_or(NONE, |i| coarse.label[i]);
+        let neighbourhood = |c: IVec3| {
+            (-1..=1).flat_map(move |dx| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dz| c + IVec3::new(dx, dy, dz))))
+        };
+        let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE).collect();
+        candidates.sort_unstable_by_key(|c| c.to_array());
+        let split: Vec<IVec3> = candidates
+            .into_par_iter()
+            .filter(|&c| neighbourhood(c).any(|q| label(q) != NONE && label(q) != label(c)))
+            .collect();
+        let blocks: Vec<(IVec3, Vec<i32>)> = split
+            .par_iter()
+            .map(|&c| {
+                let near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
+                    .filter_map(|q| {
+                        let l = label(q);
+                        let d = distance[coarse.at(q)?];
+                        (l != NONE && d.is_finite()).then_some((l, q.as_vec3(), d))
+                    })
+                    .collect();
+                let mut fine = Vec::with_capacity((r * r * r) as usize);
+                for i in 0..r {
+                    for j in 0..r {
+                        for k in 0..r {
+                            let x = c.as_vec3() + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / r as f32 - 0.5;
+                            let best = near
+                                .iter()
+                                .map(|&(l, q, d)| (d + x.distance(q), l))
+                                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                                .map_or(label(c), |(_, l)| l);
+                            fine.push(best);
+                        }
+                    }
+                }
+                (c, fine)
+            })
+            .collect();
+        for (c, fine) in blocks {
+            let at = out.coarse.at(c).expect("cell inside its box");
+            out.block_of[at] = out.blocks.len() as u32;
+            out.blocks.push((c, fine));
+        }
+        repair_manifold(&mut out, |s: &RefinedLabels| {
+            s.blocks.iter().map(|(c, _)| (*c * r - IVec3::ONE, *c * r + IVec3::splat(r))).collect()
+        })?;
+        Ok(out)
+    }
+
+    /// Label of a coarse cell as a whole ([`NONE`] outside every cluster);
+    /// meaningless for refined cells, whose fine cells carry the labels.
+    pub fn coarse_label(&self, c: IVec3) -> i32 {
+        self.coarse.at(c).map_or(NONE, |i| self.coarse.label[i])
+    }
+
+    /// Whether coarse cell `c` is split into fine cells.
+    pub fn is_refined(&self, c: IVec3) -> bool {
+        self.coarse.at(c).is_some_and(|i| self.block_of[i] != NO_BLOCK)
+    }
+
+    /// Label of fine cell `f`.
+    pub fn fine_label(&self, f: IVec3) -> i32 {
+        let r = self.refine;
+        let c = f.div_euclid(IVec3::splat(r));
+        let Some(at) = self.coarse.at(c) else { return NONE };
+        match self.block_of[at] {
+            NO_BLOCK => self.coarse.label[at],
+            b => {
+                let l = f - c * r;
+                self.blocks[b as usize].1[((l.x * r + l.y) * r + l.z) as usize]
+            }
+        }
+    }
+
+    /// Every coarse cell that is labelled or refined, sorted.
+    pub fn cells(&self) -> Vec<IVec3> {
+        let mut out = Vec::new();
+        let (lo, d) = (self.coarse.lo, self.coarse.dims);
+        for x in 0..d.x {
+            for y in 0..d.y {
+                for z in 0..d.z {
+                    let i = ((x * d.y + y) * d.z + z) as usize;
+                    if self.coarse.label[i] != NONE || self.block_of[i] != NO_BLOCK {
+                        out.push(lo + IVec3::new(x, y, z));
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Number of refined coarse cells.
+    pub fn refined_cells(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Volume of cluster `l` in coarse cells (fine cells count `1/r³`).
+    pub fn cluster_volume(&self, l: i32) -> f64 {
+        let r3 = (self.refine as f64).powi(3);
+        let mut v = 0.0;
+        for (i, &label) in self.coarse.label.iter().enumerate() {
+            match self.block_of[i] {
+                NO_BLOCK => v += f64::from(label == l),
+                b => v += self.blocks[b as usize].1.iter().filter(|&&x| x == l).count() as f64 / r3,
+            }
+        }
+        v
+    }
+}
+
+impl LabelStore for RefinedLabels {
+    fn label(&self, f: IVec3) -> i32 {
+        self.fine_label(f)
+    }
+    fn set_label(&mut self, f: IVec3, l: i32) -> Result<()> {
+        let r = self.refine;
+        let c = f.div_euclid(IVec3::splat(r));
+        let at = self.coarse.at(c).ok_or_else(|| Error::Clustering { element: "fine label repair".into(), reason: format!("a repair reached cell {c}, outside the labelled box") })?;
+        if self.block_of[at] == NO_BLOCK {
+            self.block_of[at] = self.blocks.len() as u32;
+            self.blocks.push((c, vec![self.coarse.label[at]; (r * r * r) as usize]));
+        }
+        let q = f - c * r;
+        self.blocks[self.block_of[at] as usize].1[((q.x * r + q.y) * r + q.z) as usize] = l;
+        Ok(())
+    }
+}
