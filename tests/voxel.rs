@@ -170,7 +170,7 @@ fn random_clusters(graph: &VoxelGraph, k: usize, seed: u64) -> Vec<i32> {
 /// vertex not on an interface lies on the designer's surface.
 fn partition_is_exact(interface: swarmcast::cut::Interface) {
     use swarmcast::cut::report::measure;
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams};
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
     for (name, k) in [("custom_column_twisted_01", 4), ("custom_node_branching_01", 8), ("custom_shell_01", 16)] {
         let e = model.elements.iter().find(|e| e.name() == name).unwrap();
@@ -185,32 +185,23 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
         assert!(report.max_overlap_m3 < 1e-9 * volume, "{what}: overlap {}", report.max_overlap_m3);
         let h = clustered.voxels.frame.voxel_size;
         for m in &modules {
-            // Voxel count and volume agree up to the staircase sliver (smooth
-            // cutters overlap, and the earlier module takes the overlap).
-            if interface != Interface::Smooth {
-                assert!((m.voxels as f64 * h.powi(3) - m.volume_m3).abs() < 0.35 * m.volume_m3, "{what}: module {}", m.id);
-            }
-            assert!(m.volume_m3 > 0.0);
+            // Voxel count and volume agree up to the staircase sliver.
+            assert!((m.voxels as f64 * h.powi(3) - m.volume_m3).abs() < 0.35 * m.volume_m3, "{what}: module {}", m.id);
             assert!(!m.neighbours.is_empty());
         }
-        // A sliver that no neighbour can take across a clean face leaves its
-        // module in two pieces, or joined where the surface touches itself
-        // (issue 4 stays open for these). A regression bound, not the goal:
-        // at most two such modules per element. Smooth interfaces leave many
-        // more (up to 14 of 16 on the shell) and are not bounded yet.
-        let clean: Vec<bool> = modules.iter().map(|m| m.pieces == 1 && m.self_contacts == 0).collect();
-        let unclean = clean.iter().filter(|&&c| !c).count();
-        if interface != Interface::Smooth {
-            assert!(unclean <= 2, "{what}: {unclean} modules in pieces or touching themselves");
+        // Every module one piece whose surface nowhere touches itself (so its
+        // STL is as manifold as its OBJ).
+        for m in &modules {
+            assert!(m.pieces == 1 && m.self_contacts == 0, "{what}: module {}: {} pieces, {} self-contacts", m.id, m.pieces, m.self_contacts);
         }
-        // No voxel steps outside: every vertex of a clean module lies on the
-        // element's surface (within single-precision welding) or on another
-        // module (an interface).
+        // No voxel steps outside: every module vertex lies on the element's
+        // surface (within single-precision welding) or on another module (an
+        // interface).
         let meshes: Vec<_> = clustered.modules.solids.iter().map(|s| s.to_mesh().unwrap()).collect();
         let surface = SurfaceIndex::new(&[e.mesh()], 0.05);
         let others = SurfaceIndex::new(&meshes.iter().collect::<Vec<_>>(), 0.05);
         let mut on_surface = 0;
-        for (i, m) in meshes.iter().enumerate().filter(|(i, _)| clean[*i]) {
+        for (i, m) in meshes.iter().enumerate() {
             for p in &m.positions {
                 if surface.near(*p, 1e-6, None) {
                     on_surface += 1;
@@ -220,7 +211,7 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
             }
         }
         assert!(on_surface > 0, "{what}: no vertices on the surface");
-        eprintln!("{what}: {unclean} unclean modules, {on_surface} vertices on the surface, {} reassigned, {} welded", report.reassigned_fragments, report.welded_vertices);
+        eprintln!("{what}: {on_surface} vertices on the surface, {} reassigned, {} welded", report.reassigned_fragments, report.welded_vertices);
     }
 }
 
@@ -274,11 +265,14 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     for key in ["name", "volume_m3", "modules_volume_sum_m3", "max_overlap_m3"] {
         assert!(report["element"].get(key).is_some(), "{key}");
     }
-    // Every OBJ passes MeshLab; so does every STL of a module that reports
-    // no self-contacts (single precision merges those points).
-    let mut files: Vec<std::path::PathBuf> = (0..6).map(|i| a.join(format!("modules/module_{i}.obj"))).collect();
-    files.extend(modules.iter().filter(|m| m["self_contacts"] == 0).map(|m| a.join(format!("modules/module_{}.stl", m["id"]))));
-    assert!(files.len() > 6, "some STL files are checked");
+    // Every module file, OBJ and STL, fine and smooth, passes MeshLab.
+    let mut files = Vec::new();
+    for dir in [&a, &s1] {
+        for i in 0..6 {
+            files.push(dir.join(format!("modules/module_{i}.obj")));
+            files.push(dir.join(format!("modules/module_{i}.stl")));
+        }
+    }
     for v in crate::meshlab::meshlab(&files) {
         assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: {} {} {}", v.file, v.two_manifold, v.boundary_edges, v.components);
         assert!(v.volume.unwrap() > 0.0);

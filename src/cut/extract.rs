@@ -23,49 +23,45 @@ pub struct Modules {
 /// interface vertices with. A module whose cutter misses the element is an
 /// error naming it.
 pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
-    // Manifold numbers every mesh it is given, and its simplification
-    // depends on those numbers: they are handed out here in a fixed order,
-    // the intersections then run in parallel.
-    let pairs = cutters
+    finish_modules(element, intersect_all(element, cutters, &(0..cutters.len()).collect::<Vec<_>>(), name)?)
+}
+
+/// element ∩ cutter `i` for each `i` of `which`, in parallel.
+pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], name: &str) -> Result<Vec<Solid>> {
+    // Manifold numbers every mesh it is given; the numbers are handed out
+    // here in a fixed order, the intersections then run in parallel.
+    let pairs = which
         .iter()
-        .enumerate()
-        .map(|(i, cutter)| Ok((Solid::from_mesh(element, name)?, Solid::from_mesh(cutter, &format!("{name}: module {i} cutter"))?)))
+        .map(|&i| Ok((i, Solid::from_mesh(element, name)?, Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?)))
         .collect::<Result<Vec<_>>>()?;
-    let cut: Vec<Result<Solid>> = pairs
-        .into_par_iter()
-        .enumerate()
-        .map(|(i, (element, cutter))| element.intersection(&cutter, &format!("{name}: module {i}")))
-        .collect();
-    finish(element, cut)
+    pairs.into_par_iter().map(|(i, element, cutter)| element.intersection(&cutter, &format!("{name}: module {i}"))).collect()
 }
 
 /// Modules cut one after another: module i is what is left of the element
-/// after modules 0..i, intersected with cutter i; the last module is all
-/// that is left. Cutters may overlap or leave gaps (smoothed cutters do) and
+/// after modules 0..i, intersected with cutter i; one more module, the
+/// last, is all that is left. Cutters may overlap (smooth cutters do) and
 /// the modules still partition the element exactly.
 pub fn extract_modules_sequentially(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
     let mut rest = Solid::from_mesh(element, name)?;
-    let mut cut = Vec::with_capacity(cutters.len());
+    let mut cut = Vec::with_capacity(cutters.len() + 1);
     for (i, cutter) in cutters.iter().enumerate() {
         let context = format!("{name}: module {i}");
-        if i + 1 == cutters.len() {
-            cut.push(if rest.is_empty() { Err(Error::EmptyResult { context }) } else { Ok(rest) });
-            break;
-        }
         let cutter = Solid::from_mesh(cutter, &format!("{context} cutter"))?;
-        cut.push(rest.intersection(&cutter, &context));
+        cut.push(rest.intersection(&cutter, &context)?);
         rest = match rest.boolean(&cutter, BooleanOp::Difference)? {
             Some(r) => r,
-            None => Solid::empty()?,
+            None => return Err(Error::EmptyResult { context: format!("{name}: module {}", cutters.len()) }),
         };
     }
-    finish(element, cut)
+    cut.push(rest);
+    finish_modules(element, cut)
 }
 
-fn finish(element: &Mesh, cut: Vec<Result<Solid>>) -> Result<Modules> {
+/// Welding and the solid-level fragment join, after the cuts.
+pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules> {
     // Not Manifold's simplification (SetTolerance): it is not deterministic
     // from run to run and moves the designer's surface.
-    let (solids, welded) = weld_single_precision(element, cut.into_iter().collect::<Result<Vec<_>>>()?)?;
+    let (solids, welded) = weld_single_precision(element, cut)?;
     let mut modules = reassign_fragments(solids)?;
     modules.welded_vertices = welded;
     Ok(modules)

@@ -23,6 +23,7 @@
 pub mod baseline;
 mod cutter;
 mod extract;
+mod fragments;
 mod labels;
 mod refine;
 pub mod report;
@@ -31,6 +32,7 @@ mod smooth;
 pub use baseline::{random_line_modules, BaselineParams, Clustered};
 pub use cutter::cutters;
 pub use extract::{extract_modules, extract_modules_sequentially, self_contacts, Modules};
+use extract::{finish_modules, intersect_all};
 pub use labels::{extend_labels, repair_checkerboards, LabelledCells, NONE};
 pub use refine::RefinedLabels;
 pub use smooth::smooth_cutters;
@@ -91,19 +93,35 @@ pub struct Cut {
 pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], clusters: usize, params: &CutParams, name: &str) -> Result<Cut> {
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
-    let labels = cells.labels[..voxels.coords.len()].to_vec();
-    let (meshes, refined_cells) = match params.interface {
-        Interface::Voxel | Interface::Fine => {
-            let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
-            let refined = RefinedLabels::refined(&cells, refine)?;
-            (cutters(&refined, clusters, &voxels.frame), refined.refined_cells())
+    let frame = &voxels.frame;
+    if params.interface == Interface::Smooth {
+        let meshes = smooth_cutters(&cells, clusters, frame, params.refine, params.smoothing_steps)?;
+        let modules = extract_modules_sequentially(element, &meshes, name)?;
+        let labels = cells.labels[..voxels.coords.len()].to_vec();
+        return Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: 0 });
+    }
+    let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
+    let mut refined = RefinedLabels::refined(&cells, refine)?;
+    let mut meshes = cutters(&refined, clusters, frame);
+    let mut solids = intersect_all(element, &meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
+    // Pieces cut off their module go to a neighbour through the labels, and
+    // the modules whose cutters changed are cut again.
+    for _pass in 0..FRAGMENT_PASSES {
+        if fragments::relabel_fragments(&mut refined, &solids, frame)? == 0 {
+            break;
         }
-        Interface::Smooth => (smooth_cutters(&cells, clusters, &voxels.frame, params.refine, params.smoothing_steps)?, 0),
-    };
-    let cutter_triangles = meshes.iter().map(|m| m.triangles.len()).sum();
-    let modules = match params.interface {
-        Interface::Smooth => extract_modules_sequentially(element, &meshes, name)?,
-        _ => extract_modules(element, &meshes, name)?,
-    };
-    Ok(Cut { labels, modules, cutter_triangles, refined_cells })
+        let next = cutters(&refined, clusters, frame);
+        let redo: Vec<usize> = (0..clusters).filter(|&i| next[i] != meshes[i]).collect();
+        for (i, s) in redo.iter().zip(intersect_all(element, &next, &redo, name)?) {
+            solids[*i] = s;
+        }
+        meshes = next;
+    }
+    let modules = finish_modules(element, solids)?;
+    let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
+    Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: refined.refined_cells() })
 }
+
+/// Label passes that hand module pieces to neighbours; pieces left after
+/// them are joined as solids.
+const FRAGMENT_PASSES: usize = 4;

@@ -146,6 +146,21 @@ impl RefinedLabels {
         self.blocks.len()
     }
 
+    /// The label a coarse cell carries as a whole: its own, or for a
+    /// refined cell the one most of its fine cells have (ties: the lower).
+    pub fn cell_label(&self, c: IVec3) -> i32 {
+        let Some(at) = self.coarse.at(c) else { return NONE };
+        match self.block_of[at] {
+            NO_BLOCK => self.coarse.label[at],
+            b => {
+                let mut fine = self.blocks[b as usize].1.clone();
+                fine.sort_unstable();
+                let runs = fine.chunk_by(|a, b| a == b);
+                runs.max_by(|a, b| a.len().cmp(&b.len()).then(b[0].cmp(&a[0]))).map_or(NONE, |run| run[0])
+            }
+        }
+    }
+
     /// Volume of cluster `l` in coarse cells (fine cells count `1/r³`).
     pub fn cluster_volume(&self, l: i32) -> f64 {
         let r3 = (self.refine as f64).powi(3);
@@ -168,6 +183,10 @@ impl LabelStore for RefinedLabels {
         let r = self.refine;
         let c = f.div_euclid(IVec3::splat(r));
         let at = self.coarse.at(c).ok_or_else(|| Error::Clustering { element: "fine label repair".into(), reason: format!("a repair reached cell {c}, outside the labelled box") })?;
+        if r == 1 {
+            self.coarse.label[at] = l;
+            return Ok(());
+        }
         if self.block_of[at] == NO_BLOCK {
             self.block_of[at] = self.blocks.len() as u32;
             self.blocks.push((c, vec![self.coarse.label[at]; (r * r * r) as usize]));
