@@ -1,19 +1,42 @@
-//! Voxel kernel benchmarks (targets from the voxel-kernel issue).
+//! Voxel-kernel benchmarks, each next to the reference doing the same work
+//! (targets from the voxel-kernel issue). `scripts/bench` prints the ratios.
 //!
-//! - `voxel/voxelize_twisted_column`: solid voxelization of the fixture's
-//!   twisted column at 0.01 m (the OpenVDB `meshToLevelSet` +
-//!   `sdfInteriorMask` reference is not bridged yet).
-//! - `cluster/200k_voxels_20_sources`: one full re-clustering (target 25 ms).
+//! - `voxelize/ours` vs `voxelize/openvdb`: solid voxelization of the
+//!   fixture's twisted column at 0.01 m, against OpenVDB's `meshToLevelSet`
+//!   + `sdfInteriorMask` on the same mesh, frame and voxel size. Measured in
+//!   **process CPU time** (both use every core); target: ours no slower.
+//! - `cluster/200k_voxels_20_sources`: one full re-clustering (wall time;
+//!   target under 25 ms).
+//! - `extract/<mode>_12_modules` vs `extract/<mode>_12_intersections`: the
+//!   whole cut of 12 modules from clustered voxels (labels, cutters,
+//!   intersections, fragment passes, welding) against the 12 Manifold
+//!   intersections of the same element with the same cutters alone, wall
+//!   time; target: within 1.5×.
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
+use cpu_time::ProcessTime;
 use criterion::{criterion_group, criterion_main, Criterion};
 use rand::{Rng, SeedableRng};
+use rayon::prelude::*;
 use std::path::Path;
+use std::time::Duration;
 use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::cluster::{geodesic_clusters, shortest_path, VoxelGraph};
+use swarmcast::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use swarmcast::cut::{cut_element, cutters, extend_labels, repair_checkerboards, CutParams, Interface, RefinedLabels};
+use swarmcast::grid::mesh_to_level_set;
 use swarmcast::mesh::io::{load_model, Unit};
 use swarmcast::mesh::HygieneParams;
+use swarmcast::solid::Solid;
 use swarmcast::voxel::{voxelize, VoxelParams};
+
+/// Runs `f` `iters` times and returns the process CPU time it took.
+fn cpu<T>(iters: u64, mut f: impl FnMut() -> T) -> Duration {
+    let start = ProcessTime::now();
+    for _ in 0..iters {
+        std::hint::black_box(f());
+    }
+    start.elapsed()
+}
 
 fn benches(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -21,7 +44,14 @@ fn benches(c: &mut Criterion) {
     let column = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
     let mbb = minimum_bounding_box(&column.mesh().positions, &MbbParams::default()).unwrap();
     let fine = VoxelParams { voxel_size: 0.01, ..Default::default() };
-    c.bench_function("voxel/voxelize_twisted_column", |b| b.iter(|| voxelize(column.mesh(), Some(&mbb), &fine).unwrap()));
+    let frame = voxelize(column.mesh(), Some(&mbb), &fine).unwrap().frame;
+    let mut g = c.benchmark_group("voxelize");
+    g.sample_size(20);
+    g.bench_function("ours", |b| b.iter_custom(|n| cpu(n, || voxelize(column.mesh(), Some(&mbb), &fine).unwrap())));
+    g.bench_function("openvdb", |b| {
+        b.iter_custom(|n| cpu(n, || mesh_to_level_set(column.mesh(), &frame, 3.0).unwrap().interior_mask(0.0).unwrap()))
+    });
+    g.finish();
 
     // About 200k voxels: the twisted column at 0.0133 m.
     let v = voxelize(column.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.0133, ..Default::default() }).unwrap();
@@ -32,6 +62,39 @@ fn benches(c: &mut Criterion) {
         .map(|_| shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32)).unwrap())
         .collect();
     c.bench_function("cluster/200k_voxels_20_sources", |b| b.iter(|| geodesic_clusters(&graph, &sources).unwrap()));
+
+    // 12 modules of the column at 0.02 m (the FACTS reference setting).
+    let v = voxelize(column.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.02, ..Default::default() }).unwrap();
+    let graph = VoxelGraph::new(&v.coords, v.dims);
+    let sources: Vec<Vec<u32>> = (0..12)
+        .map(|_| shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32)).unwrap())
+        .collect();
+    let clustering = geodesic_clusters(&graph, &sources).unwrap();
+    let mut labels = clustering.labels.clone();
+    make_face_connected(&graph, &mut labels);
+    let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    let mut g = c.benchmark_group("extract");
+    g.sample_size(10);
+    for (mode, interface) in [("voxel", Interface::Voxel), ("fine", Interface::Fine)] {
+        let params = CutParams { interface, ..Default::default() };
+        let mut cells = extend_labels(&v, &labels, &distance, params.band);
+        repair_checkerboards(&mut cells).unwrap();
+        let refine = if interface == Interface::Voxel { 1 } else { params.refine };
+        let meshes = cutters(&RefinedLabels::refined(&cells, refine).unwrap(), 12, &v.frame);
+        println!("extract bench ({mode}): {} cutter triangles", meshes.iter().map(|m| m.triangles.len()).sum::<usize>());
+        g.bench_function(format!("{mode}_12_modules"), |b| {
+            b.iter(|| cut_element(column.mesh(), &v, &labels, &distance, 12, &params, "column").unwrap())
+        });
+        g.bench_function(format!("{mode}_12_intersections"), |b| {
+            b.iter(|| {
+                meshes
+                    .par_iter()
+                    .map(|m| Solid::from_mesh(column.mesh(), "column").unwrap().intersection(&Solid::from_mesh(m, "cutter").unwrap(), "module").unwrap())
+                    .collect::<Vec<_>>()
+            })
+        });
+    }
+    g.finish();
 }
 
 criterion_group!(voxel, benches);

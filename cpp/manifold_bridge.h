@@ -42,6 +42,10 @@ size_t solid_num_components(const Solid& s);
 std::unique_ptr<SolidList> solid_decompose(const Solid& s);
 size_t solid_list_len(const SolidList& list);
 std::unique_ptr<Solid> solid_list_get(const SolidList& list, size_t i);
+std::unique_ptr<SolidList> solid_list_new();
+void solid_list_push(SolidList& list, const Solid& s);
+// Disjoint solids (or a shell and the voids inside it) as one, no boolean.
+std::unique_ptr<Solid> solid_compose(const SolidList& list);
 // op: 0 = union, 1 = difference (a - b), 2 = intersection.
 std::unique_ptr<Solid> solid_boolean(const Solid& a, const Solid& b, int32_t op);
 // `affine` is a row-major 3x4 matrix [R | t].

@@ -117,3 +117,19 @@ fn union_of_face_touching_boxes_is_one_piece() {
     assert_eq!(u.component_count().unwrap(), 1);
     assert_close(u.volume(), 2.0, 1e-12, "volume");
 }
+
+#[test]
+fn a_void_belongs_to_the_piece_around_it() {
+    use swarmcast::shapes::box_mesh;
+    let outer = Solid::from_mesh(&box_mesh(DVec3::ZERO, DVec3::splat(1.0)), "outer").unwrap();
+    let hole = Solid::from_mesh(&box_mesh(DVec3::splat(0.4), DVec3::splat(0.6)), "hole").unwrap();
+    let far = Solid::from_mesh(&box_mesh(DVec3::splat(2.0), DVec3::splat(2.5)), "far").unwrap();
+    let hollow = outer.difference(&hole, "hollow").unwrap();
+    assert_eq!(hollow.component_count().unwrap(), 1);
+    let two = hollow.union(&far, "two").unwrap();
+    assert_eq!(two.component_count().unwrap(), 2);
+    let parts = two.components().unwrap();
+    assert_eq!(parts.len(), 2);
+    assert!((parts[0].volume() - (1.0 - 0.008)).abs() < 1e-12, "the hollow box keeps its void: {}", parts[0].volume());
+    assert!((parts[1].volume() - 0.125).abs() < 1e-12);
+}

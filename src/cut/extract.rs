@@ -3,8 +3,8 @@
 
 use crate::error::{Error, Result};
 use crate::mesh::{split_nonmanifold_vertices, Mesh};
-use glam::DVec3;
 use crate::solid::{BooleanOp, Solid};
+use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 
@@ -78,7 +78,11 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules>
 fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Solid>, usize)> {
     let key = |p: &DVec3| p.as_vec3().to_array().map(f32::to_bits);
     let originals: HashSet<[u64; 3]> = element.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect();
-    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let (solids, meshes): (Vec<Solid>, Vec<Result<Mesh>>) = solids.into_par_iter().map(|s| {
+        let m = s.to_mesh();
+        (s, m)
+    }).unzip();
+    let meshes = meshes.into_iter().collect::<Result<Vec<_>>>()?;
     // Representative of every single-precision position: an element vertex
     // if one falls there, else the first position seen (modules in order,
     // vertices in canonical order).
@@ -154,6 +158,9 @@ fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
         let mut parts = m.components()?.into_iter();
         keep.push(parts.next().expect("a non-empty solid has a component"));
         fragments.extend(parts.map(|p| (i, p)));
+    }
+    if fragments.is_empty() {
+        return Ok(Modules { solids: keep, reassigned_fragments: 0, welded_vertices: 0 });
     }
     let mut keys = keep.iter().map(vertex_keys).collect::<Result<Vec<_>>>()?;
     let mut reassigned = 0;

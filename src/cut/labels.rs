@@ -5,10 +5,12 @@
 use crate::error::{Error, Result};
 use crate::voxel::Voxelization;
 use glam::IVec3;
-use std::collections::VecDeque;
 
 /// Label of a cell that belongs to no cluster.
 pub const NONE: i32 = i32::MAX;
+/// How many cells beyond the band the manifold repair may add to a cluster
+/// (it gives empty cells to clusters, and that can cascade a little).
+pub(crate) const GROWTH: i32 = 4;
 
 /// Labelled cells of a padded index box: the material's voxels plus a band
 /// of empty cells, each with a cluster id and its distance to the cluster's
@@ -27,9 +29,11 @@ pub struct LabelledCells {
 }
 
 /// Extends cluster labels from the material's voxels to every empty cell
-/// within `band` steps (26-neighbour) of the material, each taking the label
-/// of the material voxel it was reached from (breadth first, deterministic).
-/// `distance` is per voxel, in voxels.
+/// within `band` steps (26-neighbour) of the material. Layer by layer, each
+/// new cell takes the label of the material voxel nearest to it among those
+/// its already labelled neighbours came from (ties: lower label, then lower
+/// voxel), so the sliver of element between the voxels and the true surface
+/// goes with the voxels it adjoins. `distance` is per voxel, in voxels.
 pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], band: u32) -> LabelledCells {
     let pad = band as i32 + 1;
     let dims = voxels.dims.as_ivec3() + IVec3::splat(2 * pad);
@@ -37,39 +41,66 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
         let q = c + IVec3::splat(pad);
         (q.x as usize * dims.y as usize + q.y as usize) * dims.z as usize + q.z as usize
     };
-    let mut label = vec![i32::MIN; (dims.x * dims.y * dims.z) as usize];
-    let mut depth = vec![0u32; label.len()];
-    let mut queue = VecDeque::new();
+    let inside = |q: IVec3| !(q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any());
+    // Slot in `out` of each labelled cell.
+    let mut slot = vec![u32::MAX; (dims.x * dims.y * dims.z) as usize];
     let mut out = LabelledCells { coords: voxels.coords.clone(), labels: labels.to_vec(), distance: distance.to_vec() };
-    for (i, (c, &l)) in voxels.coords.iter().zip(labels).enumerate() {
-        label[cell(*c)] = l;
-        queue.push_back((*c, i));
+    // The material voxel each cell's label came from.
+    let mut source: Vec<u32> = (0..voxels.coords.len() as u32).collect();
+    for (i, c) in voxels.coords.iter().enumerate() {
+        slot[cell(*c)] = i as u32;
     }
-    while let Some((c, i)) = queue.pop_front() {
-        let (l, d) = (label[cell(c)], depth[cell(c)]);
-        if d == band {
-            continue;
-        }
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let step = IVec3::new(dx, dy, dz);
-                    let q = c + step;
-                    if q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any() {
-                        continue;
-                    }
-                    if label[cell(q)] == i32::MIN {
-                        label[cell(q)] = l;
-                        depth[cell(q)] = d + 1;
-                        queue.push_back((q, out.coords.len()));
-                        let dist = out.distance[i] + (step.length_squared() as f32).sqrt();
-                        out.coords.push(q);
-                        out.labels.push(l);
-                        out.distance.push(dist);
+    let mut layer: Vec<usize> = (0..voxels.coords.len()).collect();
+    for _ in 0..band {
+        let mut fresh: Vec<IVec3> = Vec::new();
+        for &i in &layer {
+            let c = out.coords[i];
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let q = c + IVec3::new(dx, dy, dz);
+                        if inside(q) && slot[cell(q)] == u32::MAX {
+                            slot[cell(q)] = u32::MAX - 1;
+                            fresh.push(q);
+                        }
                     }
                 }
             }
         }
+        let start = out.coords.len();
+        let mut picks = Vec::with_capacity(fresh.len());
+        for &q in &fresh {
+            let mut best: Option<(i32, i32, u32, usize)> = None;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let n = q + IVec3::new(dx, dy, dz);
+                        if !inside(n) {
+                            continue;
+                        }
+                        let s = slot[cell(n)];
+                        if s >= u32::MAX - 1 {
+                            continue;
+                        }
+                        let src = source[s as usize];
+                        let d2 = (q - voxels.coords[src as usize]).length_squared();
+                        let key = (d2, out.labels[s as usize], src, s as usize);
+                        if best.is_none_or(|b| (key.0, key.1, key.2) < (b.0, b.1, b.2)) {
+                            best = Some(key);
+                        }
+                    }
+                }
+            }
+            picks.push(best.expect("a fresh cell has a labelled neighbour"));
+        }
+        for (&q, (d2, l, src, _)) in fresh.iter().zip(picks) {
+            slot[cell(q)] = out.coords.len() as u32;
+            out.coords.push(q);
+            out.labels.push(l);
+            out.distance.push(out.distance[src as usize] + (d2 as f32).sqrt());
+            source.push(src);
+        }
+        layer = (start..out.coords.len()).collect();
     }
     out
 }
@@ -150,7 +181,7 @@ impl LabelStore for CoarseStore<'_> {
 /// its new label. Returns how many cells changed.
 pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
     let before = cells.labels.clone();
-    let dense = DenseLabels::new(cells, 1);
+    let dense = DenseLabels::new(cells, GROWTH);
     let (lo, hi) = (dense.lo, dense.lo + dense.dims);
     let mut store = CoarseStore { dense, cells };
     let changed = repair_manifold(&mut store, |_| vec![(lo, hi - IVec3::ONE)])?;

@@ -125,3 +125,4 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
 /// Label passes that hand module pieces to neighbours; pieces left after
 /// them are joined as solids.
 const FRAGMENT_PASSES: usize = 4;
+

@@ -32,7 +32,7 @@ pub struct RefinedLabels {
 impl RefinedLabels {
     /// The coarse labels alone.
     pub fn uniform(cells: &LabelledCells) -> Self {
-        let coarse = DenseLabels::new(cells, 2);
+        let coarse = DenseLabels::new(cells, super::labels::GROWTH + 1);
         let block_of = vec![NO_BLOCK; coarse.label.len()];
         RefinedLabels { refine: 1, coarse, block_of, blocks: Vec::new() }
     }

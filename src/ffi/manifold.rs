@@ -31,6 +31,9 @@ pub(crate) mod ffi {
         fn solid_decompose(s: &Solid) -> Result<UniquePtr<SolidList>>;
         fn solid_list_len(list: &SolidList) -> Result<usize>;
         fn solid_list_get(list: &SolidList, i: usize) -> Result<UniquePtr<Solid>>;
+        fn solid_list_new() -> Result<UniquePtr<SolidList>>;
+        fn solid_list_push(list: Pin<&mut SolidList>, s: &Solid) -> Result<()>;
+        fn solid_compose(list: &SolidList) -> Result<UniquePtr<Solid>>;
         fn solid_boolean(a: &Solid, b: &Solid, op: i32) -> Result<UniquePtr<Solid>>;
         fn solid_transform(s: &Solid, affine: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_hull(s: &Solid) -> Result<UniquePtr<Solid>>;

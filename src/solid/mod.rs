@@ -160,17 +160,55 @@ impl Solid {
     pub fn triangle_count(&self) -> usize {
         ffi::solid_num_triangles(&self.inner).unwrap_or(0)
     }
-    /// Number of connected components.
+    /// Number of pieces of material (outer shells; voids inside a piece
+    /// belong to it).
     pub fn component_count(&self) -> Result<usize> {
-        ffi::solid_num_components(&self.inner).map_err(engine("decompose"))
+        if ffi::solid_num_components(&self.inner).map_err(engine("decompose"))? == 1 {
+            return Ok(1);
+        }
+        Ok(self.shells()?.iter().filter(|s| s.volume() > 0.0).count())
     }
 
-    /// The connected components, largest volume first (ties keep Manifold's order).
-    pub fn components(&self) -> Result<Vec<Solid>> {
+    /// Connected surface shells as solids: pieces positive, voids negative.
+    fn shells(&self) -> Result<Vec<Solid>> {
         let list = ffi::solid_decompose(&self.inner).map_err(engine("decompose"))?;
         let n = ffi::solid_list_len(&list).map_err(engine("decompose"))?;
-        let mut parts = (0..n)
-            .map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component"))
+        (0..n).map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component")).collect()
+    }
+
+    /// The pieces of material, each with the voids inside it, largest
+    /// volume first (ties keep Manifold's order).
+    pub fn components(&self) -> Result<Vec<Solid>> {
+        let shells = self.shells()?;
+        if shells.len() == 1 {
+            return Ok(shells);
+        }
+        let (voids, pieces): (Vec<Solid>, Vec<Solid>) = shells.into_iter().partition(|s| s.volume() < 0.0);
+        let mut members: Vec<Vec<Solid>> = pieces.into_iter().map(|p| vec![p]).collect();
+        for void in voids {
+            // The smallest piece around one of the void's points holds it.
+            let probe = void.to_mesh()?.positions[0];
+            let mut holder = None;
+            for (i, m) in members.iter().enumerate() {
+                let inside = crate::bvh::TriangleBvh::new(&m[0].to_mesh()?).contains(probe) != crate::bvh::Containment::Outside;
+                if inside && holder.is_none_or(|h: usize| m[0].volume() < members[h][0].volume()) {
+                    holder = Some(i);
+                }
+            }
+            members[holder.unwrap_or(0)].push(void);
+        }
+        let mut parts = members
+            .into_iter()
+            .map(|m| {
+                if m.len() == 1 {
+                    return Ok(m.into_iter().next().expect("one"));
+                }
+                let mut list = ffi::solid_list_new().map_err(engine("compose"))?;
+                for s in &m {
+                    ffi::solid_list_push(list.pin_mut(), &s.inner).map_err(engine("compose"))?;
+                }
+                Solid::checked(ffi::solid_compose(&list).map_err(engine("compose"))?, "compose")
+            })
             .collect::<Result<Vec<_>>>()?;
         parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
         Ok(parts)
