@@ -3,8 +3,8 @@
 //!
 //! - `voxelize/ours` vs `voxelize/openvdb`: solid voxelization of the
 //!   fixture's twisted column at 0.01 m, against OpenVDB's `meshToLevelSet`
-//!   + `sdfInteriorMask` on the same mesh, frame and voxel size. Measured in
-//!   **process CPU time** (both use every core); target: ours no slower.
+//!   and `sdfInteriorMask` on the same mesh, frame and voxel size, in
+//!   process CPU time (both use every core); target: ours no slower.
 //! - `cluster/200k_voxels_20_sources`: one full re-clustering (wall time;
 //!   target under 25 ms).
 //! - `extract/<mode>_12_modules` vs `extract/<mode>_12_intersections`: the
