@@ -80,7 +80,7 @@ fn benches(c: &mut Criterion) {
         let mut cells = extend_labels(&v, &labels, &distance, params.band);
         repair_checkerboards(&mut cells).unwrap();
         let refine = if interface == Interface::Voxel { 1 } else { params.refine };
-        let meshes = cutters(&RefinedLabels::refined(&cells, refine).unwrap(), 12, &v.frame);
+        let meshes = cutters(&RefinedLabels::refined(&cells, refine).unwrap(), 12, &v.frame, 0);
         println!("extract bench ({mode}): {} cutter triangles", meshes.iter().map(|m| m.triangles.len()).sum::<usize>());
         g.bench_function(format!("{mode}_12_modules"), |b| {
             b.iter(|| cut_element(column.mesh(), &v, &labels, &distance, 12, &params, "column").unwrap())

@@ -182,12 +182,7 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
         let what = format!("{name} ({interface:?})");
         assert_eq!(modules.len(), k);
         assert_close(report.modules_volume_sum_m3, volume, 1e-6, &format!("{what}: volume sum"));
-        // Smooth modules are cut one after another, and Manifold's results of
-        // the successive booleans on smooth surfaces overlap by up to ~2e-8
-        // of the volume: the issue's 1e-9 holds for voxel and fine
-        // interfaces only (issue 4 stays open for smooth ones).
-        let overlap_bound = if interface == swarmcast::cut::Interface::Smooth { 1e-7 } else { 1e-9 };
-        assert!(report.max_overlap_m3 < overlap_bound * volume, "{what}: overlap {}", report.max_overlap_m3);
+        assert!(report.max_overlap_m3 < 1e-9 * volume, "{what}: overlap {}", report.max_overlap_m3);
         let h = clustered.voxels.frame.voxel_size;
         for m in &modules {
             // Voxel count and volume agree up to the staircase sliver.
@@ -254,6 +249,11 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     for rel in ["report.json", "modules.ply", "modules/module_0.obj", "modules/module_5.stl"] {
         assert_eq!(std::fs::read(s1.join(rel)).unwrap(), std::fs::read(s2.join(rel)).unwrap(), "smooth: {rel} differs");
     }
+    // Smoothing flattens the interface staircases: less interface area.
+    let area = |dir: &std::path::Path| -> f64 {
+        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+        r["modules"].as_array().unwrap().iter().flat_map(|m| m["neighbours"].as_array().unwrap().iter().map(|n| n["interface_area_m2"].as_f64().unwrap())).sum::<f64>() / 2.0
+    };
     // Fine interfaces (the default).
     let (a, b) = (dir.path("a"), dir.path("b"));
     let out = run(&a, "2", "fine");
@@ -262,6 +262,8 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
     let modules = report["modules"].as_array().unwrap();
     assert_eq!(modules.len(), 6);
+    let (fine_area, smooth_area) = (area(&a), area(&s1));
+    assert!(smooth_area < 0.85 * fine_area, "interface area: smooth {smooth_area} m², fine {fine_area} m²");
     for m in modules {
         for key in ["id", "voxels", "volume_m3", "surface_area_m2", "bbox_min", "bbox_max", "neighbours"] {
             assert!(m.get(key).is_some(), "{key}");
@@ -317,7 +319,7 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     assert!(changed > 0, "this configuration has diagonal contacts to repair");
     let h3 = v.frame.voxel_size.powi(3);
     let mut faces = 0;
-    for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame).iter().enumerate() {
+    for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "cutter {i}");
         let solid = swarmcast::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("cutter {i}: {err}"));
         let n = cells.labels.iter().filter(|&&l| l == i as i32).count();
@@ -331,7 +333,7 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     // closed cutters of exactly their (mixed-size) cells.
     let fine = RefinedLabels::refined(&cells, 4).unwrap();
     assert!(fine.refined_cells() > 0);
-    for (i, c) in cutters(&fine, k, &v.frame).iter().enumerate() {
+    for (i, c) in cutters(&fine, k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "fine cutter {i}");
         let solid = swarmcast::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));
         assert_close(solid.volume(), fine.cluster_volume(i as i32) * h3, 1e-9, "fine cutter volume");

@@ -41,7 +41,7 @@ pub(crate) struct ClusterArgs {
     #[arg(long, default_value_t = 4)]
     refine: u32,
     /// Smoothing steps (smooth).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 10)]
     smoothing: u32,
     /// Length unit of the model file.
     #[arg(long, value_enum, default_value_t = Unit::M)]

@@ -13,7 +13,7 @@ use super::labels::NONE;
 use super::refine::RefinedLabels;
 use crate::grid::GridFrame;
 use crate::mesh::{split_sheets, Mesh};
-use glam::IVec3;
+use glam::{DVec3, IVec3};
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 
@@ -117,14 +117,20 @@ fn faces(labels: &RefinedLabels) -> (Vec<Face>, Vec<Face>) {
 }
 
 /// Greedy maximal rectangles over unit squares grouped by key, scaled by
-/// `scale` into fine lattice units.
-fn merge(mut faces: Vec<Face>, scale: i32) -> Vec<Rect> {
+/// `scale` into fine lattice units; faces between two clusters stay unit
+/// squares unless `merge_interfaces`.
+fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> {
     faces.par_sort_unstable_by_key(|&(k, u, v)| (k, v, u));
     let groups: Vec<&[Face]> = faces.chunk_by(|a, b| a.0 == b.0).collect();
     let rects: Vec<Vec<Rect>> = groups
         .par_iter()
         .map(|group| {
             let (axis, plane, back, front) = group[0].0;
+            let interface = back >= 0 && back != NONE && front >= 0 && front != NONE;
+            if interface && !merge_interfaces {
+                let s = scale;
+                return group.iter().map(|&(_, u, v)| Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + 1) * s, (v + 1) * s], back, front }).collect();
+            }
             let mut left: HashSet<(i32, i32)> = group.iter().map(|&(_, u, v)| (u, v)).collect();
             let mut out = Vec::new();
             for &(_, u, v) in group.iter() {
@@ -216,13 +222,77 @@ fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
     }
 }
 
+/// Index-space positions of the interface vertices after `steps` rounds of
+/// Laplacian smoothing (each vertex halfway to the mean of its neighbours).
+/// Only vertices inside an interface between two clusters move; vertices on
+/// lines where three or more cells meet and on the band's outer boundary
+/// stay, so every cutter still meets its neighbours on identical triangles.
+fn smoothed(rects: &[Rect], triangles: &[Vec<[IVec3; 3]>], r: i32, steps: u32) -> HashMap<IVec3, DVec3> {
+    let scale = 1.0 / (2 * r) as f64;
+    let mut index: HashMap<IVec3, u32> = HashMap::new();
+    let mut keys: Vec<IVec3> = Vec::new();
+    let mut sheet: Vec<Option<(i32, i32)>> = Vec::new();
+    let mut fixed: Vec<bool> = Vec::new();
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    for (rect, tris) in rects.iter().zip(triangles) {
+        let pair = (rect.back.min(rect.front), rect.back.max(rect.front));
+        let outer = pair.0 < 0 || pair.1 == NONE;
+        for t in tris {
+            let ids = t.map(|p| {
+                *index.entry(p).or_insert_with(|| {
+                    keys.push(p);
+                    sheet.push(Some(pair));
+                    fixed.push(false);
+                    keys.len() as u32 - 1
+                })
+            });
+            for &v in &ids {
+                let v = v as usize;
+                if outer || sheet[v] != Some(pair) {
+                    fixed[v] = true;
+                }
+            }
+            for k in 0..3 {
+                let (a, b) = (ids[k], ids[(k + 1) % 3]);
+                edges.push((a.min(b), a.max(b)));
+            }
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); keys.len()];
+    for &(a, b) in &edges {
+        neighbours[a as usize].push(b);
+        neighbours[b as usize].push(a);
+    }
+    let mut p: Vec<DVec3> = keys.iter().map(|k| k.as_dvec3() * scale - 0.5).collect();
+    for _ in 0..steps {
+        let next: Vec<DVec3> = (0..p.len())
+            .into_par_iter()
+            .map(|v| {
+                if fixed[v] || neighbours[v].is_empty() {
+                    return p[v];
+                }
+                let mean = neighbours[v].iter().map(|&n| p[n as usize]).sum::<DVec3>() / neighbours[v].len() as f64;
+                p[v] + 0.5 * (mean - p[v])
+            })
+            .collect();
+        p = next;
+    }
+    keys.into_iter().zip(p).enumerate().filter(|(v, _)| !fixed[*v]).map(|(_, kp)| kp).collect()
+}
+
 /// One closed cutter mesh per cluster id `0..clusters` (world
-/// coordinates).
-pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame) -> Vec<Mesh> {
+/// coordinates), interfaces smoothed `smoothing_steps` times (0: on the
+/// lattice).
+pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoothing_steps: u32) -> Vec<Mesh> {
     let r = labels.refine;
     let (coarse, fine) = faces(labels);
-    let mut rects = merge(coarse, r);
-    rects.extend(merge(fine, 1));
+    // Smoothing moves interface vertices: unit faces keep the triangles
+    // small and regular, so none folds over.
+    let merge_interfaces = smoothing_steps == 0;
+    let mut rects = merge(coarse, r, merge_interfaces);
+    rects.extend(merge(fine, 1, merge_interfaces));
     let mut lines: Lines = HashMap::new();
     for rect in &rects {
         for p in corners(rect) {
@@ -246,6 +316,7 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame) -> Ve
         }
     }
     let scale = 1.0 / (2 * r) as f64;
+    let moved = if smoothing_steps > 0 { smoothed(&rects, &triangles, r, smoothing_steps) } else { HashMap::new() };
     sides
         .par_iter()
         .map(|side| {
@@ -255,7 +326,8 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame) -> Ve
                 for t in &triangles[i] {
                     let idx = t.map(|p| {
                         *vertex.entry(p).or_insert_with(|| {
-                            mesh.positions.push(frame.to_world(p.as_dvec3() * scale - 0.5));
+                            let ijk = moved.get(&p).copied().unwrap_or_else(|| p.as_dvec3() * scale - 0.5);
+                            mesh.positions.push(frame.to_world(ijk));
                             mesh.positions.len() as u32 - 1
                         })
                     });

@@ -1,9 +1,9 @@
 //! Exact module extraction with Manifold: element ∩ cutter, then every
 //! stray piece of a module joined to a neighbour.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mesh::{split_nonmanifold_vertices, Mesh};
-use crate::solid::{BooleanOp, Solid};
+use crate::solid::Solid;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
@@ -35,26 +35,6 @@ pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], n
         .map(|&i| Ok((i, Solid::from_mesh(element, name)?, Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?)))
         .collect::<Result<Vec<_>>>()?;
     pairs.into_par_iter().map(|(i, element, cutter)| element.intersection(&cutter, &format!("{name}: module {i}"))).collect()
-}
-
-/// Modules cut one after another: module i is what is left of the element
-/// after modules 0..i, intersected with cutter i; one more module, the
-/// last, is all that is left. Cutters may overlap (smooth cutters do) and
-/// the modules still partition the element exactly.
-pub fn extract_modules_sequentially(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
-    let mut rest = Solid::from_mesh(element, name)?;
-    let mut cut = Vec::with_capacity(cutters.len() + 1);
-    for (i, cutter) in cutters.iter().enumerate() {
-        let context = format!("{name}: module {i}");
-        let cutter = Solid::from_mesh(cutter, &format!("{context} cutter"))?;
-        cut.push(rest.intersection(&cutter, &context)?);
-        rest = match rest.boolean(&cutter, BooleanOp::Difference)? {
-            Some(r) => r,
-            None => return Err(Error::EmptyResult { context: format!("{name}: module {}", cutters.len()) }),
-        };
-    }
-    cut.push(rest);
-    finish_modules(element, cut)
 }
 
 /// Welding and the solid-level fragment join, after the cuts.

@@ -4,17 +4,17 @@
 //! (with its distance to the cluster's source) per voxel → labelled cells
 //! ([`extend_labels`], [`repair_checkerboards`]) → optionally finer labels
 //! near interfaces ([`RefinedLabels`]) → one closed cutter mesh per cluster
-//! ([`cutters`], or [`smooth_cutters`]) → modules = element ∩ cutter
-//! ([`extract_modules`], [`extract_modules_sequentially`]).
+//! ([`cutters`], interfaces optionally smoothed) → modules = element ∩
+//! cutter ([`extract_modules`]), pieces cut off a module handed to a
+//! neighbour through the labels and cut again.
 //!
 //! Cutters must cover the whole element, including the sliver between the
 //! voxel staircase and the true surface, so labels are first extended
-//! outward through a band of empty cells around the material. Voxel and
-//! fine cutters tile that band without overlaps or gaps, and neighbouring
-//! cutters share their interface triangles, so the modules partition the
-//! element exactly: their volumes sum to the element's, their outer faces
-//! are the element's own faces. Smooth cutters do not tile; modules are then
-//! cut one after another, which partitions the element all the same.
+//! outward through a band of empty cells around the material. Cutters tile
+//! that band without overlaps or gaps, and neighbouring cutters share their
+//! interface triangles (smoothing moves a shared vertex in both), so the
+//! modules partition the element exactly: their volumes sum to the
+//! element's, their outer faces are the element's own faces.
 //!
 //! A cutter is a closed 2-manifold only if no cluster's cells touch
 //! themselves across an edge or at a corner alone; the label repair removes
@@ -27,15 +27,13 @@ mod fragments;
 mod labels;
 mod refine;
 pub mod report;
-mod smooth;
 
 pub use baseline::{random_line_modules, BaselineParams, Clustered};
 pub use cutter::cutters;
-pub use extract::{extract_modules, extract_modules_sequentially, self_contacts, Modules};
+pub use extract::{extract_modules, self_contacts, Modules};
 use extract::{finish_modules, intersect_all};
 pub use labels::{extend_labels, repair_checkerboards, LabelledCells, NONE};
 pub use refine::RefinedLabels;
-pub use smooth::smooth_cutters;
 
 use crate::error::Result;
 use crate::mesh::Mesh;
@@ -51,7 +49,9 @@ pub enum Interface {
     /// Voxel faces, re-derived `refine` times finer next to interfaces.
     #[default]
     Fine,
-    /// Smoothed level sets of the clusters, meshed `refine` times finer.
+    /// [`Interface::Fine`] interfaces smoothed: every vertex inside an
+    /// interface between two clusters moves toward its neighbours, the same
+    /// vertex in both clusters' cutters.
     Smooth,
 }
 
@@ -65,13 +65,13 @@ pub struct CutParams {
     /// Fine cells per voxel edge for [`Interface::Fine`] and
     /// [`Interface::Smooth`].
     pub refine: u32,
-    /// Mean-curvature smoothing steps for [`Interface::Smooth`].
+    /// Laplacian smoothing steps for [`Interface::Smooth`].
     pub smoothing_steps: u32,
 }
 
 impl Default for CutParams {
     fn default() -> Self {
-        CutParams { band: 2, interface: Interface::Fine, refine: 4, smoothing_steps: 4 }
+        CutParams { band: 2, interface: Interface::Fine, refine: 4, smoothing_steps: 10 }
     }
 }
 
@@ -94,15 +94,10 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
     let frame = &voxels.frame;
-    if params.interface == Interface::Smooth {
-        let meshes = smooth_cutters(&cells, clusters, frame, params.refine, params.smoothing_steps)?;
-        let modules = extract_modules_sequentially(element, &meshes, name)?;
-        let labels = cells.labels[..voxels.coords.len()].to_vec();
-        return Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: 0 });
-    }
     let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
+    let smoothing = if params.interface == Interface::Smooth { params.smoothing_steps } else { 0 };
     let mut refined = RefinedLabels::refined(&cells, refine)?;
-    let mut meshes = cutters(&refined, clusters, frame);
+    let mut meshes = cutters(&refined, clusters, frame, smoothing);
     let mut solids = intersect_all(element, &meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
     // the modules whose cutters changed are cut again.
@@ -110,7 +105,7 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
         if fragments::relabel_fragments(&mut refined, &solids, frame)? == 0 {
             break;
         }
-        let next = cutters(&refined, clusters, frame);
+        let next = cutters(&refined, clusters, frame, smoothing);
         let redo: Vec<usize> = (0..clusters).filter(|&i| next[i] != meshes[i]).collect();
         for (i, s) in redo.iter().zip(intersect_all(element, &next, &redo, name)?) {
             solids[*i] = s;
