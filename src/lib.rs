@@ -6,15 +6,18 @@
 //!
 //! 1. **mesh** ([`mesh`]): read a building model (OBJ/STL/PLY), one triangle
 //!    mesh per element, repair and validate it → closed manifold elements.
-//! 2. **classify** *(planned)*: standard, combinatorial or custom, from three
-//!    geometric features and a Gaussian Naive Bayes classifier.
-//! 3. **voxel** ([`grid`], [`bvh`]): voxelize printed-formwork elements into
-//!    sparse OpenVDB grids of occupancy, deflection and cluster ids.
-//! 4. **agents** *(planned)*: agent pairs steer voxel clusters until every
-//!    module meets its limits of mass, size, deflection and print cost.
-//! 5. **cut** ([`solid`]): each cluster becomes a cutter that Manifold
-//!    intersects exactly with the designer's mesh → watertight modules that
-//!    fill the element exactly.
+//! 2. **classify** ([`classify`]): standard, combinatorial or custom, from
+//!    three geometric features and a Gaussian Naive Bayes classifier.
+//! 3. **voxel** ([`voxel`], [`grid`], [`bvh`]): voxelize printed-formwork
+//!    elements in their own frame into sparse OpenVDB grids of occupancy,
+//!    deflection and cluster ids.
+//! 4. **cluster** ([`cluster`]): voxels to their nearest source through the
+//!    material; shortest voxel paths. **agents** *(planned)*: agent pairs
+//!    steer the sources until every module meets its limits of mass, size,
+//!    deflection and print cost.
+//! 5. **cut** ([`cut`], [`solid`]): each cluster becomes a cutter (voxel,
+//!    fine or smoothed interfaces) that Manifold intersects exactly with the
+//!    designer's mesh → watertight modules that fill the element exactly.
 //! 6. **print** *(planned)*: orientation, supports by ray casting
 //!    ([`bvh`]), the formwork shell and its print path.
 //!

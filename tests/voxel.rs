@@ -194,6 +194,19 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
         for m in &modules {
             assert!(m.pieces == 1 && m.self_contacts == 0, "{what}: module {}: {} pieces, {} self-contacts", m.id, m.pieces, m.self_contacts);
         }
+        // MeshLab accepts every module, as OBJ and as STL.
+        let dir = scratch(&format!("partition_{interface:?}_{name}"));
+        let mut files = Vec::new();
+        for (i, s) in clustered.modules.solids.iter().enumerate() {
+            let mesh = s.to_mesh().unwrap();
+            let (obj, stl) = (dir.path(&format!("module_{i}.obj")), dir.path(&format!("module_{i}.stl")));
+            swarmcast::mesh::io::write_obj(&obj, &[swarmcast::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
+            swarmcast::mesh::io::write_stl(&stl, &mesh).unwrap();
+            files.extend([obj, stl]);
+        }
+        for v in crate::meshlab::meshlab(&files) {
+            assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{what}: {}: {} {} {}", v.file, v.two_manifold, v.boundary_edges, v.components);
+        }
         // No voxel steps outside: every module vertex lies on the element's
         // surface (within single-precision welding) or on another module (an
         // interface).

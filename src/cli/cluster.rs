@@ -33,8 +33,8 @@ pub(crate) struct ClusterArgs {
     /// Most voxels allowed.
     #[arg(long, default_value_t = 8_000_000)]
     max_voxels: usize,
-    /// Interface shape: voxel faces, voxel faces re-derived --refine times
-    /// finer next to interfaces, or smoothed level sets.
+    /// Interface shape: voxel faces; voxel faces re-derived --refine times
+    /// finer next to interfaces; or those smoothed.
     #[arg(long, value_enum, default_value_t = InterfaceArg::Fine)]
     interface: InterfaceArg,
     /// Fine cells per voxel edge near interfaces (fine and smooth).
