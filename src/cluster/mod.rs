@@ -134,22 +134,23 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
         }
     }
     let mut current = 0u32;
-    let mut settled = vec![false; n];
     while pending > 0 {
         let slot = current as usize % RING;
         while let Some(v) = buckets[slot].pop_front() {
             pending -= 1;
-            if settled[v as usize] || dist[v as usize] != current {
+            // A voxel is queued once per improvement; only its last entry,
+            // at its final distance, is settled. Settled voxels need no
+            // mark: no step can improve on their distance.
+            if dist[v as usize] != current {
                 continue;
             }
-            settled[v as usize] = true;
             if Some(v) == stop_at {
                 return (label, dist, from);
             }
             let base = graph.cell_of[v as usize] as i64;
             for (&o, &w) in offsets.iter().zip(&weights) {
                 let u = graph.index[(base + o) as usize];
-                if u == NO_VOXEL || settled[u as usize] {
+                if u == NO_VOXEL {
                     continue;
                 }
                 let d = current + w;
