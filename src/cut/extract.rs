@@ -30,9 +30,11 @@ pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<M
 pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], name: &str) -> Result<Vec<Solid>> {
     // Manifold numbers every mesh it is given; the numbers are handed out
     // here in a fixed order, the intersections then run in parallel.
+    // The element is converted once; its copies share Manifold's mesh.
+    let solid = Solid::from_mesh(element, name)?;
     let pairs = which
         .iter()
-        .map(|&i| Ok((i, Solid::from_mesh(element, name)?, Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?)))
+        .map(|&i| Ok((i, solid.try_clone()?, Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?)))
         .collect::<Result<Vec<_>>>()?;
     pairs.into_par_iter().map(|(i, element, cutter)| element.intersection(&cutter, &format!("{name}: module {i}"))).collect()
 }
