@@ -104,6 +104,22 @@ pub enum Error {
         /// The smallest voxel size that fits, metres.
         suggested_m: f64,
     },
+    /// A structural analysis cannot run as set up (supports, loads).
+    #[error("{element}: {reason}")]
+    Analysis {
+        /// The element analysed.
+        element: String,
+        /// What is wrong and what to change.
+        reason: String,
+    },
+    /// An external deflection result cannot be used for an element.
+    #[error("{}: {reason}", path.display())]
+    FieldImport {
+        /// The result file.
+        path: PathBuf,
+        /// What is wrong, naming the element where it concerns one.
+        reason: String,
+    },
     /// The output location cannot be used.
     #[error("{}: {reason}", path.display())]
     Output {

@@ -11,6 +11,8 @@
 //! 3. **voxel** ([`voxel`], [`grid`], [`bvh`]): voxelize printed-formwork
 //!    elements in their own frame into sparse OpenVDB grids of occupancy,
 //!    deflection and cluster ids.
+//!    **fem** ([`fem`]): the deflection of the unsegmented element by a
+//!    voxel finite-element analysis (or imported), stored per voxel.
 //! 4. **cluster** ([`cluster`]): voxels to their nearest source through the
 //!    material; shortest voxel paths. **agents** *(planned)*: agent pairs
 //!    steer the sources until every module meets its limits of mass, size,
@@ -32,6 +34,7 @@
 pub mod bvh;
 pub mod classify;
 pub mod error;
+pub mod fem;
 pub(crate) mod ffi;
 pub mod grid;
 pub mod mesh;

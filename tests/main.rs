@@ -6,6 +6,7 @@ mod common;
 mod bvh;
 mod classify;
 mod cli;
+mod fem;
 mod grid;
 mod hygiene;
 mod mesh_io;

@@ -74,6 +74,13 @@ pub struct RawElement {
     pub mesh: Mesh,
 }
 
+/// Reads a PLY file's vertices and their scalar properties (faces, if any,
+/// too); a point cloud without faces is fine.
+pub fn read_ply_points(path: &Path) -> Result<Mesh> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    ply::read(path, &bytes)
+}
+
 /// Reads a mesh file into named raw meshes, scaled to metres.
 pub fn read_raw(path: &Path, unit: Unit) -> Result<Vec<RawElement>> {
     let format = Format::of(path)?;
