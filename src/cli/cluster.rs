@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
 use swarmcast::error::Error;
+use swarmcast::fem::{self, field, import, FemParams, Load, Support, VoxelField};
 use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
 use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
 use swarmcast::mesh::{HygieneParams, Mesh};
@@ -43,6 +44,21 @@ pub(crate) struct ClusterArgs {
     /// Smoothing steps (smooth).
     #[arg(long, default_value_t = 10)]
     smoothing: u32,
+    /// Also analyse the element's deflection, clamped at this side (as
+    /// `swarmcast analyse --fix`); repeatable. Adds the deflection grids
+    /// and per-module deflection means.
+    #[arg(long = "fix")]
+    fix: Vec<Support>,
+    /// A load for that analysis besides self-weight (as `swarmcast analyse --load`).
+    #[arg(long = "load", requires = "fix")]
+    load: Vec<Load>,
+    /// Or take the deflection from an external result (PLY with a
+    /// per-vertex scalar, or CSV of x,y,z,value).
+    #[arg(long, conflicts_with = "fix")]
+    deflection: Option<PathBuf>,
+    /// The PLY vertex property that holds the result.
+    #[arg(long, requires = "deflection")]
+    deflection_property: Option<String>,
     /// Length unit of the model file.
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
@@ -110,7 +126,22 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
         },
     };
     let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
-    let (modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
+    let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
+    let deflection = if let Some(path) = &args.deflection {
+        let points = import::read_points(path, args.deflection_property.as_deref())?;
+        Some(import::voxel_values(&clustered.voxels, &points, path, element.name())?)
+    } else if !args.fix.is_empty() {
+        let fem_params = FemParams { supports: args.fix.clone(), loads: args.load.clone(), ..Default::default() };
+        Some(fem::analyse(&clustered.voxels, &fem_params, element.name())?.2)
+    } else {
+        None
+    };
+    if let Some(f) = &deflection {
+        for (m, (mean, interface)) in modules.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, args.modules)) {
+            m.deflection_mean = mean;
+            m.interface_deflection_mean = interface;
+        }
+    }
 
     let out = OutputDir::create(&args.out)?;
     let dir = out.subdir("modules")?;
@@ -128,7 +159,16 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let occupancy = clustered.voxels.to_mask_grid()?;
     let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
     ids.set(&clustered.voxels.coords, &clustered.labels)?;
-    write_vdb(&out.path("grids.vdb"), &[("occupancy", GridRef::Mask(&occupancy)), ("cluster_id", GridRef::Cluster(&ids))])?;
+    let fields = match &deflection {
+        Some(f) => Some((VoxelField::grid(&clustered.voxels, &f.deflection)?, VoxelField::grid(&clustered.voxels, &f.mapped)?)),
+        None => None,
+    };
+    let mut grids = vec![("occupancy", GridRef::Mask(&occupancy)), ("cluster_id", GridRef::Cluster(&ids))];
+    if let Some((d, m)) = &fields {
+        grids.push(("deflection", GridRef::Field(d)));
+        grids.push(("deflection_mapped", GridRef::Field(m)));
+    }
+    write_vdb(&out.path("grids.vdb"), &grids)?;
     let report = Report {
         element: &element_report,
         params,

@@ -1,6 +1,7 @@
 //! Subcommands. User errors are printed as one readable message, never a
 //! backtrace; the exit code is 0 on success, 1 on any error, 2 on bad usage.
 
+mod analyse;
 mod classify;
 mod cluster;
 mod fixtures;
@@ -30,6 +31,8 @@ enum Command {
     Fixtures(fixtures::FixturesArgs),
     /// Classifies every element as standard, combinatorial or custom.
     Classify(classify::ClassifyArgs),
+    /// Deflection of one unsegmented element: voxel finite elements, or an imported result.
+    Analyse(analyse::AnalyseArgs),
     /// Cuts one element into modules along random-line voxel clusters (the baseline).
     Cluster(cluster::ClusterArgs),
     /// Regenerates the training set, fits and cross-validates the classifier.
@@ -45,6 +48,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Train(args) => train::run(&args),
         Command::Classify(args) => classify::run(&args),
         Command::Cluster(args) => cluster::run(&args),
+        Command::Analyse(args) => analyse::run(&args),
     };
     match result {
         Ok(code) => code,

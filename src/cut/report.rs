@@ -38,6 +38,14 @@ pub struct ModuleReport {
     pub self_contacts: usize,
     /// Modules it shares an interface with.
     pub neighbours: Vec<Neighbour>,
+    /// Mean mapped deflection (−1 … 1) of its voxels, when a deflection
+    /// field is present.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deflection_mean: Option<f64>,
+    /// Mean mapped deflection of its voxels on an interface with another
+    /// module (None without a field or an interface).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interface_deflection_mean: Option<f64>,
 }
 
 /// The partition check of an element.
@@ -87,6 +95,8 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
             pieces: s.component_count()?,
             self_contacts: super::self_contacts(s)?,
             neighbours: Vec::new(),
+            deflection_mean: None,
+            interface_deflection_mean: None,
         });
     }
     let mut max_overlap: f64 = 0.0;

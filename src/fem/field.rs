@@ -21,7 +21,7 @@ pub struct VoxelField {
 /// −1 … 1 over the range of `values` (all 0 when they are all equal).
 pub fn mapped(values: &[f32]) -> Vec<f32> {
     let (lo, hi) = values.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| (lo.min(v), hi.max(v)));
-    if !(hi > lo) {
+    if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
         return vec![0.0; values.len()];
     }
     values.iter().map(|&v| 2.0 * (v - lo) / (hi - lo) - 1.0).collect()
@@ -89,4 +89,29 @@ pub fn colour(mapped: f32) -> [u8; 3] {
     let t = mapped.clamp(-1.0, 1.0);
     let (r, g, b) = if t < 0.0 { (1.0 + t, 1.0 + t, 1.0) } else { (1.0, 1.0 - t, 1.0 - t) };
     [r, g, b].map(|c| (40.0 + 215.0 * c) as u8)
+}
+
+/// Per cluster `0..clusters`: the mean of `values` over its voxels, and over
+/// those of its voxels with a face neighbour in another cluster (None
+/// where there are none).
+pub fn cluster_means(voxels: &Voxelization, labels: &[i32], values: &[f32], clusters: usize) -> Vec<(Option<f64>, Option<f64>)> {
+    let index: HashMap<IVec3, usize> = voxels.coords.iter().enumerate().map(|(i, &c)| (c, i)).collect();
+    let mut sums = vec![[0.0f64; 4]; clusters];
+    for (i, &c) in voxels.coords.iter().enumerate() {
+        let Ok(l) = usize::try_from(labels[i]) else { continue };
+        if l >= clusters {
+            continue;
+        }
+        let v = values[i] as f64;
+        sums[l][0] += v;
+        sums[l][1] += 1.0;
+        let on_interface = [IVec3::X, IVec3::NEG_X, IVec3::Y, IVec3::NEG_Y, IVec3::Z, IVec3::NEG_Z]
+            .iter()
+            .any(|&d| index.get(&(c + d)).is_some_and(|&j| labels[j] != labels[i] && labels[j] >= 0));
+        if on_interface {
+            sums[l][2] += v;
+            sums[l][3] += 1.0;
+        }
+    }
+    sums.iter().map(|s| ((s[1] > 0.0).then(|| s[0] / s[1]), (s[3] > 0.0).then(|| s[2] / s[3]))).collect()
 }

@@ -2,7 +2,9 @@
 //!
 //! **Input → output:** a PLY with a per-vertex scalar property, or a CSV of
 //! `x,y,z,value` rows (metres, a header line allowed) → one value per voxel
-//! by inverse-distance weighting over the nearest [`NEIGHBOURS`] points.
+//! by inverse-distance weighting over the nearest [`NEIGHBOURS`] points
+//! (a PLY's triangles are sampled at half a voxel first, values linear
+//! across each).
 //! The points must cover the element: every voxel on its surface needs a
 //! point within [`coverage_distance`] (results on the element's surface,
 //! as structural tools export them, cover it; interior voxels take the
@@ -24,10 +26,38 @@ const NAMES: [&str; 5] = ["deflection", "displacement", "value", "scalar", "qual
 /// PLY vertex properties that are never the result.
 const NOT_RESULTS: [&str; 10] = ["red", "green", "blue", "alpha", "nx", "ny", "nz", "s", "t", "confidence"];
 
-/// Points with a value each.
+/// Points with a value each, and the triangles between them when the
+/// result is a surface mesh (values are linear across each triangle).
 pub struct PointValues {
+    /// Positions, metres.
     pub points: Vec<DVec3>,
+    /// One value per point.
     pub values: Vec<f64>,
+    /// Triangles over the points (empty for a point cloud).
+    pub triangles: Vec<[u32; 3]>,
+}
+
+impl PointValues {
+    /// The points plus samples across every triangle no further apart than
+    /// `spacing`, values interpolated linearly.
+    fn densified(&self, spacing: f64) -> (Vec<DVec3>, Vec<f64>) {
+        let (mut points, mut values) = (self.points.clone(), self.values.clone());
+        for t in &self.triangles {
+            let [a, b, c] = t.map(|i| self.points[i as usize]);
+            let [va, vb, vc] = t.map(|i| self.values[i as usize]);
+            let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+            let n = (longest / spacing).ceil().min(1000.0) as usize;
+            for i in 0..=n {
+                for j in 0..=n - i {
+                    let (u, v) = (i as f64 / n.max(1) as f64, j as f64 / n.max(1) as f64);
+                    let w = 1.0 - u - v;
+                    points.push(a * w + b * u + c * v);
+                    values.push(va * w + vb * u + vc * v);
+                }
+            }
+        }
+        (points, values)
+    }
 }
 
 /// Reads `path` (.ply or .csv); `property` picks the PLY scalar.
@@ -48,11 +78,15 @@ pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
                     .ok_or_else(|| fail(format!("which vertex property holds the result? found {:?}; name one with --deflection-property", available)))?,
             };
             let s = mesh.scalars.iter().find(|s| s.name == name).ok_or_else(|| fail(format!("no vertex property '{name}' (found {available:?})")))?;
-            PointValues { points: mesh.positions.clone(), values: s.values.clone() }
+            let valid = mesh.triangles.iter().all(|t| t.iter().all(|&i| (i as usize) < mesh.positions.len()));
+            if !valid {
+                return Err(fail("a face refers to a vertex that does not exist".into()));
+            }
+            PointValues { points: mesh.positions.clone(), values: s.values.clone(), triangles: mesh.triangles.clone() }
         }
         Some("csv") => {
             let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-            let mut pv = PointValues { points: Vec::new(), values: Vec::new() };
+            let mut pv = PointValues { points: Vec::new(), values: Vec::new(), triangles: Vec::new() };
             for (line, row) in text.lines().enumerate() {
                 let row = row.trim();
                 if row.is_empty() || row.starts_with('#') {
@@ -100,9 +134,10 @@ pub fn coverage_distance(tree: &KdTree<f64, 3>, points: &[DVec3], voxel_size: f6
 
 /// The imported values per voxel of `voxels` (element `element`).
 pub fn voxel_values(voxels: &Voxelization, pv: &PointValues, path: &Path, element: &str) -> Result<VoxelField> {
-    let entries: Vec<[f64; 3]> = pv.points.iter().map(|p| p.to_array()).collect();
+    let (points, point_values) = pv.densified(0.5 * voxels.frame.voxel_size);
+    let entries: Vec<[f64; 3]> = points.iter().map(|p| p.to_array()).collect();
     let tree: KdTree<f64, 3> = (&entries).into();
-    let limit = coverage_distance(&tree, &pv.points, voxels.frame.voxel_size);
+    let limit = coverage_distance(&tree, &points, voxels.frame.voxel_size);
     let occupied: HashSet<IVec3> = voxels.coords.iter().copied().collect();
     let mut uncovered = Vec::new();
     let values: Vec<f32> = voxels
@@ -116,9 +151,9 @@ pub fn voxel_values(voxels: &Voxelization, pv: &PointValues, path: &Path, elemen
                 uncovered.push(p);
             }
             if near[0].distance == 0.0 {
-                return pv.values[near[0].item as usize] as f32;
+                return point_values[near[0].item as usize] as f32;
             }
-            let (sum, weight) = near.iter().fold((0.0, 0.0), |(s, w), n| (s + pv.values[n.item as usize] / n.distance, w + 1.0 / n.distance));
+            let (sum, weight) = near.iter().fold((0.0, 0.0), |(s, w), n| (s + point_values[n.item as usize] / n.distance, w + 1.0 / n.distance));
             (sum / weight) as f32
         })
         .collect();

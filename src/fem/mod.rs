@@ -17,6 +17,10 @@
 //! unsupported element is an error, not a hang; results are identical at
 //! any thread count.
 
+// Element matrices are indexed by dof arithmetic (3·corner + component);
+// index loops say that more plainly than iterator chains.
+#![allow(clippy::needless_range_loop)]
+
 pub mod field;
 pub mod hex8;
 pub mod import;
@@ -38,12 +42,16 @@ use std::fmt;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Axis {
+    /// World x.
     X,
+    /// World y.
     Y,
+    /// World z (up).
     Z,
 }
 
 impl Axis {
+    /// 0, 1 or 2.
     pub fn index(self) -> usize {
         self as usize
     }
@@ -53,12 +61,29 @@ impl Axis {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", deny_unknown_fields)]
 pub enum Region {
-    /// Nodes within `within` (default half a voxel) of the element's lowest point along `axis`.
-    Lowest { axis: Axis, within: Option<f64> },
-    /// Nodes within `within` (default half a voxel) of the highest point along `axis`.
-    Highest { axis: Axis, within: Option<f64> },
+    /// Nodes within `within` metres (default half a voxel) of the
+    /// element's lowest point along `axis`.
+    Lowest {
+        /// The axis.
+        axis: Axis,
+        /// Depth of the region, metres.
+        within: Option<f64>,
+    },
+    /// Nodes within `within` metres (default half a voxel) of the highest
+    /// point along `axis`.
+    Highest {
+        /// The axis.
+        axis: Axis,
+        /// Depth of the region, metres.
+        within: Option<f64>,
+    },
     /// Nodes inside a world box, metres.
-    Box { min: DVec3, max: DVec3 },
+    Box {
+        /// Lowest corner.
+        min: DVec3,
+        /// Highest corner.
+        max: DVec3,
+    },
 }
 
 impl fmt::Display for Region {
@@ -92,6 +117,7 @@ impl Components {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Support {
+    /// Where.
     pub region: Region,
     /// Fixed components, world axes: `"xyz"` clamps.
     pub fixed: Components,
@@ -127,13 +153,30 @@ fn parse_side(s: &str) -> std::result::Result<(Axis, bool), String> {
 #[serde(rename_all = "lowercase", deny_unknown_fields)]
 pub enum Load {
     /// A force at the node nearest `at`.
-    Point { at: DVec3, force: DVec3 },
+    Point {
+        /// Where, metres.
+        at: DVec3,
+        /// Force, N.
+        force: DVec3,
+    },
     /// A force per metre along the segment `from`–`to`.
-    Line { from: DVec3, to: DVec3, force_per_m: DVec3 },
+    Line {
+        /// Start, metres.
+        from: DVec3,
+        /// End, metres.
+        to: DVec3,
+        /// Force per length, N/m.
+        force_per_m: DVec3,
+    },
     /// A traction (N/m²) on the element's surface in a region: for a
     /// lowest/highest region the faces facing out along that side, for a
     /// box the faces the traction presses on.
-    Area { region: Region, traction: DVec3 },
+    Area {
+        /// Where.
+        region: Region,
+        /// Force per area, N/m².
+        traction: DVec3,
+    },
 }
 
 impl std::str::FromStr for Load {
@@ -166,13 +209,17 @@ impl std::str::FromStr for Load {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FemParams {
+    /// The material.
     pub material: Material,
     /// Gravitational acceleration, m/s², world axes.
     pub gravity: DVec3,
     /// Whether the element's own weight loads it.
     pub self_weight: bool,
+    /// Supports (at least one).
     pub supports: Vec<Support>,
+    /// Loads besides self-weight.
     pub loads: Vec<Load>,
+    /// Solver settings.
     pub solver: SolverParams,
 }
 
@@ -200,11 +247,30 @@ pub struct Problem {
     pub voxel_size: f64,
 }
 
+impl Problem {
+    /// The problem as the JSON input of the independent reference solver
+    /// `tests/fem_reference.py` (scikit-fem): nodes, elements, material,
+    /// fixed (node, component) pairs and nodal forces.
+    pub fn reference_json(&self, material: &Material) -> String {
+        let fixed: Vec<[usize; 2]> = self.fixed.iter().enumerate().flat_map(|(n, &f)| (0..3).filter(move |c| f >> c & 1 == 1).map(move |c| [n, c])).collect();
+        serde_json::json!({
+            "nodes": self.nodes.iter().map(|x| x.to_array()).collect::<Vec<_>>(),
+            "elements": self.elements,
+            "youngs_modulus": material.youngs_modulus_pa,
+            "poisson_ratio": material.poisson_ratio,
+            "fixed": fixed,
+            "forces": self.forces.chunks(3).collect::<Vec<_>>(),
+        })
+        .to_string()
+    }
+}
+
 /// Displacements of a solved [`Problem`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Solution {
     /// Per node, metres, world axes.
     pub displacement: Vec<DVec3>,
+    /// How the solver got there.
     pub convergence: Convergence,
 }
 

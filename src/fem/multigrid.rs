@@ -120,7 +120,7 @@ impl Level {
         let children: Vec<[u32; 8]> = coarse
             .elements
             .par_iter()
-            .map(|&c| std::array::from_fn(|o| fine_keys.binary_search(&key(2 * c + corner(o))).map_or(NONE, |i| self.matrix[i] as u32)))
+            .map(|&c| std::array::from_fn(|o| fine_keys.binary_search(&key(2 * c + corner(o))).map_or(NONE, |i| self.matrix[i])))
             .collect();
         let mut ids: HashMap<[u32; 8], u32> = HashMap::new();
         let mut unique: Vec<[u32; 8]> = Vec::new();

@@ -34,9 +34,13 @@ impl Default for SolverParams {
 /// What the solver did.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Convergence {
+    /// Conjugate-gradient iterations.
     pub iterations: usize,
+    /// ‖b − A·u‖ / ‖b‖ of the result (recomputed, not the recurrence's).
     pub relative_residual: f64,
+    /// Multigrid levels, the voxels included.
     pub levels: usize,
+    /// Whether the tolerance was met.
     pub converged: bool,
 }
 
