@@ -20,8 +20,8 @@
 //! 5. **cut** ([`cut`], [`solid`]): each cluster becomes a cutter (voxel,
 //!    fine or smoothed interfaces) that Manifold intersects exactly with the
 //!    designer's mesh → watertight modules that fill the element exactly.
-//! 6. **print** *(planned)*: orientation, supports by ray casting
-//!    ([`bvh`]), the formwork shell and its print path.
+//! 6. **print** ([`print`]): orientation against overhangs, supports by
+//!    ray casting ([`bvh`]); *(planned)* the formwork shell and its print path.
 //!
 //! Shared foundations: [`Mesh`](mesh::Mesh) is the one interchange mesh type;
 //! [`Error`](error::Error) the one error type; [`output`] writes atomically;
@@ -39,6 +39,7 @@ pub(crate) mod ffi;
 pub mod grid;
 pub mod mesh;
 pub mod output;
+pub mod print;
 pub mod shapes;
 pub mod solid;
 pub mod voxel;

@@ -10,6 +10,7 @@ mod fem;
 mod grid;
 mod hygiene;
 mod mesh_io;
+mod print;
 mod meshlab;
 mod solid;
 mod voxel;

@@ -1,0 +1,106 @@
+//! Overhangs and support material of a mesh printed with a given side down.
+//!
+//! The build direction is expressed in the mesh's own coordinates (`down`:
+//! the direction that points to the plate), so one BVH serves every
+//! orientation. A face overhangs when its outward normal points down more
+//! than the overhang angle from vertical allows (`n · down > sin α`), unless
+//! it lies on the plate. Each overhanging face is sampled; every sample
+//! carries its share of the face's projected area and a support column
+//! down to whatever is below it: the mesh itself (a downward ray through the
+//! BVH) or the plate.
+
+use crate::bvh::TriangleBvh;
+use crate::mesh::Mesh;
+use glam::DVec3;
+use rayon::prelude::*;
+
+/// Overhang and support figures of one orientation.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct SupportEstimate {
+    /// Area of the overhanging faces, m².
+    pub overhang_area_m2: f64,
+    /// Σ projected area × column height, m³.
+    pub support_volume_m3: f64,
+    /// Where supports touch the part: under the overhangs, plus where
+    /// columns land on the part rather than the plate, m².
+    pub support_contact_area_m2: f64,
+    /// Extent along the build direction, m.
+    pub height_m: f64,
+}
+
+/// A mesh prepared for support estimates in any orientation.
+pub struct SupportModel<'a> {
+    mesh: &'a Mesh,
+    bvh: TriangleBvh,
+    normals: Vec<DVec3>,
+    areas: Vec<f64>,
+    scale: f64,
+}
+
+impl<'a> SupportModel<'a> {
+    /// Builds the BVH of `mesh` (closed, outward).
+    pub fn new(mesh: &'a Mesh) -> Self {
+        let normals = (0..mesh.triangles.len()).map(|t| mesh.triangle_normal(t).normalize_or_zero()).collect();
+        let areas = (0..mesh.triangles.len()).map(|t| mesh.triangle_area(t)).collect();
+        let scale = mesh.bounds().map_or(1.0, |b| b.diagonal());
+        SupportModel { mesh, bvh: TriangleBvh::new(mesh), normals, areas, scale }
+    }
+
+    /// The figures with `down` (unit, mesh coordinates) toward the plate,
+    /// overhang angle `overhang_deg` from vertical, and overhanging faces
+    /// sampled at `spacing` metres (0: one sample per face, at its centroid).
+    pub fn estimate(&self, down: DVec3, overhang_deg: f64, spacing: f64) -> SupportEstimate {
+        let down = down.normalize();
+        let depth = |p: DVec3| p.dot(down);
+        let (lo, hi) = self.mesh.positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| (lo.min(-depth(p)), hi.max(-depth(p))));
+        // Height of p above the plate.
+        let height = |p: DVec3| -depth(p) - lo;
+        let on_plate = 1e-9 * self.scale;
+        let threshold = overhang_deg.to_radians().sin();
+        let offset = 1e-7 * self.scale;
+        let per_face: Vec<[f64; 3]> = (0..self.mesh.triangles.len())
+            .into_par_iter()
+            .filter_map(|t| {
+                let n = self.normals[t];
+                let tilt = n.dot(down);
+                if tilt <= threshold {
+                    return None;
+                }
+                let [a, b, c] = self.mesh.corners(t);
+                if [a, b, c].iter().all(|&p| height(p) <= on_plate) {
+                    return None;
+                }
+                let longest = a.distance(b).max(b.distance(c)).max(c.distance(a));
+                let k = if spacing > 0.0 { (longest / spacing).ceil().clamp(1.0, 256.0) as usize } else { 1 };
+                let share = self.areas[t] * tilt / (k * k) as f64;
+                let (mut volume, mut landing) = (0.0, 0.0);
+                // The k² sub-triangles of a regular split, by their centroids.
+                for i in 0..k {
+                    for j in 0..k - i {
+                        for upper in [false, true] {
+                            if upper && i + j + 1 >= k {
+                                continue;
+                            }
+                            let (u, v) = if upper { ((i as f64 + 2.0 / 3.0), (j as f64 + 2.0 / 3.0)) } else { (i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0) };
+                            let (u, v) = (u / k as f64, v / k as f64);
+                            let p = a + (b - a) * u + (c - a) * v;
+                            let start = p + down * offset;
+                            let plate = height(p);
+                            match self.bvh.closest_hit(start, down, plate) {
+                                Some(hit) => {
+                                    volume += share * (hit.t + offset);
+                                    landing += share;
+                                }
+                                None => volume += share * plate,
+                            }
+                        }
+                    }
+                }
+                Some([self.areas[t], volume, self.areas[t] * tilt + landing])
+            })
+            .collect();
+        // + 0.0: an empty sum is −0.0.
+        let sum = |i: usize| per_face.iter().map(|f| f[i]).sum::<f64>() + 0.0;
+        SupportEstimate { overhang_area_m2: sum(0), support_volume_m3: sum(1), support_contact_area_m2: sum(2), height_m: hi - lo }
+    }
+}
