@@ -111,3 +111,43 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
     }
     assert_eq!(count, 24);
 }
+
+#[test]
+fn print_command_orients_modules_and_reports_them() {
+    let dir = crate::common::scratch("print_cli");
+    let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.35, 0.6)), box_mesh(DVec3::new(0.05, 0.0, 0.55), DVec3::new(0.45, 0.35, 0.6))]);
+    let input = dir.path("bracket.stl");
+    swarmcast::mesh::io::write_stl(&input, &bracket).unwrap();
+    let run = |files: &[&std::path::Path], out: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast")).arg("print").args(files).arg("--out").arg(out).output().unwrap()
+    };
+    let out = dir.path("out");
+    let r = run(&[&input], &out);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let m = &report["modules"][0];
+    for key in ["file", "rotation", "overhang_area_m2", "support_volume_m3", "shell_volume_m3", "print_path_m", "print_time_h", "oriented_mesh", "shell_mesh"] {
+        assert!(m.get(key).is_some(), "{key}");
+    }
+    assert_eq!(m["support_volume_m3"].as_f64().unwrap(), 0.0);
+    // The oriented file is the input moved by the reported rotation and
+    // translation, standing on the plate.
+    let rows: Vec<Vec<f64>> = m["rotation"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let t: Vec<f64> = m["translation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let oriented = swarmcast::mesh::io::read_raw(&out.join(m["oriented_mesh"].as_str().unwrap()), swarmcast::mesh::io::Unit::M).unwrap();
+    let placed = oriented[0].mesh.bounds().unwrap();
+    assert!(placed.min.z.abs() < 1e-6 && (placed.size().z - 0.35).abs() < 1e-6, "{placed:?}");
+    let p = bracket.positions[0];
+    let moved = DVec3::from_array(std::array::from_fn(|i| rows[i][0] * p.x + rows[i][1] * p.y + rows[i][2] * p.z + t[i]));
+    assert!(oriented[0].mesh.positions.iter().any(|q| q.distance(moved) < 1e-6));
+    // An open mesh is refused, naming the file, and nothing is written.
+    let mut open = bracket.clone();
+    open.triangles.pop();
+    let bad = dir.path("open.stl");
+    swarmcast::mesh::io::write_stl(&bad, &open).unwrap();
+    let r = run(&[&input, &bad], &dir.path("out2"));
+    let stderr = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(stderr.contains("open.stl") && stderr.contains("boundary edges"), "{stderr}");
+    assert!(!dir.path("out2").exists());
+}

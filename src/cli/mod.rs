@@ -6,6 +6,7 @@ mod classify;
 mod cluster;
 mod fixtures;
 mod info;
+mod print;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,8 @@ enum Command {
     Analyse(analyse::AnalyseArgs),
     /// Cuts one element into modules along random-line voxel clusters (the baseline).
     Cluster(cluster::ClusterArgs),
+    /// Print orientation and support material of module meshes.
+    Print(print::PrintArgs),
     /// Regenerates the training set, fits and cross-validates the classifier.
     Train(train::TrainArgs),
 }
@@ -49,6 +52,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Classify(args) => classify::run(&args),
         Command::Cluster(args) => cluster::run(&args),
         Command::Analyse(args) => analyse::run(&args),
+        Command::Print(args) => print::run(&args),
     };
     match result {
         Ok(code) => code,
