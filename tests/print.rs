@@ -115,7 +115,8 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
 #[test]
 fn print_command_orients_modules_and_reports_them() {
     let dir = crate::common::scratch("print_cli");
-    let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.35, 0.6)), box_mesh(DVec3::new(0.05, 0.0, 0.55), DVec3::new(0.45, 0.35, 0.6))]);
+    // The bracket at a fifth of its size, 3 mm walls.
+    let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.01, 0.07, 0.12)), box_mesh(DVec3::new(0.01, 0.0, 0.11), DVec3::new(0.09, 0.07, 0.12))]);
     let input = dir.path("bracket.stl");
     swarmcast::mesh::io::write_stl(&input, &bracket).unwrap();
     let run = |files: &[&std::path::Path], out: &std::path::Path| {
@@ -127,19 +128,22 @@ fn print_command_orients_modules_and_reports_them() {
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let m = &report["modules"][0];
     for key in ["file", "rotation", "overhang_area_m2", "support_volume_m3", "shell_volume_m3", "print_path_m", "print_time_h", "oriented_mesh", "shell_mesh"] {
-        assert!(m.get(key).is_some(), "{key}");
+        assert!(m.get(key).is_some_and(|v| !v.is_null()), "{key}");
     }
-    assert_eq!(m["support_volume_m3"].as_f64().unwrap(), 0.0);
-    // The oriented file is the input moved by the reported rotation and
-    // translation, standing on the plate.
+    assert!(m["print_path_m"].as_f64().unwrap() > 0.0 && m["print_time_h"].as_f64().unwrap() > 0.0);
+    // The oriented files (millimetres): the formwork on the plate, the
+    // module inside it one wall up, moved by the reported transform.
+    let read = |key: &str| swarmcast::mesh::io::read_raw(&out.join(m[key].as_str().unwrap()), swarmcast::mesh::io::Unit::Mm).unwrap().remove(0).mesh;
+    let (module, shell) = (read("oriented_mesh"), read("shell_mesh"));
+    let (mb, sb) = (module.bounds().unwrap(), shell.bounds().unwrap());
+    assert!(sb.min.z.abs() < 1e-6 && (mb.min.z - 0.003).abs() < 2e-4, "module {mb:?}, shell {sb:?}");
+    let v = crate::meshlab::meshlab(&[out.join(m["shell_mesh"].as_str().unwrap())]);
+    assert!(v[0].two_manifold && v[0].boundary_edges == 0, "shell not closed");
     let rows: Vec<Vec<f64>> = m["rotation"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
     let t: Vec<f64> = m["translation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-    let oriented = swarmcast::mesh::io::read_raw(&out.join(m["oriented_mesh"].as_str().unwrap()), swarmcast::mesh::io::Unit::M).unwrap();
-    let placed = oriented[0].mesh.bounds().unwrap();
-    assert!(placed.min.z.abs() < 1e-6 && (placed.size().z - 0.35).abs() < 1e-6, "{placed:?}");
     let p = bracket.positions[0];
     let moved = DVec3::from_array(std::array::from_fn(|i| rows[i][0] * p.x + rows[i][1] * p.y + rows[i][2] * p.z + t[i]));
-    assert!(oriented[0].mesh.positions.iter().any(|q| q.distance(moved) < 1e-6));
+    assert!(module.positions.iter().any(|q| q.distance(moved) < 1e-6));
     // An open mesh is refused, naming the file, and nothing is written.
     let mut open = bracket.clone();
     open.triangles.pop();
@@ -151,3 +155,127 @@ fn print_command_orients_modules_and_reports_them() {
     assert!(stderr.contains("open.stl") && stderr.contains("boundary edges"), "{stderr}");
     assert!(!dir.path("out2").exists());
 }
+
+/// PrusaSlicer's extruding paths (metres) for `stl` (millimetres), by the
+/// G-code's `;TYPE:` (perimeters, support, other): the G1 moves that
+/// extrude, with the settings of `printer`, automatic supports (parts may
+/// stand on an edge), no infill, no solid layers.
+fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterParams, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
+    let gcode = stl.with_extension("gcode");
+    let mm = |m: f64| format!("{}", m * 1000.0);
+    let out = std::process::Command::new("prusa-slicer")
+        .args(["--loglevel", "1", "--export-gcode", "--output"])
+        .arg(&gcode)
+        .args(["--center", "100,100", "--bed-shape", "0x0,200x0,200x200,0x200", "--max-print-height"])
+        .arg(format!("{}", height_mm + 10.0))
+        .args(["--nozzle-diameter", "0.4", "--filament-diameter", "1.75"])
+        .args(["--layer-height", &mm(printer.layer_height_m), "--first-layer-height", &mm(printer.layer_height_m)])
+        .args(["--extrusion-width", &mm(printer.extrusion_width_m), "--first-layer-extrusion-width", &mm(printer.extrusion_width_m)])
+        .args(["--perimeters", &printer.walls.to_string(), "--top-solid-layers", "0", "--bottom-solid-layers", "0", "--fill-density", "0%", "--skirts", "0"])
+        .args(["--perimeter-generator", "classic", "--gap-fill-enabled=0", "--thin-walls=0", "--support-material", "--support-material-auto"])
+        .arg(stl)
+        .output()
+        .expect("prusa-slicer (scripts/setup --test installs it)");
+    let log = String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "prusa-slicer failed on {}:\n{log}", stl.display());
+    let text = std::fs::read_to_string(&gcode).unwrap();
+    let (mut pos, mut e) = ([0.0f64; 3], 0.0f64);
+    let mut lengths = std::collections::BTreeMap::new();
+    let mut kind = String::from("other");
+    let mut relative_e = false;
+    for line in text.lines() {
+        if let Some(t) = line.strip_prefix(";TYPE:") {
+            kind = if t.contains("erimeter") { "perimeters".into() } else if t.contains("upport") { "support".into() } else { "other".into() };
+        }
+        let line = line.split(';').next().unwrap().trim();
+        if line.starts_with("M83") {
+            relative_e = true;
+        } else if line.starts_with("M82") {
+            relative_e = false;
+        }
+        if !(line.starts_with("G1 ") || line.starts_with("G0 ")) {
+            continue;
+        }
+        let mut next = pos;
+        let mut new_e = None;
+        for word in line.split_whitespace().skip(1) {
+            let (k, v) = word.split_at(1);
+            let Ok(v) = v.parse::<f64>() else { continue };
+            match k {
+                "X" => next[0] = v,
+                "Y" => next[1] = v,
+                "Z" => next[2] = v,
+                "E" => new_e = Some(v),
+                _ => {}
+            }
+        }
+        let extruding = match new_e {
+            Some(v) if relative_e => v > 0.0,
+            Some(v) => v > e,
+            None => false,
+        };
+        if let (Some(v), false) = (new_e, relative_e) {
+            e = v;
+        }
+        if extruding {
+            *lengths.entry(kind.clone()).or_insert(0.0) += ((next[0] - pos[0]).powi(2) + (next[1] - pos[1]).powi(2) + (next[2] - pos[2]).powi(2)).sqrt() / 1000.0;
+        }
+        pos = next;
+    }
+    assert!(!log.to_lowercase().contains("error"), "prusa-slicer reports an error for {}:\n{log}", stl.display());
+    lengths
+}
+
+#[test]
+fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
+    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    use swarmcast::print::{print_module, PrinterParams};
+    let dir = crate::common::scratch("shells");
+    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    // PrusaSlicer's usual 0.4 mm nozzle; modules scaled to a 150 mm bed part.
+    let printer = PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
+    let params = PrintParams { printer, ..Default::default() };
+    let mut files = Vec::new();
+    let mut rows = Vec::new();
+    for name in ["custom_column_twisted_01", "custom_node_branching_01", "combinatorial_wall_curved_01"] {
+        let element = model.elements.iter().find(|e| e.name() == name).unwrap();
+        let baseline = BaselineParams { modules: 4, seed: 1, voxel: swarmcast::voxel::VoxelParams { voxel_size: 0.05, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
+        let clustered = random_line_modules(element.mesh(), element.name(), &baseline).unwrap();
+        for (i, solid) in clustered.modules.solids.iter().enumerate() {
+            let mesh = solid.to_mesh().unwrap();
+            let b = mesh.bounds().unwrap();
+            let scale = 0.15 / b.size().max_element();
+            let small = mesh.map_positions(|p| (p - b.min) * scale);
+            let printed = print_module(&small, &params).unwrap();
+            let shell = printed.shell.to_mesh().unwrap();
+            let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
+            swarmcast::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
+            let height = shell.bounds().unwrap().max.z * 1000.0;
+            let paths = prusa_slicer_path(&stl, &printer, height);
+            let slicer = paths.get("perimeters").copied().unwrap_or(0.0);
+            let ours = printed.path.wall_path_m;
+            eprintln!(
+                "{name} module {i}: shell {:.1} cm³, {} layers, walls: ours {ours:.2} m, PrusaSlicer {slicer:.2} m ({:+.1} %); support: ours {:.1} cm³ → {:.2} m, PrusaSlicer {:.2} m; other {:.2} m",
+                printed.shell_volume_m3 * 1e6,
+                printed.path.layers,
+                100.0 * (ours / slicer - 1.0),
+                printed.support.support_volume_m3 * 1e6,
+                printed.path.support_path_m,
+                paths.get("support").copied().unwrap_or(0.0),
+                paths.get("other").copied().unwrap_or(0.0)
+            );
+            rows.push((format!("{name} {i}"), ours, slicer));
+            files.push(stl);
+        }
+    }
+    for v in crate::meshlab::meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0, "{}: MeshLab: two-manifold {}, {} boundary edges", v.file, v.two_manifold, v.boundary_edges);
+    }
+    // The wall path (contours × walls) against PrusaSlicer's perimeters.
+    // Support paths are printed above, not compared: PrusaSlicer supports
+    // far more of these shells than the ray-cast volume (issue 6 open).
+    for (what, ours, slicer) in rows {
+        assert!((ours / slicer - 1.0).abs() < 0.10, "{what}: wall path: ours {ours} m vs PrusaSlicer {slicer} m");
+    }
+}
+

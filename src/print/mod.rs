@@ -1,22 +1,33 @@
-//! Printing a module's formwork: orientation against overhangs and the
-//! support material it then needs.
+//! Printing a module's formwork: the shell, its orientation against
+//! overhangs, the support material and the print path.
 //!
 //! **Input → output:** a module mesh (closed, outward) and [`PrintParams`]
-//! → [`Orientation`]: the side that goes down, the transform that puts the
-//! module on the plate (min z = 0), and its [`SupportEstimate`] (overhang
-//! area, support volume by downward rays through the BVH, support contact
-//! area, height).
+//! → [`closed_shell`] (offset by the wall thickness, minus the module) →
+//! [`orient`] on the shell: the side that goes down, the transform that puts
+//! it on the plate (min z = 0), its [`SupportEstimate`] (overhang area,
+//! support volume by downward rays through the BVH, contact area, height)
+//! → [`opened`] at the top → [`print_path`]: sliced contours × walls plus
+//! support, time and material. [`print_module`] does it all.
 //!
 //! Invariants: the orientation found is at least as good as the best of the
-//! six faces of the module's minimum bounding box (they are among the
-//! finalists); estimates are sums in a fixed order, identical at any thread
-//! count. *(Planned: the formwork shell, its print path and time.)*
+//! six faces of the minimum bounding box (they are among the finalists);
+//! the shell is a closed 2-manifold whose inner surface is the module's;
+//! estimates are sums in a fixed order, identical at any thread count.
 
 mod orient;
+mod path;
+mod shell;
 mod support;
 
 pub use orient::{box_face_directions, orient, Orientation};
+pub use path::{print_path, PrintPath, PrinterParams};
+pub use shell::{closed_shell, opened, ShellParams};
 pub use support::{SupportEstimate, SupportModel};
+
+use crate::error::Result;
+use crate::mesh::Mesh;
+use crate::solid::Solid;
+use glam::{DAffine3, DVec3};
 
 use serde::{Deserialize, Serialize};
 
@@ -39,6 +50,10 @@ pub struct PrintParams {
     pub refine_start_deg: f64,
     /// See `refine_start_deg`.
     pub refine_end_deg: f64,
+    /// The formwork shell.
+    pub shell: ShellParams,
+    /// The printer.
+    pub printer: PrinterParams,
 }
 
 impl Default for PrintParams {
@@ -51,6 +66,40 @@ impl Default for PrintParams {
             refine_best: 6,
             refine_start_deg: 8.0,
             refine_end_deg: 0.5,
+            shell: ShellParams::default(),
+            printer: PrinterParams::default(),
         }
     }
+}
+
+/// A module with its formwork, ready to print.
+pub struct PrintedModule {
+    /// How the formwork lies on the plate (found on the closed shell, so
+    /// the formwork's own overhangs count).
+    pub orientation: Orientation,
+    /// The module in print coordinates.
+    pub module: Mesh,
+    /// The opened formwork in print coordinates.
+    pub shell: Solid,
+    /// Its volume, m³.
+    pub shell_volume_m3: f64,
+    /// Supports of the opened formwork.
+    pub support: SupportEstimate,
+    /// Its print path, time and material.
+    pub path: PrintPath,
+}
+
+/// Shell, orientation, opening, supports and print path of `module`.
+pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
+    let closed = closed_shell(module, &params.shell)?;
+    let closed_mesh = closed.to_mesh()?;
+    let orientation = orient(&closed_mesh, params)?;
+    let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation };
+    let placed = orientation.apply(module);
+    let top = placed.bounds().map_or(0.0, |b| b.max.z);
+    let shell = opened(&closed.transformed(&map)?, top, &params.shell)?;
+    let shell_mesh = shell.to_mesh()?;
+    let support = SupportModel::new(&shell_mesh).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
+    let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
+    Ok(PrintedModule { orientation, module: placed, shell_volume_m3: shell.volume(), shell, support, path })
 }

@@ -1,0 +1,63 @@
+//! The printed formwork around a module: an outward offset of its surface
+//! by the wall thickness, minus the module, opened at the top for pouring.
+//!
+//! The offset is OpenVDB's: the module's narrow-band signed distance
+//! (`meshToLevelSet`) meshed at +thickness (`volumeToMesh`); the cavity is
+//! the module itself, subtracted exactly with Manifold, so the formwork's
+//! inner surface is the module's surface.
+
+use crate::error::{Error, Result};
+use crate::grid::{mesh_to_level_set, GridFrame};
+use crate::mesh::Mesh;
+use crate::solid::Solid;
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+/// Settings of the formwork shell.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShellParams {
+    /// Wall thickness, metres.
+    pub wall_thickness_m: f64,
+    /// Voxel of the offset level set, as a fraction of the wall thickness.
+    pub voxel_fraction: f64,
+    /// The formwork is cut open this far below the module's top (in print
+    /// orientation), metres; 0 removes just the cap above the module.
+    pub opening_depth_m: f64,
+}
+
+impl Default for ShellParams {
+    fn default() -> Self {
+        ShellParams { wall_thickness_m: 0.003, voxel_fraction: 0.5, opening_depth_m: 0.0 }
+    }
+}
+
+/// The closed formwork (offset − module): orientation independent.
+pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
+    let t = params.wall_thickness_m;
+    if !(t > 0.0 && params.voxel_fraction > 0.0) {
+        return Err(Error::Engine { context: "formwork shell".into(), message: format!("wall thickness {t} m and voxel fraction {} must be positive", params.voxel_fraction) });
+    }
+    let h = t * params.voxel_fraction;
+    let b = module.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell: module has no vertices".into() })?;
+    let frame = GridFrame::axis_aligned(h, b.min - DVec3::splat(2.0 * t));
+    // The band must reach past the offset surface.
+    let band = (t / h).ceil() as f32 + 3.0;
+    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(t, 0.0)?;
+    let outer = Solid::from_mesh(&outer, "formwork offset surface")?;
+    outer.difference(&Solid::from_mesh(module, "module")?, "formwork minus module")
+}
+
+/// `shell` (already in print coordinates) with everything above
+/// `top − opening_depth` removed, `top` being the module's highest point.
+pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<Solid> {
+    let cut = module_top_z - params.opening_depth_m;
+    let mesh = shell.to_mesh()?;
+    let b = mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell is empty".into() })?;
+    if cut >= b.max.z {
+        return shell.try_clone();
+    }
+    let pad = DVec3::splat(1.0 + b.diagonal());
+    let lid = crate::shapes::box_mesh(DVec3::new(b.min.x, b.min.y, cut) - pad * DVec3::new(1.0, 1.0, 0.0), b.max + pad);
+    shell.difference(&Solid::from_mesh(&lid, "formwork opening")?, "opening the formwork")
+}
