@@ -38,6 +38,9 @@ pub struct PrintParams {
     /// Faces tilted further than this from vertical, facing down, need
     /// support, degrees.
     pub overhang_angle_deg: f64,
+    /// The search treats faces this much less steep than the limit as
+    /// overhangs too, degrees (the reported figures use the limit itself).
+    pub search_margin_deg: f64,
     /// Sample spacing on overhanging faces for the final support estimate, metres.
     pub support_spacing_m: f64,
     /// Largest convex-hull faces tried as the bottom.
@@ -60,6 +63,7 @@ impl Default for PrintParams {
     fn default() -> Self {
         PrintParams {
             overhang_angle_deg: 45.0,
+            search_margin_deg: 5.0,
             support_spacing_m: 0.01,
             hull_candidates: 32,
             sphere_candidates: 200,

@@ -7,7 +7,9 @@
 //! tilts around each) and then scored again with fine sampling together
 //! with the six box faces, so the result never loses to the best box face.
 //! Order: least support volume, then overhang area, then height (each
-//! compared with a small tolerance, so near-ties fall to the next).
+//! compared with a small tolerance, so near-ties fall to the next). The
+//! search itself uses an overhang angle a margin below the limit, so that
+//! it does not settle on large faces exactly at the limit.
 
 use super::support::{SupportEstimate, SupportModel};
 use super::PrintParams;
@@ -97,7 +99,10 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
     let model = SupportModel::new(mesh);
     let angle = params.overhang_angle_deg;
-    let coarse = |d: DVec3| model.estimate(d, angle, 0.0);
+    // The search counts faces within the margin of the limit as overhangs:
+    // otherwise it settles with large faces exactly at the limit, which a
+    // slicer's layer-by-layer test then supports.
+    let coarse = |d: DVec3| model.estimate(d, (angle - params.search_margin_deg).max(0.0), 0.0);
     let boxes = box_face_directions(mesh)?;
     let mut candidates = boxes.clone();
     // Largest hull faces first: a part often prints best on one of them.
