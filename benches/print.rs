@@ -6,11 +6,17 @@
 //!   with overhangs on every side.
 //! - `print/support_50k_triangles`: one fine support estimate (0.01 m
 //!   sampling) of it, the step the search repeats per finalist.
+//! - `print/print_module_0.2m`: the whole print model (orientation, 3 mm
+//!   formwork by OpenVDB offset and Manifold, opening, supports, slicing at
+//!   0.6 mm) of the body scaled to 0.2 m.
+//! - `print/fast_estimate_<n>_voxels`: the voxel-only estimate the agent
+//!   loop calls per module per step, on the body voxelized at 0.01 m.
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
-use swarmcast::print::{orient, PrintParams, SupportModel};
+use swarmcast::print::{fast_estimate, orient, print_module, PrintParams, SupportModel};
+use swarmcast::voxel::{voxelize, VoxelParams};
 use swarmcast::shapes::star_body;
 
 fn benches(c: &mut Criterion) {
@@ -24,6 +30,13 @@ fn benches(c: &mut Criterion) {
     g.bench_function("orient_50k_triangles", |b| b.iter(|| orient(&body, &params).unwrap()));
     let model = SupportModel::new(&body);
     g.bench_function("support_50k_triangles", |b| b.iter(|| model.estimate(o.down, 45.0, 0.01)));
+    let small = body.map_positions(|p| p * 0.25);
+    let printed = print_module(&small, &params).unwrap();
+    println!("print bench: 0.2 m body: shell {:.1} cm³, {} layers, path {:.1} m, support {:.1} cm³", printed.shell_volume_m3 * 1e6, printed.path.layers, printed.path.print_path_m, printed.support.support_volume_m3 * 1e6);
+    g.bench_function("print_module_0.2m", |b| b.iter(|| print_module(&small, &params).unwrap()));
+    let v = voxelize(&body, None, &VoxelParams { voxel_size: 0.01, ..Default::default() }).unwrap();
+    println!("print bench: fast estimate on {} voxels: {:?}", v.coords.len(), fast_estimate(&v.coords, &v.frame, &params.printer));
+    g.bench_function(format!("fast_estimate_{}_voxels", v.coords.len()), |b| b.iter(|| fast_estimate(&v.coords, &v.frame, &params.printer)));
     g.finish();
 }
 

@@ -279,3 +279,42 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
     }
 }
 
+
+#[test]
+fn fast_estimate_error_against_the_exact_print_model() {
+    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    use swarmcast::print::{fast_estimate, print_module, PrinterParams};
+    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let printer = PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
+    let params = PrintParams { printer, ..Default::default() };
+    let mut errors = Vec::new();
+    for name in ["custom_column_twisted_01", "custom_shell_01", "combinatorial_beam_soffit_01"] {
+        let element = model.elements.iter().find(|e| e.name() == name).unwrap();
+        let baseline = BaselineParams { modules: 4, seed: 2, voxel: swarmcast::voxel::VoxelParams { voxel_size: 0.04, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
+        let c = random_line_modules(element.mesh(), element.name(), &baseline).unwrap();
+        for (i, solid) in c.modules.solids.iter().enumerate() {
+            // Both at a 150 mm part size, as printed in the slicer comparison.
+            let mesh = solid.to_mesh().unwrap();
+            let b = mesh.bounds().unwrap();
+            let scale = 0.15 / b.size().max_element();
+            let exact = print_module(&mesh.map_positions(|p| (p - b.min) * scale), &params).unwrap();
+            let voxels: Vec<glam::IVec3> = c.voxels.coords.iter().zip(&c.labels).filter(|(_, &l)| l == i as i32).map(|(v, _)| *v).collect();
+            let frame = swarmcast::grid::GridFrame { voxel_size: c.voxels.frame.voxel_size * scale, ..c.voxels.frame };
+            let fast = fast_estimate(&voxels, &frame, &printer).unwrap();
+            let (e_wall, e_total) = (fast.wall_path_m / exact.path.wall_path_m - 1.0, fast.print_path_m / exact.path.print_path_m - 1.0);
+            eprintln!(
+                "{name} module {i}: walls fast {:.1} m vs exact {:.1} m ({:+.1} %), total fast {:.1} m vs exact {:.1} m ({:+.1} %), support fast {:.1} vs exact {:.1} cm³",
+                fast.wall_path_m, exact.path.wall_path_m, 100.0 * e_wall, fast.print_path_m, exact.path.print_path_m, 100.0 * e_total, fast.support_volume_m3 * 1e6, exact.support.support_volume_m3 * 1e6
+            );
+            errors.push((e_wall, e_total));
+        }
+    }
+    let mean = |f: fn(&(f64, f64)) -> f64| errors.iter().map(|e| f(e).abs()).sum::<f64>() / errors.len() as f64;
+    let worst = |f: fn(&(f64, f64)) -> f64| errors.iter().map(|e| f(e).abs()).fold(0.0, f64::max);
+    eprintln!("fast estimate over {} modules: wall path mean |error| {:.1} %, worst {:.1} %; total mean {:.1} %, worst {:.1} %", errors.len(), 100.0 * mean(|e| e.0), 100.0 * worst(|e| e.0), 100.0 * mean(|e| e.1), 100.0 * worst(|e| e.1));
+    // Measured: walls −1 … −62 %, mean |error| 27 % (the six grid directions
+    // often print a module lower than the exact search does); a guard
+    // against regressions, not the accuracy issue 6 asks for.
+    assert!(mean(|e| e.0) < 0.35, "the fast wall path is off by more than 35 % on average");
+    assert!(errors.iter().all(|e| e.0 < 0.1), "the fast wall path should not exceed the exact one by 10 %");
+}

@@ -2,23 +2,28 @@
 //! overhangs, the support material and the print path.
 //!
 //! **Input → output:** a module mesh (closed, outward) and [`PrintParams`]
-//! → [`closed_shell`] (offset by the wall thickness, minus the module) →
-//! [`orient`] on the shell: the side that goes down, the transform that puts
-//! it on the plate (min z = 0), its [`SupportEstimate`] (overhang area,
-//! support volume by downward rays through the BVH, contact area, height)
-//! → [`opened`] at the top → [`print_path`]: sliced contours × walls plus
-//! support, time and material. [`print_module`] does it all.
+//! → [`orient`]: the side that goes down, the transform that puts it on
+//! the plate, its [`SupportEstimate`] (overhang area, support volume by
+//! downward rays through the BVH, contact area, height) → [`closed_shell`]
+//! (offset by the wall thickness, minus the module), placed so the
+//! formwork's floor is on the plate (min z = 0) → [`opened`] at the top →
+//! supports of the formwork itself → [`print_path`]: sliced contours ×
+//! walls plus support, time and material. [`print_module`] does it all.
 //!
 //! Invariants: the orientation found is at least as good as the best of the
 //! six faces of the minimum bounding box (they are among the finalists);
 //! the shell is a closed 2-manifold whose inner surface is the module's;
 //! estimates are sums in a fixed order, identical at any thread count.
+//! [`fast_estimate`] gives the same figures from a module's voxels alone,
+//! cheaply enough for every step of the agent loop.
 
+mod fast;
 mod orient;
 mod path;
 mod shell;
 mod support;
 
+pub use fast::{fast_estimate, FastPrint};
 pub use orient::{box_face_directions, orient, Orientation};
 pub use path::{print_path, PrintPath, PrinterParams};
 pub use shell::{closed_shell, opened, ShellParams};
@@ -78,8 +83,7 @@ impl Default for PrintParams {
 
 /// A module with its formwork, ready to print.
 pub struct PrintedModule {
-    /// How the formwork lies on the plate (found on the closed shell, so
-    /// the formwork's own overhangs count).
+    /// How the module and its formwork lie on the plate.
     pub orientation: Orientation,
     /// The module in print coordinates.
     pub module: Mesh,
@@ -95,15 +99,23 @@ pub struct PrintedModule {
 
 /// Shell, orientation, opening, supports and print path of `module`.
 pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
+    // Oriented on the module: the formwork's outside follows the module's
+    // overhangs. (Oriented on the closed formwork, the cap over the module's
+    // top, which the opening removes, would count as a ceiling to support.)
+    let orientation = orient(module, params)?;
     let closed = closed_shell(module, &params.shell)?;
-    let closed_mesh = closed.to_mesh()?;
-    let orientation = orient(&closed_mesh, params)?;
-    let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation };
     let placed = orientation.apply(module);
-    let top = placed.bounds().map_or(0.0, |b| b.max.z);
-    let shell = opened(&closed.transformed(&map)?, top, &params.shell)?;
+    let b = placed.bounds().expect("non-empty module");
+    // On the plate under the formwork's floor.
+    let lift = DVec3::new(0.0, 0.0, params.shell.wall_thickness_m) - DVec3::new(0.0, 0.0, b.min.z);
+    let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation + lift };
+    let mut shell = opened(&closed.transformed(&map)?, b.max.z + lift.z, &params.shell)?;
+    // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
+    let floor = shell.to_mesh()?.bounds().map_or(0.0, |s| s.min.z);
+    shell = shell.transformed(&DAffine3::from_translation(DVec3::new(0.0, 0.0, -floor)))?;
+    let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
     let shell_mesh = shell.to_mesh()?;
     let support = SupportModel::new(&shell_mesh).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
     let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
-    Ok(PrintedModule { orientation, module: placed, shell_volume_m3: shell.volume(), shell, support, path })
+    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: shell.volume(), shell, support, path })
 }

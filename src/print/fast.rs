@@ -1,0 +1,141 @@
+//! A fast estimate of a module's print figures from its voxels alone, for
+//! the agent loop (every step, no meshes).
+//!
+//! Orientation: the best of the six grid directions. Walls: in every voxel
+//! layer along the build direction, the section's contour is measured
+//! through the midpoints of its exposed voxel edges (each edge counts 1,
+//! each turn of the staircase takes 1 − √2/2 off: exact for sides along the
+//! grid and at 45°); the formwork has the contour twice (inside and out),
+//! printed `walls` times on every print layer of the voxel layer. Supports: a voxel's underside needs
+//! support unless the layer below has material under it or beside it (the
+//! 45° rule on the lattice); the support column runs down to material or
+//! the plate.
+
+use super::path::PrinterParams;
+use crate::grid::GridFrame;
+use glam::IVec3;
+use serde::Serialize;
+
+/// The fast figures of one module.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FastPrint {
+    /// Grid axis (0, 1, 2) and side (−1 or 1) that points to the plate.
+    pub down_axis: (usize, i32),
+    /// Support volume, m³.
+    pub support_volume_m3: f64,
+    /// Wall path (both contours × walls), m.
+    pub wall_path_m: f64,
+    /// Wall and support path, m.
+    pub print_path_m: f64,
+    /// Height in that orientation, m.
+    pub height_m: f64,
+}
+
+/// Occupancy of a box of voxels, dense.
+struct Dense {
+    lo: IVec3,
+    dims: IVec3,
+    filled: Vec<bool>,
+}
+
+impl Dense {
+    fn new(coords: &[IVec3]) -> Dense {
+        let lo = coords.iter().fold(IVec3::MAX, |a, &c| a.min(c)) - 1;
+        let hi = coords.iter().fold(IVec3::MIN, |a, &c| a.max(c)) + 1;
+        let dims = hi - lo + 1;
+        let mut filled = vec![false; (dims.x * dims.y * dims.z) as usize];
+        let mut d = Dense { lo, dims, filled: Vec::new() };
+        for &c in coords {
+            filled[d.index(c)] = true;
+        }
+        d.filled = filled;
+        d
+    }
+    fn index(&self, c: IVec3) -> usize {
+        let r = c - self.lo;
+        ((r.x * self.dims.y + r.y) * self.dims.z + r.z) as usize
+    }
+    /// Filled, false outside the box.
+    fn at(&self, c: IVec3) -> bool {
+        let r = c - self.lo;
+        r.cmpge(IVec3::ZERO).all() && r.cmplt(self.dims).all() && self.filled[self.index(c)]
+    }
+}
+
+/// The estimate for the voxels `coords` (one module) of a grid `frame`.
+pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParams) -> Option<FastPrint> {
+    if coords.is_empty() {
+        return None;
+    }
+    let h = frame.voxel_size;
+    let grid = Dense::new(coords);
+    let mut best: Option<FastPrint> = None;
+    for axis in 0..3 {
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (eu, ew) = (unit(u), unit(w));
+        let mut perimeter_edges = 0usize;
+        let mut turns = 0usize;
+        for &c in coords {
+            for d in [eu, -eu, ew, -ew] {
+                if !grid.at(c + d) {
+                    perimeter_edges += 1;
+                }
+            }
+            // Turns at this cell's four corners, each corner counted by the
+            // first filled cell of its 2 × 2 block: one or three filled make
+            // one turn, two diagonal make two.
+            for (du, dv) in [(0, 0), (-1, 0), (0, -1), (-1, -1)] {
+                let base = c + eu * du + ew * dv;
+                let block = [grid.at(base), grid.at(base + eu), grid.at(base + ew), grid.at(base + eu + ew)];
+                let own = ((-du) + 2 * (-dv)) as usize;
+                if block.iter().position(|&f| f) != Some(own) {
+                    continue;
+                }
+                turns += match block.iter().filter(|&&f| f).count() {
+                    1 | 3 => 1,
+                    2 if block[0] == block[3] => 2,
+                    _ => 0,
+                };
+            }
+        }
+        let edges = perimeter_edges as f64 - (1.0 - std::f64::consts::FRAC_1_SQRT_2) * turns as f64;
+        let contour = 2.0 * edges * h * (h / printer.layer_height_m);
+        let wall = contour * printer.walls as f64;
+        let (lowest, highest) = coords.iter().fold((i32::MAX, i32::MIN), |(a, b), c| (a.min(c[axis]), b.max(c[axis])));
+        for side in [-1, 1] {
+            // Toward the plate is +side along the axis.
+            let down = unit(axis) * side;
+            let plate = if side < 0 { lowest } else { highest };
+            let mut support_cells = 0usize;
+            for &c in coords {
+                if c[axis] == plate || grid.at(c + down) {
+                    continue;
+                }
+                let below = c + down;
+                if [eu, -eu, ew, -ew].iter().any(|&d| grid.at(below + d)) {
+                    continue;
+                }
+                // Column down to the next material, or the plate.
+                let mut k = below;
+                while !grid.at(k) && (k[axis] - plate) * side <= 0 {
+                    support_cells += 1;
+                    k += down;
+                }
+            }
+            let support = support_cells as f64 * h.powi(3);
+            let support_path = support * printer.support_density / (printer.extrusion_width_m * printer.layer_height_m);
+            let height = (highest - lowest + 1) as f64 * h;
+            let candidate = FastPrint { down_axis: (axis, side), support_volume_m3: support, wall_path_m: wall, print_path_m: wall + support_path, height_m: height };
+            if best.is_none_or(|b| (candidate.support_volume_m3, candidate.height_m) < (b.support_volume_m3, b.height_m)) {
+                best = Some(candidate);
+            }
+        }
+    }
+    best
+}
+
+fn unit(axis: usize) -> IVec3 {
+    let mut e = IVec3::ZERO;
+    e[axis] = 1;
+    e
+}
