@@ -34,6 +34,27 @@ fn a_cube_on_a_face_needs_no_support() {
 }
 
 #[test]
+fn a_cube_on_its_corner_needs_support_under_its_ridges_only() {
+    // Body diagonal vertical: every face is 35° from vertical (no face
+    // overhangs), but the three edges rising from the lowest corner run at
+    // 35° from horizontal, and a slicer supports them.
+    let cube = box_mesh(DVec3::ZERO, DVec3::splat(0.5));
+    let down = -DVec3::ONE.normalize();
+    let faces_only = SupportModel::new(&cube).estimate(down, 45.0, 0.01);
+    assert_eq!((faces_only.support_volume_m3, faces_only.overhang_area_m2), (0.0, 0.0));
+    let width = 0.003;
+    let s = SupportModel::new(&cube).with_ridge_width(width).estimate(down, 45.0, 0.01);
+    assert!((s.ridge_length_m - 1.5).abs() < 1e-9, "{s:?}");
+    // Each edge: a strip `width` wide over its horizontal run, its mean height halfway up.
+    let (run, rise) = (0.5 * (2.0f64 / 3.0).sqrt(), 0.5 / 3f64.sqrt());
+    let exact = 3.0 * width * run * rise / 2.0;
+    assert!((s.support_volume_m3 / exact - 1.0).abs() < 0.01, "{} vs {exact}", s.support_volume_m3);
+    // The search puts a cube on a face, not on its corner.
+    let o = orient(&cube, &PrintParams::default()).unwrap();
+    assert_eq!((o.support.support_volume_m3, o.support.ridge_length_m), (0.0, 0.0));
+}
+
+#[test]
 fn t_and_mushroom_supports_match_the_analytic_volume() {
     // A T: a 0.2 × 0.2 stem 0.6 high under a 0.8 × 0.2 × 0.1 flange.
     let t = union(&[box_mesh(DVec3::new(-0.1, -0.1, 0.0), DVec3::new(0.1, 0.1, 0.6)), box_mesh(DVec3::new(-0.4, -0.1, 0.6), DVec3::new(0.4, 0.1, 0.7))]);
@@ -102,7 +123,7 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
         for (i, solid) in clustered.modules.solids.iter().enumerate() {
             let mesh = solid.to_mesh().unwrap();
             let found = orient(&mesh, &params).unwrap().support;
-            let model = SupportModel::new(&mesh);
+            let model = SupportModel::new(&mesh).with_ridge_width(params.ridge_support_width());
             let best_box = box_face_directions(&mesh).unwrap().iter().map(|&d| model.estimate(d, 45.0, params.support_spacing_m).support_volume_m3).fold(f64::INFINITY, f64::min);
             eprintln!("{} module {i}: search {:.5} m³, best box face {best_box:.5} m³", element.name(), found.support_volume_m3);
             assert!(found.support_volume_m3 <= best_box * (1.0 + 1e-3) + 1e-12, "{} module {i}", element.name());

@@ -97,7 +97,7 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
 
 /// Chooses the print orientation of `mesh` (closed, outward).
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
-    let model = SupportModel::new(mesh);
+    let model = SupportModel::new(mesh).with_ridge_width(params.ridge_support_width());
     let angle = params.overhang_angle_deg;
     // The search counts faces within the margin of the limit as overhangs:
     // otherwise it settles with large faces exactly at the limit, which a

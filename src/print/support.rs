@@ -8,11 +8,21 @@
 //! carries its share of the face's projected area and a support column
 //! down to whatever is below it: the mesh itself (a downward ray through the
 //! BVH) or the plate.
+//!
+//! A down-pointing ridge (a sharp convex edge between two faces that both
+//! face down, neither steeply enough to overhang) that runs flatter than the
+//! limit overhangs too: a slicer, comparing each layer with the one below,
+//! supports it. With a ridge width set, such ridges get a support strip of
+//! that width under them, sampled and cast like faces.
 
 use crate::bvh::TriangleBvh;
 use crate::mesh::Mesh;
 use glam::DVec3;
 use rayon::prelude::*;
+
+/// Edges whose faces' normals are closer than this (cosine, about 26°)
+/// are not ridges.
+const SHARP: f64 = 0.9;
 
 /// Overhang and support figures of one orientation.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
@@ -26,6 +36,8 @@ pub struct SupportEstimate {
     pub support_contact_area_m2: f64,
     /// Extent along the build direction, m.
     pub height_m: f64,
+    /// Length of the overhanging ridges, m.
+    pub ridge_length_m: f64,
 }
 
 /// A mesh prepared for support estimates in any orientation.
@@ -35,6 +47,9 @@ pub struct SupportModel<'a> {
     normals: Vec<DVec3>,
     areas: Vec<f64>,
     scale: f64,
+    /// Convex edges: their two vertices and two triangles.
+    ridges: Vec<[u32; 4]>,
+    ridge_width: f64,
 }
 
 impl<'a> SupportModel<'a> {
@@ -43,7 +58,35 @@ impl<'a> SupportModel<'a> {
         let normals = (0..mesh.triangles.len()).map(|t| mesh.triangle_normal(t).normalize_or_zero()).collect();
         let areas = (0..mesh.triangles.len()).map(|t| mesh.triangle_area(t)).collect();
         let scale = mesh.bounds().map_or(1.0, |b| b.diagonal());
-        SupportModel { mesh, bvh: TriangleBvh::new(mesh), normals, areas, scale }
+        let normals: Vec<DVec3> = normals;
+        let mut first: std::collections::HashMap<(u32, u32), u32> = std::collections::HashMap::new();
+        let mut ridges = Vec::new();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                match first.remove(&(b, a)) {
+                    Some(other) => {
+                        // Convex when the other triangle's far corner lies below this one's plane.
+                        let far = mesh.triangles[other as usize].iter().copied().find(|&v| v != a && v != b).expect("a triangle has a third corner");
+                        let p = mesh.positions[far as usize] - mesh.positions[a as usize];
+                        if p.dot(normals[t]) < 0.0 {
+                            ridges.push([a.min(b), a.max(b), (t as u32).min(other), (t as u32).max(other)]);
+                        }
+                    }
+                    None => {
+                        first.insert((a, b), t as u32);
+                    }
+                }
+            }
+        }
+        ridges.sort_unstable();
+        SupportModel { mesh, bvh: TriangleBvh::new(mesh), normals, areas, scale, ridges, ridge_width: 0.0 }
+    }
+
+    /// Down-pointing ridges get a support strip this wide (0: ridges ignored).
+    pub fn with_ridge_width(mut self, width_m: f64) -> Self {
+        self.ridge_width = width_m.max(0.0);
+        self
     }
 
     /// The figures with `down` (unit, mesh coordinates) toward the plate,
@@ -99,8 +142,55 @@ impl<'a> SupportModel<'a> {
                 Some([self.areas[t], volume, self.areas[t] * tilt + landing])
             })
             .collect();
+        let flatter_than = overhang_deg.to_radians().cos();
+        let per_ridge: Vec<[f64; 3]> = if self.ridge_width > 0.0 {
+            self.ridges
+                .par_iter()
+                .filter_map(|&[a, b, t1, t2]| {
+                    let (n1, n2) = (self.normals[t1 as usize], self.normals[t2 as usize]);
+                    let (d1, d2) = (n1.dot(down), n2.dot(down));
+                    // Sharp edges only: between the facets of a smooth surface
+                    // the outline advances no faster than the facets do.
+                    if !(d1 > 0.0 && d2 > 0.0 && d1 <= threshold && d2 <= threshold) || n1.dot(n2) > SHARP {
+                        return None;
+                    }
+                    let (pa, pb) = (self.mesh.positions[a as usize], self.mesh.positions[b as usize]);
+                    let len = pa.distance(pb);
+                    if len == 0.0 || height(pa) <= on_plate && height(pb) <= on_plate {
+                        return None;
+                    }
+                    let slope = ((pb - pa).dot(down) / len).abs();
+                    if slope >= flatter_than {
+                        return None;
+                    }
+                    let k = if spacing > 0.0 { (len / spacing).ceil().clamp(1.0, 4096.0) as usize } else { 1 };
+                    let share = self.ridge_width * len * (1.0 - slope * slope).sqrt() / k as f64;
+                    let (mut volume, mut landing) = (0.0, 0.0);
+                    for i in 0..k {
+                        let p = pa.lerp(pb, (i as f64 + 0.5) / k as f64);
+                        let plate = height(p);
+                        match self.bvh.closest_hit(p + down * offset, down, plate) {
+                            Some(hit) => {
+                                volume += share * (hit.t + offset);
+                                landing += share;
+                            }
+                            None => volume += share * plate,
+                        }
+                    }
+                    Some([len, volume, share * k as f64 + landing])
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         // + 0.0: an empty sum is −0.0.
-        let sum = |i: usize| per_face.iter().map(|f| f[i]).sum::<f64>() + 0.0;
-        SupportEstimate { overhang_area_m2: sum(0), support_volume_m3: sum(1), support_contact_area_m2: sum(2), height_m: hi - lo }
+        let sum = |v: &[[f64; 3]], i: usize| v.iter().map(|f| f[i]).sum::<f64>() + 0.0;
+        SupportEstimate {
+            overhang_area_m2: sum(&per_face, 0),
+            support_volume_m3: sum(&per_face, 1) + sum(&per_ridge, 1),
+            support_contact_area_m2: sum(&per_face, 2) + sum(&per_ridge, 2),
+            height_m: hi - lo,
+            ridge_length_m: sum(&per_ridge, 0),
+        }
     }
 }
