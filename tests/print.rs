@@ -22,6 +22,29 @@ fn prism(profile: &[DVec2], depth: f64) -> Mesh {
 
 const DOWN: DVec3 = DVec3::NEG_Z;
 
+/// The fixture model's element `name` cut into 4 modules (random lines,
+/// voxel interfaces).
+fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::cut::Clustered {
+    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let element = model.elements.iter().find(|e| e.name() == name).unwrap();
+    let baseline = BaselineParams { modules: 4, seed, voxel: swarmcast::voxel::VoxelParams { voxel_size: voxel, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
+    random_line_modules(element.mesh(), element.name(), &baseline).unwrap()
+}
+
+/// `mesh` moved to the origin and scaled to a 150 mm part, with the scale.
+fn on_bed(mesh: &Mesh) -> (Mesh, f64) {
+    let b = mesh.bounds().unwrap();
+    let scale = 0.15 / b.size().max_element();
+    (mesh.map_positions(|p| (p - b.min) * scale), scale)
+}
+
+/// PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines, 0.2 mm layers, 2 perimeters.
+fn slicer_params() -> PrintParams {
+    let printer = swarmcast::print::PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
+    PrintParams { printer, ..Default::default() }
+}
+
 #[test]
 fn a_cube_on_a_face_needs_no_support() {
     let cube = box_mesh(DVec3::ZERO, DVec3::splat(0.5));
@@ -113,20 +136,16 @@ fn the_search_finds_the_obvious_orientation() {
 
 #[test]
 fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
     let params = PrintParams::default();
     let mut count = 0;
-    for element in model.elements.iter().filter(|e| !e.name().starts_with("standard")) {
-        let baseline = BaselineParams { modules: 4, seed: 1, voxel: swarmcast::voxel::VoxelParams { voxel_size: 0.05, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
-        let clustered = random_line_modules(element.mesh(), element.name(), &baseline).unwrap();
-        for (i, solid) in clustered.modules.solids.iter().enumerate() {
+    for name in swarmcast::shapes::SAMPLE_ELEMENTS.iter().filter(|e| !e.starts_with("standard")) {
+        for (i, solid) in fixture_modules(name, 1, 0.05).modules.solids.iter().enumerate() {
             let mesh = solid.to_mesh().unwrap();
             let found = orient(&mesh, &params).unwrap().support;
             let model = SupportModel::new(&mesh).with_ridge_width(params.ridge_support_width());
             let best_box = box_face_directions(&mesh).unwrap().iter().map(|&d| model.estimate(d, 45.0, params.support_spacing_m).support_volume_m3).fold(f64::INFINITY, f64::min);
-            eprintln!("{} module {i}: search {:.5} m³, best box face {best_box:.5} m³", element.name(), found.support_volume_m3);
-            assert!(found.support_volume_m3 <= best_box * (1.0 + 1e-3) + 1e-12, "{} module {i}", element.name());
+            eprintln!("{name} module {i}: search {:.5} m³, best box face {best_box:.5} m³", found.support_volume_m3);
+            assert!(found.support_volume_m3 <= best_box * (1.0 + 1e-3) + 1e-12, "{name} module {i}");
             count += 1;
         }
     }
@@ -249,24 +268,16 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterP
 
 #[test]
 fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-    use swarmcast::print::{print_module, PrinterParams};
+    use swarmcast::print::print_module;
     let dir = crate::common::scratch("shells");
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
-    // PrusaSlicer's usual 0.4 mm nozzle; modules scaled to a 150 mm bed part.
-    let printer = PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
-    let params = PrintParams { printer, ..Default::default() };
+    let params = slicer_params();
+    let printer = params.printer;
     let mut files = Vec::new();
     let mut rows = Vec::new();
     for name in ["custom_column_twisted_01", "custom_node_branching_01", "combinatorial_wall_curved_01"] {
-        let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-        let baseline = BaselineParams { modules: 4, seed: 1, voxel: swarmcast::voxel::VoxelParams { voxel_size: 0.05, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
-        let clustered = random_line_modules(element.mesh(), element.name(), &baseline).unwrap();
+        let clustered = fixture_modules(name, 1, 0.05);
         for (i, solid) in clustered.modules.solids.iter().enumerate() {
-            let mesh = solid.to_mesh().unwrap();
-            let b = mesh.bounds().unwrap();
-            let scale = 0.15 / b.size().max_element();
-            let small = mesh.map_positions(|p| (p - b.min) * scale);
+            let (small, _) = on_bed(&solid.to_mesh().unwrap());
             let printed = print_module(&small, &params).unwrap();
             let shell = printed.shell.to_mesh().unwrap();
             let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
@@ -303,22 +314,16 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
 
 #[test]
 fn fast_estimate_error_against_the_exact_print_model() {
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-    use swarmcast::print::{fast_estimate, print_module, PrinterParams};
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
-    let printer = PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
-    let params = PrintParams { printer, ..Default::default() };
+    use swarmcast::print::{fast_estimate, print_module};
+    let params = slicer_params();
+    let printer = params.printer;
     let mut errors = Vec::new();
     for name in ["custom_column_twisted_01", "custom_shell_01", "combinatorial_beam_soffit_01"] {
-        let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-        let baseline = BaselineParams { modules: 4, seed: 2, voxel: swarmcast::voxel::VoxelParams { voxel_size: 0.04, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
-        let c = random_line_modules(element.mesh(), element.name(), &baseline).unwrap();
+        let c = fixture_modules(name, 2, 0.04);
         for (i, solid) in c.modules.solids.iter().enumerate() {
             // Both at a 150 mm part size, as printed in the slicer comparison.
-            let mesh = solid.to_mesh().unwrap();
-            let b = mesh.bounds().unwrap();
-            let scale = 0.15 / b.size().max_element();
-            let exact = print_module(&mesh.map_positions(|p| (p - b.min) * scale), &params).unwrap();
+            let (small, scale) = on_bed(&solid.to_mesh().unwrap());
+            let exact = print_module(&small, &params).unwrap();
             let voxels: Vec<glam::IVec3> = c.voxels.coords.iter().zip(&c.labels).filter(|(_, &l)| l == i as i32).map(|(v, _)| *v).collect();
             let frame = swarmcast::grid::GridFrame { voxel_size: c.voxels.frame.voxel_size * scale, ..c.voxels.frame };
             let fast = fast_estimate(&voxels, &frame, &printer).unwrap();

@@ -309,7 +309,10 @@ pub fn problem(voxels: &Voxelization, params: &FemParams, element: &str) -> Resu
 /// Solves `problem` for the voxels it was set up from.
 pub fn solve(voxels: &Voxelization, problem: &Problem, params: &FemParams, element: &str) -> Result<Solution> {
     let k = hex8::rotated(&hex8::stiffness(&params.material, voxels.frame.voxel_size), voxels.frame.rotation);
-    let finest = multigrid::Level::finest(&voxels.coords, &k, &problem.fixed);
+    assert_eq!(problem.elements.len(), voxels.coords.len(), "the problem was set up from these voxels");
+    // The problem's own connectivity: no second pass over the voxels.
+    let connectivity = multigrid::Level::with_connectivity(voxels.coords.clone(), problem.node_coords.clone(), problem.elements.clone());
+    let finest = multigrid::Level::finest(connectivity, &k, &problem.fixed);
     let hierarchy = solve::Hierarchy::new(finest, &params.solver);
     if !hierarchy.is_definite() {
         return Err(Error::Analysis { element: element.into(), reason: "the stiffness matrix is singular: the supports do not hold the element".into() });

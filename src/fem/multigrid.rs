@@ -67,21 +67,26 @@ impl Level {
         let node_keys = sorted_unique(elements.iter().flat_map(|&e| (0..8).map(move |a| key(e + corner(a)))).collect());
         let find = |k: u64| node_keys.binary_search(&k).expect("corner is a node") as u32;
         let corners: Vec<[u32; 8]> = elements.par_iter().map(|&e| std::array::from_fn(|a| find(key(e + corner(a))))).collect();
-        let mut incident = vec![[NONE; 8]; node_keys.len()];
+        let nodes = node_keys.into_par_iter().map(unkey).collect();
+        Level::with_connectivity(elements, nodes, corners)
+    }
+
+    /// A level from connectivity already built (as [`Level::with_elements`] builds it).
+    pub fn with_connectivity(elements: Vec<IVec3>, nodes: Vec<IVec3>, corners: Vec<[u32; 8]>) -> Level {
+        let mut incident = vec![[NONE; 8]; nodes.len()];
         for (e, c) in corners.iter().enumerate() {
             for a in 0..8 {
                 incident[c[a] as usize][a] = e as u32;
             }
         }
-        let nodes = node_keys.into_par_iter().map(unkey).collect();
         Level { elements, nodes, corners, incident, matrix: Vec::new(), matrices: Vec::new(), fixed: Vec::new(), inv_diag: Vec::new() }
     }
 
-    /// The finest level: one element per voxel, all with stiffness `k`,
-    /// per node (in [`Level::with_elements`] order) bit c of `fixed_mask`
-    /// fixing component c.
-    pub fn finest(voxels: &[IVec3], k: &ElementMatrix, fixed_mask: &[u8]) -> Level {
-        let mut level = Level::with_elements(voxels.to_vec());
+    /// The finest level of `connectivity` (one element per voxel), all
+    /// elements with stiffness `k`, bit c of `fixed_mask[n]` fixing
+    /// component c of node n.
+    pub fn finest(connectivity: Level, k: &ElementMatrix, fixed_mask: &[u8]) -> Level {
+        let mut level = connectivity;
         assert_eq!(fixed_mask.len(), level.nodes.len());
         // One matrix per pattern of fixed dofs among an element's 24.
         let pattern = |c: &[u32; 8]| -> u32 { (0..8).fold(0u32, |m, a| m | (fixed_mask[c[a] as usize] as u32 & 7) << (3 * a)) };
