@@ -62,6 +62,12 @@ impl Mesh {
         }
         census
     }
+
+    /// Connected surfaces (edge-connected triangle sets) of a closed
+    /// edge-manifold mesh: a solid with a void has two.
+    pub fn surface_count(&self) -> usize {
+        triangle_components(&triangle_neighbours(self)).1
+    }
 }
 
 /// Per triangle, its neighbour across each edge and whether both run along

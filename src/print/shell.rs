@@ -22,13 +22,14 @@ pub struct ShellParams {
     /// Voxel of the offset level set, as a fraction of the wall thickness.
     pub voxel_fraction: f64,
     /// The formwork is cut open this far below the module's top (in print
-    /// orientation), metres; 0 removes just the cap above the module.
-    pub opening_depth_m: f64,
+    /// orientation), metres; `None`: one wall thickness. (Cut at the top
+    /// itself, a module whose top is a point or an edge would stay closed.)
+    pub opening_depth_m: Option<f64>,
 }
 
 impl Default for ShellParams {
     fn default() -> Self {
-        ShellParams { wall_thickness_m: 0.003, voxel_fraction: 0.5, opening_depth_m: 0.0 }
+        ShellParams { wall_thickness_m: 0.003, voxel_fraction: 0.5, opening_depth_m: None }
     }
 }
 
@@ -51,7 +52,7 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
 /// `shell` (already in print coordinates) with everything above
 /// `top − opening_depth` removed, `top` being the module's highest point.
 pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<Solid> {
-    let cut = module_top_z - params.opening_depth_m;
+    let cut = module_top_z - params.opening_depth_m.unwrap_or(params.wall_thickness_m);
     let mesh = shell.to_mesh()?;
     let b = mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell is empty".into() })?;
     if cut >= b.max.z {
