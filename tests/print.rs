@@ -86,6 +86,15 @@ fn t_and_mushroom_supports_match_the_analytic_volume() {
     eprintln!("T: support {:.6} m³ vs {exact:.6} m³, overhang {:.4} m², contact {:.4} m²", s.support_volume_m3, s.overhang_area_m2, s.support_contact_area_m2);
     assert!((s.support_volume_m3 / exact - 1.0).abs() < 0.02);
     assert!((s.overhang_area_m2 - 0.12).abs() < 1e-9);
+    // A margin m adds a strip m wide beside the flange's outline down to the
+    // plate: 1.6 m of outline (where the stem's sides continue the flange's
+    // there is none; where the stem meets the flange the strip would be
+    // inside the stem).
+    let m = 0.01;
+    let s = SupportModel::new(&t).with_margin(m).estimate(DOWN, 45.0, 0.01);
+    let with_margin = exact + m * 1.6 * 0.6;
+    eprintln!("T with a {m} m margin: support {:.6} m³ vs {with_margin:.6} m³", s.support_volume_m3);
+    assert!((s.support_volume_m3 / with_margin - 1.0).abs() < 0.02);
 
     // A mushroom: a cap of radius 0.3, 0.1 thick, on a stem of radius 0.1, 0.5 high.
     let n = 64;
@@ -142,7 +151,7 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
         for (i, solid) in fixture_modules(name, 1, 0.05).modules.solids.iter().enumerate() {
             let mesh = solid.to_mesh().unwrap();
             let found = orient(&mesh, &params).unwrap().support;
-            let model = SupportModel::new(&mesh).with_ridge_width(params.ridge_support_width());
+            let model = params.support_model(&mesh);
             let best_box = box_face_directions(&mesh).unwrap().iter().map(|&d| model.estimate(d, 45.0, params.support_spacing_m).support_volume_m3).fold(f64::INFINITY, f64::min);
             eprintln!("{name} module {i}: search {:.5} m³, best box face {best_box:.5} m³", found.support_volume_m3);
             assert!(found.support_volume_m3 <= best_box * (1.0 + 1e-3) + 1e-12, "{name} module {i}");
@@ -200,7 +209,7 @@ fn print_command_orients_modules_and_reports_them() {
 /// G-code's `;TYPE:` (perimeters, support, other): the G1 moves that
 /// extrude, with the settings of `printer`, automatic supports (parts may
 /// stand on an edge), no infill, no solid layers.
-fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterParams, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
+fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterParams, overhang_angle_deg: f64, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
     let gcode = stl.with_extension("gcode");
     let mm = |m: f64| format!("{}", m * 1000.0);
     let out = std::process::Command::new("prusa-slicer")
@@ -213,6 +222,15 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterP
         .args(["--extrusion-width", &mm(printer.extrusion_width_m), "--first-layer-extrusion-width", &mm(printer.extrusion_width_m)])
         .args(["--perimeters", &printer.walls.to_string(), "--top-solid-layers", "0", "--bottom-solid-layers", "0", "--fill-density", "0%", "--skirts", "0"])
         .args(["--perimeter-generator", "classic", "--gap-fill-enabled=0", "--thin-walls=0", "--support-material", "--support-material-auto"])
+        // The same support model: lines at the support density, no
+        // interface layers, no sheath, snug towers, the same angle (PrusaSlicer
+        // measures slopes from the horizontal, and supports those up to one
+        // degree steeper than its threshold).
+        // Its lines lie their spacing plus one flow spacing (the width less
+        // the rounded edges, w − h(1 − π/4)) apart.
+        .args(["--support-material-spacing", &mm(printer.extrusion_width_m / printer.support_density - (printer.extrusion_width_m - printer.layer_height_m * (1.0 - std::f64::consts::FRAC_PI_4)))])
+        .args(["--support-material-interface-layers", "0", "--support-material-with-sheath=0", "--support-material-style", "snug"])
+        .args(["--support-material-threshold", &format!("{}", 89.0 - overhang_angle_deg)])
         .arg(stl)
         .output()
         .expect("prusa-slicer (scripts/setup --test installs it)");
@@ -285,31 +303,35 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
             let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
             swarmcast::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
             let height = shell.bounds().unwrap().max.z * 1000.0;
-            let paths = prusa_slicer_path(&stl, &printer, height);
-            let slicer = paths.get("perimeters").copied().unwrap_or(0.0);
-            let ours = printed.path.wall_path_m;
+            let paths = prusa_slicer_path(&stl, &printer, params.overhang_angle_deg, height);
+            let slicer_walls = paths.get("perimeters").copied().unwrap_or(0.0);
+            let slicer_support = paths.get("support").copied().unwrap_or(0.0);
+            let slicer = paths.values().sum::<f64>();
+            let (walls, ours) = (printed.path.wall_path_m, printed.path.print_path_m);
             eprintln!(
-                "{name} module {i}: shell {:.1} cm³, {} layers, walls: ours {ours:.2} m, PrusaSlicer {slicer:.2} m ({:+.1} %); support: ours {:.1} cm³ → {:.2} m, PrusaSlicer {:.2} m; other {:.2} m",
+                "{name} module {i}: shell {:.1} cm³, {} layers; walls: ours {walls:.2} m, PrusaSlicer {slicer_walls:.2} m ({:+.1} %); support: ours {:.1} cm³ → {:.2} m, PrusaSlicer {slicer_support:.2} m; other {:.2} m; total: ours {ours:.2} m, PrusaSlicer {slicer:.2} m ({:+.1} %)",
                 printed.shell_volume_m3 * 1e6,
                 printed.path.layers,
-                100.0 * (ours / slicer - 1.0),
+                100.0 * (walls / slicer_walls - 1.0),
                 printed.support.support_volume_m3 * 1e6,
                 printed.path.support_path_m,
-                paths.get("support").copied().unwrap_or(0.0),
-                paths.get("other").copied().unwrap_or(0.0)
+                paths.get("other").copied().unwrap_or(0.0),
+                100.0 * (ours / slicer - 1.0),
             );
-            rows.push((format!("{name} {i}"), ours, slicer));
+            rows.push((format!("{name} {i}"), walls, slicer_walls, ours, slicer));
             files.push(stl);
         }
     }
     for v in crate::meshlab::meshlab(&files) {
         assert!(v.two_manifold && v.boundary_edges == 0, "{}: MeshLab: two-manifold {}, {} boundary edges", v.file, v.two_manifold, v.boundary_edges);
     }
-    // The wall path (contours × walls) against PrusaSlicer's perimeters.
-    // Support paths are printed above, not compared: PrusaSlicer supports
-    // far more of these shells than the ray-cast volume (issue 6 open).
-    for (what, ours, slicer) in rows {
-        assert!((ours / slicer - 1.0).abs() < 0.10, "{what}: wall path: ours {ours} m vs PrusaSlicer {slicer} m");
+    // The extruding path, walls and supports, against PrusaSlicer's; the
+    // walls alone are held tighter.
+    let worst = rows.iter().map(|r| (r.3 / r.4 - 1.0).abs()).fold(0.0, f64::max);
+    eprintln!("print path against PrusaSlicer over {} shells: worst {:.1} %", rows.len(), 100.0 * worst);
+    for (what, walls, slicer_walls, ours, slicer) in rows {
+        assert!((walls / slicer_walls - 1.0).abs() < 0.03, "{what}: wall path: ours {walls} m vs PrusaSlicer {slicer_walls} m");
+        assert!((ours / slicer - 1.0).abs() < 0.10, "{what}: print path: ours {ours} m vs PrusaSlicer {slicer} m");
     }
 }
 

@@ -87,6 +87,11 @@ impl PrintParams {
     pub fn ridge_support_width(&self) -> f64 {
         self.printer.extrusion_width_m / self.printer.support_density.max(1e-3)
     }
+
+    /// The support model of `mesh` with these settings' ridges and margin.
+    pub fn support_model<'a>(&self, mesh: &'a Mesh) -> SupportModel<'a> {
+        SupportModel::new(mesh).with_ridge_width(self.ridge_support_width()).with_margin(self.printer.support_margin_m)
+    }
 }
 
 /// A module with its formwork, ready to print.
@@ -123,7 +128,7 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     shell = shell.transformed(&DAffine3::from_translation(DVec3::new(0.0, 0.0, -floor)))?;
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
     let shell_mesh = shell.to_mesh()?;
-    let support = SupportModel::new(&shell_mesh).with_ridge_width(params.ridge_support_width()).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
+    let support = params.support_model(&shell_mesh).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
     let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
     Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: shell.volume(), shell, support, path })
 }

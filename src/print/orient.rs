@@ -11,7 +11,7 @@
 //! search itself uses an overhang angle a margin below the limit, so that
 //! it does not settle on large faces exactly at the limit.
 
-use super::support::{SupportEstimate, SupportModel};
+use super::support::SupportEstimate;
 use super::PrintParams;
 use crate::classify::{minimum_bounding_box, MbbParams};
 use crate::error::Result;
@@ -97,7 +97,7 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
 
 /// Chooses the print orientation of `mesh` (closed, outward).
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
-    let model = SupportModel::new(mesh).with_ridge_width(params.ridge_support_width());
+    let model = params.support_model(mesh);
     let angle = params.overhang_angle_deg;
     // The search counts faces within the margin of the limit as overhangs:
     // otherwise it settles with large faces exactly at the limit, which a

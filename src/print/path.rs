@@ -25,6 +25,9 @@ pub struct PrinterParams {
     pub walls: u32,
     /// Fraction of the support volume that is printed.
     pub support_density: f64,
+    /// How far support reaches beyond the outline of an overhang, metres
+    /// (PrusaSlicer: a fixed 1.5 mm).
+    pub support_margin_m: f64,
     /// Print speed, m/s.
     pub speed_m_s: f64,
     /// Density of the printed material, kg/m³ (PLA: 1240).
@@ -33,7 +36,7 @@ pub struct PrinterParams {
 
 impl Default for PrinterParams {
     fn default() -> Self {
-        PrinterParams { extrusion_width_m: 0.0015, layer_height_m: 0.0006, walls: 1, support_density: 0.15, speed_m_s: 0.05, material_density_kg_m3: 1240.0 }
+        PrinterParams { extrusion_width_m: 0.0015, layer_height_m: 0.0006, walls: 1, support_density: 0.15, support_margin_m: 0.0015, speed_m_s: 0.05, material_density_kg_m3: 1240.0 }
     }
 }
 

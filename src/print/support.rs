@@ -14,6 +14,14 @@
 //! limit overhangs too: a slicer, comparing each layer with the one below,
 //! supports it. With a ridge width set, such ridges get a support strip of
 //! that width under them, sampled and cast like faces.
+//!
+//! Slicers also extend support a little beyond the overhang's outline
+//! (PrusaSlicer: a fixed 1.5 mm margin), which at a small part's scale is
+//! a large share of its support. With a margin set, every convex edge
+//! between an overhanging face and one that does not overhang gets a strip
+//! that wide beside it, away from the overhang; where the strip would lie
+//! inside the part (its downward ray leaves the solid through a bottom
+//! face) it is trimmed, as the slicer trims support by the object.
 
 use crate::bvh::TriangleBvh;
 use crate::mesh::Mesh;
@@ -50,6 +58,7 @@ pub struct SupportModel<'a> {
     /// Convex edges: their two vertices and two triangles.
     ridges: Vec<[u32; 4]>,
     ridge_width: f64,
+    margin: f64,
 }
 
 impl<'a> SupportModel<'a> {
@@ -80,12 +89,18 @@ impl<'a> SupportModel<'a> {
             }
         }
         ridges.sort_unstable();
-        SupportModel { mesh, bvh: TriangleBvh::new(mesh), normals, areas, scale, ridges, ridge_width: 0.0 }
+        SupportModel { mesh, bvh: TriangleBvh::new(mesh), normals, areas, scale, ridges, ridge_width: 0.0, margin: 0.0 }
     }
 
     /// Down-pointing ridges get a support strip this wide (0: ridges ignored).
     pub fn with_ridge_width(mut self, width_m: f64) -> Self {
         self.ridge_width = width_m.max(0.0);
+        self
+    }
+
+    /// Support reaches this far beyond the outline of overhangs (0: not at all).
+    pub fn with_margin(mut self, margin_m: f64) -> Self {
+        self.margin = margin_m.max(0.0);
         self
     }
 
@@ -143,41 +158,59 @@ impl<'a> SupportModel<'a> {
             })
             .collect();
         let flatter_than = overhang_deg.to_radians().cos();
-        let per_ridge: Vec<[f64; 3]> = if self.ridge_width > 0.0 {
+        let per_ridge: Vec<[f64; 3]> = if self.ridge_width > 0.0 || self.margin > 0.0 {
             self.ridges
                 .par_iter()
                 .filter_map(|&[a, b, t1, t2]| {
                     let (n1, n2) = (self.normals[t1 as usize], self.normals[t2 as usize]);
                     let (d1, d2) = (n1.dot(down), n2.dot(down));
-                    // Sharp edges only: between the facets of a smooth surface
-                    // the outline advances no faster than the facets do.
-                    if !(d1 > 0.0 && d2 > 0.0 && d1 <= threshold && d2 <= threshold) || n1.dot(n2) > SHARP {
-                        return None;
-                    }
                     let (pa, pb) = (self.mesh.positions[a as usize], self.mesh.positions[b as usize]);
                     let len = pa.distance(pb);
                     if len == 0.0 || height(pa) <= on_plate && height(pb) <= on_plate {
                         return None;
                     }
                     let slope = ((pb - pa).dot(down) / len).abs();
-                    if slope >= flatter_than {
+                    // A ridge: sharp, both faces down, neither overhanging, and
+                    // the edge flatter than the limit. (Between the facets of a
+                    // smooth surface the outline advances no faster than the
+                    // facets do.) Its strip is centred under it.
+                    let ridge = d1 > 0.0 && d2 > 0.0 && d1 <= threshold && d2 <= threshold && n1.dot(n2) <= SHARP && slope < flatter_than;
+                    // An outline: one face overhangs, the other does not; the
+                    // strip lies beside the edge, away from the overhanging face.
+                    let outline = (d1 > threshold) != (d2 > threshold);
+                    let (width, shift) = if ridge && self.ridge_width > 0.0 {
+                        (self.ridge_width, DVec3::ZERO)
+                    } else if outline && self.margin > 0.0 {
+                        let overhanging = if d1 > threshold { t1 } else { t2 };
+                        let along = (pb - pa) - down * (pb - pa).dot(down);
+                        let Some(across) = down.cross(along).try_normalize() else { return None };
+                        let far = self.mesh.triangles[overhanging as usize].iter().map(|&v| self.mesh.positions[v as usize]).find(|&p| p != pa && p != pb)?;
+                        let away = if (far - pa).dot(across) > 0.0 { -across } else { across };
+                        (self.margin, away * (0.5 * self.margin))
+                    } else {
                         return None;
-                    }
+                    };
                     let k = if spacing > 0.0 { (len / spacing).ceil().clamp(1.0, 4096.0) as usize } else { 1 };
-                    let share = self.ridge_width * len * (1.0 - slope * slope).sqrt() / k as f64;
-                    let (mut volume, mut landing) = (0.0, 0.0);
+                    let share = width * len * (1.0 - slope * slope).sqrt() / k as f64;
+                    let (mut volume, mut landing, mut area) = (0.0, 0.0, 0.0);
                     for i in 0..k {
-                        let p = pa.lerp(pb, (i as f64 + 0.5) / k as f64);
+                        let p = pa.lerp(pb, (i as f64 + 0.5) / k as f64) + shift;
                         let plate = height(p);
+                        if plate <= 0.0 {
+                            continue;
+                        }
                         match self.bvh.closest_hit(p + down * offset, down, plate) {
+                            // Leaving the solid: the strip is inside the part here.
+                            Some(hit) if self.normals[hit.triangle as usize].dot(down) > 0.0 => continue,
                             Some(hit) => {
                                 volume += share * (hit.t + offset);
                                 landing += share;
                             }
                             None => volume += share * plate,
                         }
+                        area += share;
                     }
-                    Some([len, volume, share * k as f64 + landing])
+                    Some([if ridge { len } else { 0.0 }, volume, area + landing])
                 })
                 .collect()
         } else {
