@@ -183,7 +183,7 @@ impl<'a> SupportModel<'a> {
                     } else if outline && self.margin > 0.0 {
                         let overhanging = if d1 > threshold { t1 } else { t2 };
                         let along = (pb - pa) - down * (pb - pa).dot(down);
-                        let Some(across) = down.cross(along).try_normalize() else { return None };
+                        let across = down.cross(along).try_normalize()?;
                         let far = self.mesh.triangles[overhanging as usize].iter().map(|&v| self.mesh.positions[v as usize]).find(|&p| p != pa && p != pb)?;
                         let away = if (far - pa).dot(across) > 0.0 { -across } else { across };
                         (self.margin, away * (0.5 * self.margin))
