@@ -24,7 +24,7 @@ mod shell;
 mod support;
 
 pub use fast::{fast_estimate, FastPrint};
-pub use orient::{box_face_directions, orient, Orientation};
+pub use orient::{box_face_directions, finalists, orient, Orientation};
 pub use path::{print_path, PrintPath, PrinterParams};
 pub use shell::{closed_shell, opened, ShellParams};
 pub use support::{SupportEstimate, SupportModel};
@@ -33,6 +33,7 @@ use crate::error::Result;
 use crate::mesh::Mesh;
 use crate::solid::Solid;
 use glam::{DAffine3, DVec3};
+use rayon::prelude::*;
 
 use serde::{Deserialize, Serialize};
 
@@ -54,6 +55,9 @@ pub struct PrintParams {
     pub sphere_candidates: usize,
     /// Best candidates refined locally.
     pub refine_best: usize,
+    /// Best orientations of the module whose opened formwork is scored; the
+    /// formwork's best is printed.
+    pub formwork_candidates: usize,
     /// First and last tilt of the local refinement, degrees.
     pub refine_start_deg: f64,
     /// See `refine_start_deg`.
@@ -73,6 +77,7 @@ impl Default for PrintParams {
             hull_candidates: 32,
             sphere_candidates: 200,
             refine_best: 6,
+            formwork_candidates: 4,
             refine_start_deg: 8.0,
             refine_end_deg: 0.5,
             shell: ShellParams::default(),
@@ -111,24 +116,47 @@ pub struct PrintedModule {
 }
 
 /// Shell, orientation, opening, supports and print path of `module`.
+///
+/// The orientation is searched on the module (the formwork's outside
+/// follows the module's overhangs; searched on the closed formwork, the cap
+/// over the module's top, which the opening removes, would count as a
+/// ceiling to support); the best few of the search's finalists are then
+/// scored on the opened formwork itself, cavity ceilings included, and the
+/// best of those is printed.
 pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
-    // Oriented on the module: the formwork's outside follows the module's
-    // overhangs. (Oriented on the closed formwork, the cap over the module's
-    // top, which the opening removes, would count as a ceiling to support.)
-    let orientation = orient(module, params)?;
-    let closed = closed_shell(module, &params.shell)?;
+    // As a mesh: each thread builds its own Manifold solid from it.
+    let closed = closed_shell(module, &params.shell)?.to_mesh()?;
+    let mut finalists = orient::finalists(module, params)?;
+    finalists.dedup_by(|a, b| a.0.distance(b.0) < 1e-9);
+    finalists.sort_by(|(_, a), (_, b)| a.support_volume_m3.total_cmp(&b.support_volume_m3).then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2)).then(a.height_m.total_cmp(&b.height_m)));
+    finalists.truncate(params.formwork_candidates.max(1));
+    let placed: Vec<Result<(Orientation, Mesh, SupportEstimate)>> = finalists.into_par_iter().map(|(down, support)| place_formwork(module, &closed, Orientation::new(module, down, support), params)).collect();
+    let mut best: Option<(Orientation, Mesh, SupportEstimate)> = None;
+    for p in placed {
+        let p = p?;
+        if best.as_ref().is_none_or(|b| orient::better(&p.2, &b.2, 1e-3)) {
+            best = Some(p);
+        }
+    }
+    let (orientation, shell, support) = best.expect("the search has finalists");
+    let shell = Solid::from_mesh(&shell, "formwork shell")?;
+    let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
+    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: shell.volume(), shell, support, path })
+}
+
+/// The formwork `closed` of `module` placed in `orientation` with its floor
+/// on the plate, opened, and its supports.
+fn place_formwork(module: &Mesh, closed: &Mesh, orientation: Orientation, params: &PrintParams) -> Result<(Orientation, Mesh, SupportEstimate)> {
     let placed = orientation.apply(module);
     let b = placed.bounds().expect("non-empty module");
     // On the plate under the formwork's floor.
     let lift = DVec3::new(0.0, 0.0, params.shell.wall_thickness_m) - DVec3::new(0.0, 0.0, b.min.z);
     let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation + lift };
-    let mut shell = opened(&closed.transformed(&map)?, b.max.z + lift.z, &params.shell)?;
+    let shell = opened(&Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?, b.max.z + lift.z, &params.shell)?.to_mesh()?;
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
-    let floor = shell.to_mesh()?.bounds().map_or(0.0, |s| s.min.z);
-    shell = shell.transformed(&DAffine3::from_translation(DVec3::new(0.0, 0.0, -floor)))?;
+    let floor = shell.bounds().map_or(0.0, |s| s.min.z);
+    let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
-    let shell_mesh = shell.to_mesh()?;
-    let support = params.support_model(&shell_mesh).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
-    let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
-    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: shell.volume(), shell, support, path })
+    let support = params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
+    Ok((orientation, shell, support))
 }

@@ -54,7 +54,7 @@ impl Orientation {
 }
 
 /// Whether `a` is a better orientation than `b`.
-fn better(a: &SupportEstimate, b: &SupportEstimate, tol: f64) -> bool {
+pub(super) fn better(a: &SupportEstimate, b: &SupportEstimate, tol: f64) -> bool {
     let cmp = |x: f64, y: f64, scale: f64| {
         let t = tol * x.abs().max(y.abs()) + 1e-12 * scale;
         if x < y - t {
@@ -97,6 +97,24 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
 
 /// Chooses the print orientation of `mesh` (closed, outward).
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
+    let tol = 1e-3;
+    let (down, support) = finalists(mesh, params)?.into_iter().reduce(|x, y| if better(&y.1, &x.1, tol) { y } else { x }).expect("candidates");
+    Ok(Orientation::new(mesh, down, support))
+}
+
+impl Orientation {
+    /// `mesh` with `down` toward the plate, on the plate.
+    pub fn new(mesh: &Mesh, down: DVec3, support: SupportEstimate) -> Self {
+        let rotation = DMat3::from_quat(DQuat::from_rotation_arc(down, DVec3::NEG_Z));
+        let rotated = mesh.map_positions(|p| rotation * p);
+        let b = rotated.bounds().expect("non-empty mesh");
+        Orientation { down, rotation, translation: -b.min, support }
+    }
+}
+
+/// The orientations the search ends with (the refined best and the six box
+/// faces), each with its fine support figures, in search order.
+pub fn finalists(mesh: &Mesh, params: &PrintParams) -> Result<Vec<(DVec3, SupportEstimate)>> {
     let model = params.support_model(mesh);
     let angle = params.overhang_angle_deg;
     // The search counts faces within the margin of the limit as overhangs:
@@ -143,10 +161,5 @@ pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
         .collect();
     // Fine scores decide, the box faces among them.
     let finalists: Vec<DVec3> = refined.into_iter().chain(boxes).collect();
-    let fine: Vec<(DVec3, SupportEstimate)> = finalists.iter().map(|&d| (d, model.estimate(d, angle, params.support_spacing_m))).collect();
-    let (down, support) = fine.into_iter().reduce(|x, y| if better(&y.1, &x.1, tol) { y } else { x }).expect("candidates");
-    let rotation = DMat3::from_quat(DQuat::from_rotation_arc(down, DVec3::NEG_Z));
-    let rotated = mesh.map_positions(|p| rotation * p);
-    let b = rotated.bounds().expect("non-empty mesh");
-    Ok(Orientation { down, rotation, translation: -b.min, support })
+    Ok(finalists.iter().map(|&d| (d, model.estimate(d, angle, params.support_spacing_m))).collect())
 }
