@@ -14,14 +14,15 @@
 //!    **fem** ([`fem`]): the deflection of the unsegmented element by a
 //!    voxel finite-element analysis (or imported), stored per voxel.
 //! 4. **cluster** ([`cluster`]): voxels to their nearest source through the
-//!    material; shortest voxel paths. **agents** *(planned)*: agent pairs
-//!    steer the sources until every module meets its limits of mass, size,
-//!    deflection and print cost.
+//!    material; shortest voxel paths. **agents** ([`agents`]): agent pairs
+//!    steer the sources until every module meets its limits of mass and
+//!    size at a low print cost and interface deflection, and come to rest.
 //! 5. **cut** ([`cut`], [`solid`]): each cluster becomes a cutter (voxel,
 //!    fine or smoothed interfaces) that Manifold intersects exactly with the
 //!    designer's mesh → watertight modules that fill the element exactly.
 //! 6. **print** ([`print`]): orientation against overhangs, supports by
-//!    ray casting ([`bvh`]); *(planned)* the formwork shell and its print path.
+//!    ray casting ([`bvh`]), the formwork shell (OpenVDB offset, Manifold)
+//!    and its print path; a fast voxel estimate for the agents.
 //!
 //! Shared foundations: [`Mesh`](mesh::Mesh) is the one interchange mesh type;
 //! [`Error`](error::Error) the one error type; [`output`] writes atomically;
@@ -31,6 +32,7 @@
 //! OpenVDB ([`grid::Grid`]) and obvhs ([`bvh::TriangleBvh`]); the only
 //! `unsafe` code is in the cxx bridges (`src/ffi`).
 
+pub mod agents;
 pub mod bvh;
 pub mod classify;
 pub mod error;

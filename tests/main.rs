@@ -3,6 +3,7 @@
 
 mod common;
 
+mod agents;
 mod bvh;
 mod classify;
 mod cli;

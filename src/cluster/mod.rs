@@ -182,6 +182,12 @@ pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clu
     Ok(Clustering { labels, distance })
 }
 
+/// Chamfer distance (10 per voxel step) from voxel `from` to every voxel
+/// through the material ([`UNREACHED`] where not connected).
+pub fn distances_from(graph: &VoxelGraph, from: u32) -> Vec<u32> {
+    multi_source(graph, std::iter::once((from, 0)), None).1
+}
+
 /// The shortest voxel path from `from` to `to` through occupied voxels
 /// (both ends included), or `None` when they are not connected.
 pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>> {
