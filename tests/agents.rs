@@ -76,8 +76,8 @@ fn pool_free_run(v: &Voxelization, params: AgentParams) -> Vec<i32> {
 
 pub const PRINTED: [&str; 6] = ["combinatorial_wall_curved_01", "combinatorial_beam_soffit_01", "combinatorial_column_sculpted_01", "custom_column_twisted_01", "custom_shell_01", "custom_node_branching_01"];
 
-/// What a default run does on every printed fixture element: every module
-/// one face-connected cluster, nothing empty; prints whether it settled.
+/// A default run on every printed fixture element settles with every module
+/// within its limits, each one face-connected cluster.
 #[test]
 fn default_runs_on_the_fixture_elements() {
     for name in PRINTED {
@@ -97,9 +97,135 @@ fn default_runs_on_the_fixture_elements() {
             last.total_print_path_m,
             run.steps[0].total_print_path_m
         );
+        let limits = params.steering_limits();
+        for (i, m) in run.modules.iter().enumerate().filter(|(_, m)| !m.within(&limits)) {
+            eprintln!("   module {i}: {:.0} kg, {:.2} m", m.mass_kg, m.dimension_m);
+        }
+        assert!(run.converged && last.violations == 0, "{name}: {:?} with {} violations", run.stop_reason, last.violations);
+        assert!(run.settled_step + params.rest_steps == run.steps.len());
         let graph = swarmcast::cluster::VoxelGraph::new(&v.coords, v.dims);
         let mut labels = run.labels.clone();
         assert_eq!(swarmcast::cluster::make_face_connected(&graph, &mut labels), 0, "{name}: a cluster is not face-connected");
         assert!(labels.iter().all(|&l| l >= 0 && (l as usize) < params.modules));
     }
+}
+
+/// Exact modules from the agents on every printed fixture element, against
+/// the random-line baseline with the same K: the agents' modules partition
+/// the element exactly, pass MeshLab and meet every limit on their exact
+/// meshes; the baseline's are compared on the same figures.
+#[test]
+fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
+    use swarmcast::agents::{evaluate, exact_figures, modularize_element, voxelize_element};
+    use swarmcast::cut::{random_line_modules, report::measure, BaselineParams, Clustered, CutParams};
+    let model = swarmcast::mesh::io::load_model(&crate::common::fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let dir = crate::common::scratch("agent_modules");
+    let mut files = Vec::new();
+    let (mut agent_violations, mut baseline_violations, mut agent_path, mut baseline_path) = (0, 0, 0.0, 0.0);
+    let (mut worst_mass, mut worst_dimension) = (0.0f64, 0.0f64);
+    let voxel = VoxelParams { voxel_size: 0.05, ..Default::default() };
+    for name in PRINTED {
+        let element = model.elements.iter().find(|e| e.name() == name).unwrap();
+        let voxels = voxelize_element(element.mesh(), &voxel).unwrap();
+        let mut params = AgentParams::default();
+        params.modules = auto_modules(&voxels, &params.limits, params.density_kg_m3);
+        let done = modularize_element(element.mesh(), voxels, None, &params, 1, &CutParams::default(), name).unwrap();
+        let baseline = random_line_modules(element.mesh(), name, &BaselineParams { modules: params.modules, seed: 1, voxel, cut: CutParams::default() }).unwrap();
+        let figures = |c: &Clustered| {
+            let exact = exact_figures(c, params.density_kg_m3, &params.limits).unwrap();
+            let graph = swarmcast::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims);
+            let path: f64 = evaluate(&graph, &c.voxels.frame, &c.labels, params.modules, None, params.density_kg_m3, &params.printer).iter().map(|m| m.print_path_m).sum();
+            (exact.iter().filter(|e| !e.within_limits).count(), path, exact)
+        };
+        let (av, ap, exact) = figures(&done.clustered);
+        let (bv, bp, _) = figures(&baseline);
+        eprintln!("{name}: K {}, agents settled at step {}: {av} modules outside limits, print path {ap:.0} m; random lines: {bv} outside, {bp:.0} m ({:+.1} %)", params.modules, done.run.settled_step, 100.0 * (ap / bp - 1.0));
+        let (_, e) = measure(name, element.mesh().signed_volume(), &done.clustered).unwrap();
+        assert!((e.modules_volume_sum_m3 / e.volume_m3 - 1.0).abs() < 1e-6, "{name}: volumes {} vs {}", e.modules_volume_sum_m3, e.volume_m3);
+        assert!(e.max_overlap_m3 < 1e-9 * e.volume_m3, "{name}: overlap {}", e.max_overlap_m3);
+        assert_eq!(av, 0, "{name}: exact figures outside the limits: {exact:?}");
+        assert!(av <= bv && ap < bp, "{name}: agents {av} outside, {ap} m; random lines {bv} outside, {bp} m");
+        // The agents' voxel figures against the exact meshes'.
+        for (m, e) in done.run.modules.iter().zip(&exact) {
+            let (dm, dd) = (m.mass_kg / e.mass_kg - 1.0, m.dimension_m / e.dimension_m - 1.0);
+            worst_mass = worst_mass.max(dm.abs());
+            worst_dimension = worst_dimension.max(dd.abs());
+        }
+        assert!(done.run.converged);
+        for (i, s) in done.clustered.modules.solids.iter().enumerate() {
+            let path = dir.path(&format!("{name}_{i}.obj"));
+            let mesh = s.to_mesh().unwrap();
+            swarmcast::mesh::io::write_obj(&path, &[swarmcast::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
+            files.push(path);
+        }
+        (agent_violations, baseline_violations, agent_path, baseline_path) = (agent_violations + av, baseline_violations + bv, agent_path + ap, baseline_path + bp);
+    }
+    eprintln!("all six: agents {agent_violations} outside limits, {agent_path:.0} m; random lines {baseline_violations} outside, {baseline_path:.0} m ({:+.1} %)", 100.0 * (agent_path / baseline_path - 1.0));
+    eprintln!("voxel figures against the exact modules: mass within {:.1} %, dimension within {:.1} %", 100.0 * worst_mass, 100.0 * worst_dimension);
+    assert!(worst_mass < 0.05 && worst_dimension < 0.10);
+    for v in crate::meshlab::meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0, "{}: MeshLab: two-manifold {}, {} boundary edges", v.file, v.two_manifold, v.boundary_edges);
+    }
+    assert!(agent_violations < baseline_violations, "agents {agent_violations} vs baseline {baseline_violations} modules outside their limits");
+    assert!(agent_path < baseline_path, "agents {agent_path} m vs baseline {baseline_path} m");
+}
+
+/// `swarmcast modularize` writes the kernel's outputs, the agents' keys, the
+/// variants with their Pareto front and a convergence plot; the same
+/// command gives byte-identical files with 1 and 2 threads; bad input
+/// leaves nothing behind.
+#[test]
+fn modularize_command_writes_the_run_and_its_variants() {
+    use std::process::Command;
+    let dir = crate::common::scratch("modularize_cli");
+    let model = crate::common::fixture("sample_model.obj");
+    let run = |threads: &str, out: &std::path::Path, extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+            .env("RAYON_NUM_THREADS", threads)
+            .arg("modularize")
+            .arg(&model)
+            .args(["--element", "custom_column_twisted_01", "--variants", "3", "--fix", "z-"])
+            .args(extra)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
+    };
+    let (a, b) = (dir.path("one"), dir.path("two"));
+    let r = run("1", &a, &[]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(run("2", &b, &[]).status.success());
+    for f in ["report.json", "variants.json", "modules.ply", "grids.vdb", "convergence.png", "modules/module_0.obj", "modules/module_2.stl"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs between 1 and 2 threads");
+    }
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["run"]["converged"], true);
+    assert_eq!(report["run"]["stop_reason"], "equilibrium");
+    assert!(report["run"]["steps"].as_u64().unwrap() > report["run"]["settled_step"].as_u64().unwrap());
+    let modules = report["modules"].as_array().unwrap();
+    assert_eq!(modules.len(), 3);
+    for m in modules {
+        for key in ["id", "voxels", "volume_m3", "mass_kg", "dimension_m", "deflection_mean", "interface_deflection_mean", "print_path_m", "neighbours", "within_limits"] {
+            assert!(!m[key].is_null(), "module lacks {key}: {m}");
+        }
+        assert!((m["mass_kg"].as_f64().unwrap() / (m["volume_m3"].as_f64().unwrap() * 2400.0) - 1.0).abs() < 1e-9);
+    }
+    let variants: serde_json::Value = serde_json::from_slice(&std::fs::read(a.join("variants.json")).unwrap()).unwrap();
+    assert_eq!(variants["variants"].as_array().unwrap().len(), 3);
+    assert!(!variants["pareto_front"].as_array().unwrap().is_empty());
+    let best = variants["best"].as_u64().unwrap() as usize;
+    assert_eq!(variants["variants"][best]["rank"], 0);
+    // Limits no module can meet: written, exit 3, and the report says so.
+    let tight = dir.path("tight");
+    let r = run("2", &tight, &["--modules", "2", "--max-dimension", "0.5", "--max-steps", "20"]);
+    assert_eq!(r.status.code(), Some(3), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(tight.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["all_within_limits"], false);
+    assert_eq!(report["run"]["stop_reason"], "step_limit");
+    // An unknown element: exit 1, the name and the choices in the message, nothing written.
+    let bad = dir.path("bad");
+    let r = Command::new(env!("CARGO_BIN_EXE_swarmcast")).arg("modularize").arg(&model).args(["--element", "nope", "--out"]).arg(&bad).output().unwrap();
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("nope"));
+    assert!(!bad.exists());
 }

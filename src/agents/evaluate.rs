@@ -2,8 +2,9 @@
 //! each step, from the voxels alone.
 //!
 //! Mass = voxels × voxel volume × density. Dimension = the longest side of
-//! the principal-axes box of the voxel centres, plus one voxel (a fast
-//! stand-in for the minimum bounding box of the cut module). Deflection:
+//! the least-area box around the voxel centres among the principal-axes
+//! box turned about its shortest axis, plus one voxel (a fast stand-in for the
+//! minimum bounding box of the cut module). Deflection:
 //! the mean mapped deflection (−1 … 1) of the module's voxels and of those
 //! on an interface (a face neighbour in another module). Print path: the
 //! print model's fast voxel estimate ([`fast_estimate`]).
@@ -57,6 +58,27 @@ impl ModuleState {
     }
 }
 
+/// The longest side of the least-area box around `points` among the
+/// principal-axes box turned about its shortest axis in 5° steps (the
+/// principal axes alone are arbitrary for a squarish module, whose box may
+/// then lie along its diagonal).
+fn longest_side(points: &[DVec3]) -> f64 {
+    let Ok(b) = principal_axes_box(points) else { return 0.0 };
+    let (u, v) = (b.axes.x_axis, b.axes.y_axis);
+    let extent = |axis: DVec3| {
+        let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(axis)), hi.max(p.dot(axis))));
+        hi - lo
+    };
+    let (_, sides) = (0..18)
+        .map(|k| {
+            let (sin, cos) = (k as f64 * 5f64.to_radians()).sin_cos();
+            let (a, c) = (extent(u * cos + v * sin), extent(v * cos - u * sin));
+            (a * c, a.max(c))
+        })
+        .fold((f64::INFINITY, 0.0), |best, x| if x.0 < best.0 { x } else { best });
+    sides.max(b.extents.z)
+}
+
 /// The states of `clusters` modules of `labels` (one per voxel of `graph`).
 pub fn evaluate(graph: &VoxelGraph, frame: &GridFrame, labels: &[i32], clusters: usize, field: Option<&[f32]>, density: f64, printer: &PrinterParams) -> Vec<ModuleState> {
     let mut members: Vec<Vec<IVec3>> = vec![Vec::new(); clusters];
@@ -83,7 +105,7 @@ pub fn evaluate(graph: &VoxelGraph, frame: &GridFrame, labels: &[i32], clusters:
                 return ModuleState::default();
             }
             let points: Vec<DVec3> = voxels.iter().map(|c| c.as_dvec3() * h).collect();
-            let dimension = principal_axes_box(&points).map_or(0.0, |b| b.extents.max_element()) + h;
+            let dimension = longest_side(&points) + h;
             let mean = |sum: f64, n: f64| (n > 0.0).then(|| sum / n);
             ModuleState {
                 voxels: voxels.len(),

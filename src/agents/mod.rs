@@ -26,11 +26,17 @@
 //! region; the same seed and parameters give the same run at any thread
 //! count (agents are updated in index order, sums in fixed order).
 
+mod cut;
 mod evaluate;
+mod plot;
 mod steer;
+mod variants;
 
+pub use cut::{exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
 pub use evaluate::{evaluate, ModuleState};
+pub use plot::convergence_plot;
 pub use steer::Steering;
+pub use variants::{run_variants, VariantMetrics};
 
 use crate::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::error::{Error, Result};
@@ -274,7 +280,7 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
     let mut snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
     let mut stop = StopReason::StepLimit;
     for step in 0..params.max_steps {
-        let moved = agents.step(graph, voxels.frame.voxel_size, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
+        let moved = agents.step(graph, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
         let next = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
         snap = next;
         trajectory.push(positions.clone());
@@ -304,14 +310,18 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even
-/// split of the element's box along each side stays within 80 % of the
-/// largest dimension, and of its mass within 75 % of the largest mass.
+/// split of the element's box along each side stays within 70 % of the
+/// largest dimension, and of its mass within 75 % of the largest mass, but
+/// none under twice the smallest mass.
 pub fn auto_modules(voxels: &Voxelization, limits: &Limits, density_kg_m3: f64) -> usize {
     let h = voxels.frame.voxel_size;
     let lo = voxels.coords.iter().fold(glam::IVec3::MAX, |a, &c| a.min(c));
     let hi = voxels.coords.iter().fold(glam::IVec3::MIN, |a, &c| a.max(c));
     let extents = (hi - lo + 1).as_dvec3() * h;
-    let by_size: f64 = extents.to_array().iter().map(|e| (e / (0.8 * limits.max_dimension_m)).ceil().max(1.0)).product();
-    let by_mass = (voxels.volume() * density_kg_m3 / (0.75 * limits.max_mass_kg)).ceil();
-    by_size.max(by_mass).max(1.0) as usize
+    let by_size: f64 = extents.to_array().iter().map(|e| (e / (0.7 * limits.max_dimension_m)).ceil().max(1.0)).product();
+    let mass = voxels.volume() * density_kg_m3;
+    let by_mass = (mass / (0.75 * limits.max_mass_kg)).ceil();
+    // But not so many that an even split falls under 1.5 × the minimum mass.
+    let most = if limits.min_mass_kg > 0.0 { (mass / (2.0 * limits.min_mass_kg)).floor().max(1.0) } else { f64::INFINITY };
+    by_size.max(by_mass).min(most).max(1.0) as usize
 }

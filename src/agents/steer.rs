@@ -2,26 +2,24 @@
 //!
 //! Every force is in voxels per step. Per agent, with its partner at
 //! distance d along unit u:
-//! - size: `size_attraction × min(oversize, 1) × max_speed` toward the
+//! - size: `size_attraction × strength(oversize) × max_speed` toward the
 //!   partner (a larger module pulls harder, its path shortens, it shrinks);
-//!   `undersize_separation × undersize × max_speed` away from it;
+//!   `undersize_separation × strength(undersize) × max_speed` away from it;
+//!   strength is ⅓ at any violation, growing to 1 at 20 %;
 //! - centring: toward its module's centroid, `centring × offset /
-//!   cohesion_radius × max_speed` (clamped to max_speed): a relaxation like
+//!   cohesion_radius × max_speed`: a relaxation like
 //!   Lloyd's that spreads the modules evenly and comes to rest;
-//! - neighbour size: toward the centroid of every other module within
-//!   that module's dimension of it, `size_attraction × min(its oversize, 1) ×
-//!   max_speed`: neighbours close in on an oversized module and take its
-//!   voxels;
 //! - separation: from every agent of another pair closer than
 //!   `separation_radius`, `separation × (1 − r / radius) × max_speed`;
 //! - cohesion: toward the mean of the other pairs' agents within
 //!   `cohesion_radius`, `cohesion × offset / radius × max_speed`;
 //! - memory: each agent remembers the position where its module's score
 //!   (fast print path per kg of concrete, relative to its value at the
-//!   start, + `deflection_weight` × interface deflection: per kg, so that no
-//!   module gains by merely shrinking) was best; while the score improves it keeps its
-//!   heading (velocity damped by `improving_damping` only), when it worsens
-//!   it steers back, `memory × min(worsening / 10 %, 1) × max_speed`.
+//!   start, + `deflection_weight` × interface deflection: per kg, so that
+//!   no module gains by merely shrinking) was best; while the score
+//!   improves it keeps its heading (velocity damped by `improving_damping` only); when it is worse
+//!   than a step ago it steers back, `memory × min(worse than the best /
+//!   10 %, 1) × max_speed`.
 //!
 //! Locomotion: v = damping × v + Σ forces, clamped to `max_speed`, zero
 //! below `static_friction`; the agent moves to its new position if that is
@@ -96,6 +94,16 @@ pub(super) struct Agents {
     scale: Vec<f64>,
 }
 
+/// How hard a violation pushes (0 … 1): a third at once, growing to 1 at
+/// 20 % over (or under) the limit.
+fn strength(violation: f64) -> f64 {
+    if violation > 0.0 {
+        (1.0 / 3.0 + violation / 0.2 * (2.0 / 3.0)).min(1.0)
+    } else {
+        0.0
+    }
+}
+
 /// A module's score: lower is better.
 fn score(state: &ModuleState, scale: f64, weights: &Steering) -> f64 {
     state.print_path_m / state.mass_kg.max(1e-9) / scale.max(1e-12) + weights.deflection_weight * state.interface_deflection_mean.unwrap_or(0.0)
@@ -110,7 +118,7 @@ impl Agents {
     /// returns how far each moved, voxels. Agents are visited in index
     /// order and see the others' positions from before the step.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn step(&mut self, graph: &VoxelGraph, voxel_size: f64, positions: &mut [DVec3], at: &mut [u32], pairs: &[[usize; 2]], states: &[ModuleState], limits: &Limits, w: &Steering) -> Vec<f64> {
+    pub(super) fn step(&mut self, graph: &VoxelGraph, positions: &mut [DVec3], at: &mut [u32], pairs: &[[usize; 2]], states: &[ModuleState], limits: &Limits, w: &Steering) -> Vec<f64> {
         let n = positions.len();
         let mut pair_of = vec![0usize; n];
         let mut partner = vec![0usize; n];
@@ -127,7 +135,8 @@ impl Agents {
         for i in 0..n {
             let state = &states[pair_of[i]];
             let s = score(state, self.scale[pair_of[i]], w);
-            let improving = s < self.last_score[i];
+            let last = self.last_score[i];
+            let improving = s < last;
             if s < self.best_score[i] {
                 self.best_score[i] = s;
                 self.best_position[i] = before[i];
@@ -136,16 +145,10 @@ impl Agents {
             let mut force = DVec3::ZERO;
             let to_partner = before[partner[i]] - before[i];
             let u = to_partner.normalize_or_zero();
-            force += u * (w.size_attraction * state.oversize(limits).min(1.0) * speed);
-            force -= u * (w.undersize_separation * if state.voxels == 0 { 1.0 } else { state.undersize(limits) } * speed);
+            force += u * (w.size_attraction * strength(state.oversize(limits)) * speed);
+            force -= u * (w.undersize_separation * if state.voxels == 0 { 1.0 } else { strength(state.undersize(limits)) } * speed);
             if state.voxels > 0 {
                 force += (state.centroid - before[i]) * (w.centring / w.cohesion_radius_voxels * speed);
-            }
-            for (p, other) in states.iter().enumerate() {
-                let over = other.oversize(limits);
-                if p != pair_of[i] && over > 0.0 && other.centroid.distance(before[i]) < other.dimension_m / voxel_size {
-                    force += (other.centroid - before[i]).normalize_or_zero() * (w.size_attraction * over.min(1.0) * speed);
-                }
             }
             let (mut centre, mut near) = (DVec3::ZERO, 0usize);
             for j in 0..n {
@@ -165,7 +168,8 @@ impl Agents {
             if near > 0 {
                 force += (centre / near as f64 - before[i]) * (w.cohesion / w.cohesion_radius_voxels * speed);
             }
-            let worsening = s / self.best_score[i] - 1.0;
+            // Worse than a step ago: back toward the best position.
+            let worsening = if s > last { s / self.best_score[i] - 1.0 } else { 0.0 };
             if worsening > 0.0 && self.best_score[i].is_finite() {
                 force += (self.best_position[i] - before[i]).normalize_or_zero() * (w.memory * (worsening / 0.1).min(1.0) * speed);
             }
@@ -233,13 +237,13 @@ mod tests {
         let state = |path: f64| ModuleState { voxels: 180, mass_kg: 100.0, dimension_m: 1.0, print_path_m: path, centroid: DVec3::new(10.0, 1.0, 1.0), ..Default::default() };
         let mut agents = Agents::new(2);
         // The start is remembered as the best; nothing pushes, nothing moves.
-        let moved = agents.step(&graph, 0.05, &mut positions, &mut at, &[[0, 1]], &[state(10.0)], &limits, &w);
+        let moved = agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(10.0)], &limits, &w);
         assert_eq!(moved, vec![0.0, 0.0]);
         // Displaced, the agent finds its module's print path 20 % worse and heads back.
         positions[0] = DVec3::new(8.0, 1.0, 1.0);
         at[0] = graph.id(glam::IVec3::new(8, 1, 1)).unwrap();
         for _ in 0..3 {
-            agents.step(&graph, 0.05, &mut positions, &mut at, &[[0, 1]], &[state(12.0)], &limits, &w);
+            agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(12.0)], &limits, &w);
         }
         assert!(positions[0].x < 6.5, "the agent is at {} (remembered 5, displaced to 8)", positions[0]);
         // The other agent, displaced nowhere, also only moves toward its own best (its start).

@@ -34,6 +34,21 @@ pub(crate) struct ClusterArgs {
     /// Most voxels allowed.
     #[arg(long, default_value_t = 8_000_000)]
     max_voxels: usize,
+    #[command(flatten)]
+    cut: CutArgs,
+    #[command(flatten)]
+    deflection: DeflectionArgs,
+    /// Length unit of the model file.
+    #[arg(long, value_enum, default_value_t = Unit::M)]
+    unit: Unit,
+    /// Output folder (created; replaced only if swarmcast wrote it).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// How the clusters are cut.
+#[derive(Args)]
+pub(crate) struct CutArgs {
     /// Interface shape: voxel faces; voxel faces re-derived --refine times
     /// finer next to interfaces; or those smoothed.
     #[arg(long, value_enum, default_value_t = InterfaceArg::Fine)]
@@ -44,6 +59,27 @@ pub(crate) struct ClusterArgs {
     /// Smoothing steps (smooth).
     #[arg(long, default_value_t = 10)]
     smoothing: u32,
+}
+
+impl CutArgs {
+    pub(crate) fn params(&self) -> Result<CutParams> {
+        anyhow::ensure!((1..=16).contains(&self.refine), "--refine must be between 1 and 16");
+        Ok(CutParams {
+            interface: match self.interface {
+                InterfaceArg::Voxel => Interface::Voxel,
+                InterfaceArg::Fine => Interface::Fine,
+                InterfaceArg::Smooth => Interface::Smooth,
+            },
+            refine: self.refine,
+            smoothing_steps: self.smoothing,
+            ..CutParams::default()
+        })
+    }
+}
+
+/// Where a deflection field comes from.
+#[derive(Args)]
+pub(crate) struct DeflectionArgs {
     /// Also analyse the element's deflection, clamped at this side (as
     /// `swarmcast analyse --fix`); repeatable. Adds the deflection grids
     /// and per-module deflection means.
@@ -59,12 +95,21 @@ pub(crate) struct ClusterArgs {
     /// The PLY vertex property that holds the result.
     #[arg(long, requires = "deflection")]
     deflection_property: Option<String>,
-    /// Length unit of the model file.
-    #[arg(long, value_enum, default_value_t = Unit::M)]
-    unit: Unit,
-    /// Output folder (created; replaced only if swarmcast wrote it).
-    #[arg(long)]
-    out: PathBuf,
+}
+
+impl DeflectionArgs {
+    /// The field on `voxels`, if asked for.
+    pub(crate) fn field(&self, voxels: &swarmcast::voxel::Voxelization, element: &str) -> Result<Option<VoxelField>> {
+        Ok(if let Some(path) = &self.deflection {
+            let points = import::read_points(path, self.deflection_property.as_deref())?;
+            Some(import::voxel_values(voxels, &points, path, element)?)
+        } else if !self.fix.is_empty() {
+            let fem_params = FemParams { supports: self.fix.clone(), loads: self.load.clone(), ..Default::default() };
+            Some(fem::analyse(voxels, &fem_params, element)?.2)
+        } else {
+            None
+        })
+    }
 }
 
 #[derive(Clone, Copy, clap::ValueEnum)]
@@ -100,50 +145,10 @@ fn colour(id: usize) -> [u8; 3] {
     [r, g, b].map(|c: f64| (40.0 + 200.0 * c) as u8)
 }
 
-pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
-    anyhow::ensure!(args.modules >= 1, "--modules must be at least 1");
-    anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
-    anyhow::ensure!((1..=16).contains(&args.refine), "--refine must be between 1 and 16");
-    let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
-    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
-        path: args.mesh.clone(),
-        name: args.element.clone(),
-        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
-    })?;
-    let params = BaselineParams {
-        modules: args.modules,
-        seed: args.seed,
-        voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels },
-        cut: CutParams {
-            interface: match args.interface {
-                InterfaceArg::Voxel => Interface::Voxel,
-                InterfaceArg::Fine => Interface::Fine,
-                InterfaceArg::Smooth => Interface::Smooth,
-            },
-            refine: args.refine,
-            smoothing_steps: args.smoothing,
-            ..CutParams::default()
-        },
-    };
-    let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
-    let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
-    let deflection = if let Some(path) = &args.deflection {
-        let points = import::read_points(path, args.deflection_property.as_deref())?;
-        Some(import::voxel_values(&clustered.voxels, &points, path, element.name())?)
-    } else if !args.fix.is_empty() {
-        let fem_params = FemParams { supports: args.fix.clone(), loads: args.load.clone(), ..Default::default() };
-        Some(fem::analyse(&clustered.voxels, &fem_params, element.name())?.2)
-    } else {
-        None
-    };
-    if let Some(f) = &deflection {
-        for (m, (mean, interface)) in modules.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, args.modules)) {
-            m.deflection_mean = mean;
-            m.interface_deflection_mean = interface;
-        }
-    }
-
-    let out = OutputDir::create(&args.out)?;
+/// The kernel's outputs into `out`: `modules/module_<id>.obj` and `.stl`,
+/// `modules.ply` (a colour per module) and `grids.vdb` (occupancy, cluster
+/// ids and, with a field, the deflection grids).
+pub(crate) fn write_kernel_outputs(out: &OutputDir, clustered: &swarmcast::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
     let dir = out.subdir("modules")?;
     let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<_>>()?;
     let mut combined = Mesh::default();
@@ -159,7 +164,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let occupancy = clustered.voxels.to_mask_grid()?;
     let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
     ids.set(&clustered.voxels.coords, &clustered.labels)?;
-    let fields = match &deflection {
+    let fields = match deflection {
         Some(f) => Some((VoxelField::grid(&clustered.voxels, &f.deflection)?, VoxelField::grid(&clustered.voxels, &f.mapped)?)),
         None => None,
     };
@@ -169,6 +174,31 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
         grids.push(("deflection_mapped", GridRef::Field(m)));
     }
     write_vdb(&out.path("grids.vdb"), &grids)?;
+    Ok(())
+}
+
+pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.modules >= 1, "--modules must be at least 1");
+    anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
+    let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
+    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
+        path: args.mesh.clone(),
+        name: args.element.clone(),
+        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
+    })?;
+    let params = BaselineParams { modules: args.modules, seed: args.seed, voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels }, cut: args.cut.params()? };
+    let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
+    let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
+    let deflection = args.deflection.field(&clustered.voxels, element.name())?;
+    if let Some(f) = &deflection {
+        for (m, (mean, interface)) in modules.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, args.modules)) {
+            m.deflection_mean = mean;
+            m.interface_deflection_mean = interface;
+        }
+    }
+
+    let out = OutputDir::create(&args.out)?;
+    write_kernel_outputs(&out, &clustered, deflection.as_ref())?;
     let report = Report {
         element: &element_report,
         params,

@@ -6,6 +6,7 @@ mod classify;
 mod cluster;
 mod fixtures;
 mod info;
+mod modularize;
 mod print;
 mod train;
 
@@ -36,6 +37,8 @@ enum Command {
     Analyse(analyse::AnalyseArgs),
     /// Cuts one element into modules along random-line voxel clusters (the baseline).
     Cluster(cluster::ClusterArgs),
+    /// Cuts one element into modules negotiated by agent pairs (seeded variants, the best is cut).
+    Modularize(modularize::ModularizeArgs),
     /// Print orientation and support material of module meshes.
     Print(print::PrintArgs),
     /// Regenerates the training set, fits and cross-validates the classifier.
@@ -53,6 +56,7 @@ pub(crate) fn main() -> ExitCode {
         Command::Cluster(args) => cluster::run(&args),
         Command::Analyse(args) => analyse::run(&args),
         Command::Print(args) => print::run(&args),
+        Command::Modularize(args) => modularize::run(&args),
     };
     match result {
         Ok(code) => code,

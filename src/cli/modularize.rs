@@ -1,0 +1,169 @@
+//! `swarmcast modularize`: agent-based modularization of one element, with
+//! seeded variants run in parallel and the best one cut exactly.
+
+use super::cluster::{write_kernel_outputs, CutArgs, DeflectionArgs};
+use anyhow::Result;
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use swarmcast::agents::{auto_modules, convergence_plot, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, Limits, StepMetrics, StopReason, VariantMetrics};
+use swarmcast::cluster::VoxelGraph;
+use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
+use swarmcast::error::Error;
+use swarmcast::fem::field;
+use swarmcast::mesh::io::{load_model, Unit};
+use swarmcast::mesh::HygieneParams;
+use swarmcast::output::{write_atomically, OutputDir};
+use swarmcast::voxel::VoxelParams;
+
+#[derive(Args)]
+pub(crate) struct ModularizeArgs {
+    /// Building model (.obj, .stl or .ply).
+    mesh: PathBuf,
+    /// Name of the element to cut.
+    #[arg(long)]
+    element: String,
+    /// Number of modules, or `auto` (from the element's size and mass and the limits).
+    #[arg(long, default_value = "auto")]
+    modules: String,
+    /// Seeded variants, run in parallel; the best is cut.
+    #[arg(long, default_value_t = 4)]
+    variants: usize,
+    /// Seed of the first variant (variant v uses seed + v).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Voxel size, metres.
+    #[arg(long, default_value_t = 0.05)]
+    voxel: f64,
+    /// Most voxels allowed.
+    #[arg(long, default_value_t = 8_000_000)]
+    max_voxels: usize,
+    /// Longest module side, metres (the printer's build volume).
+    #[arg(long, default_value_t = Limits::default().max_dimension_m)]
+    max_dimension: f64,
+    /// Heaviest module, kg (the crane).
+    #[arg(long, default_value_t = Limits::default().max_mass_kg)]
+    max_mass: f64,
+    /// Lightest module, kg.
+    #[arg(long, default_value_t = Limits::default().min_mass_kg)]
+    min_mass: f64,
+    /// Most simulation steps.
+    #[arg(long, default_value_t = AgentParams::default().max_steps)]
+    max_steps: usize,
+    #[command(flatten)]
+    cut: CutArgs,
+    #[command(flatten)]
+    deflection: DeflectionArgs,
+    /// Length unit of the model file.
+    #[arg(long, value_enum, default_value_t = Unit::M)]
+    unit: Unit,
+    /// Output folder (created; replaced only if swarmcast wrote it).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// A module in the report: the kernel's measures plus the agents' figures.
+#[derive(Serialize)]
+struct Module<'a> {
+    #[serde(flatten)]
+    kernel: &'a ModuleReport,
+    #[serde(flatten)]
+    exact: ExactFigures,
+    /// Fast voxel estimate of the formwork's print path, m.
+    print_path_m: f64,
+}
+
+#[derive(Serialize)]
+struct RunReport {
+    converged: bool,
+    steps: usize,
+    settled_step: usize,
+    stop_reason: StopReason,
+    seed: u64,
+}
+
+#[derive(Serialize)]
+struct Report<'a> {
+    element: &'a ElementReport,
+    params: AgentParams,
+    voxel_frame: swarmcast::grid::GridFrame,
+    voxels: usize,
+    run: RunReport,
+    all_within_limits: bool,
+    modules: Vec<Module<'a>>,
+}
+
+#[derive(Serialize)]
+struct Variants<'a> {
+    best: usize,
+    variants: &'a [VariantMetrics],
+    pareto_front: Vec<u64>,
+    steps_of_best: &'a [StepMetrics],
+}
+
+pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
+    anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
+    anyhow::ensure!(args.variants >= 1, "--variants must be at least 1");
+    anyhow::ensure!(args.max_dimension > 0.0 && args.max_mass > 0.0 && args.min_mass >= 0.0 && args.min_mass < args.max_mass, "limits: --max-dimension and --max-mass must be positive and --min-mass between 0 and --max-mass");
+    let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
+    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
+        path: args.mesh.clone(),
+        name: args.element.clone(),
+        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
+    })?;
+    let voxels = voxelize_element(element.mesh(), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
+    let limits = Limits { max_dimension_m: args.max_dimension, max_mass_kg: args.max_mass, min_mass_kg: args.min_mass };
+    let mut params = AgentParams { seed: args.seed, limits, max_steps: args.max_steps, ..Default::default() };
+    params.modules = match args.modules.as_str() {
+        "auto" => auto_modules(&voxels, &limits, params.density_kg_m3),
+        k => k.parse().ok().filter(|&k: &usize| k >= 1).ok_or_else(|| anyhow::anyhow!("--modules must be a positive number or `auto`, not `{k}`"))?,
+    };
+    let cut = args.cut.params()?;
+    let deflection = args.deflection.field(&voxels, element.name())?;
+    let done = modularize_element(element.mesh(), voxels, deflection.as_ref().map(|f| f.mapped.as_slice()), &params, args.variants, &cut, element.name())?;
+    let clustered = &done.clustered;
+    let (mut kernel, element_report) = measure(element.name(), element.mesh().signed_volume(), clustered)?;
+    if let Some(f) = &deflection {
+        for (m, (mean, interface)) in kernel.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, params.modules)) {
+            m.deflection_mean = mean;
+            m.interface_deflection_mean = interface;
+        }
+    }
+    let exact = exact_figures(clustered, params.density_kg_m3, &limits)?;
+    let graph = VoxelGraph::new(&clustered.voxels.coords, clustered.voxels.dims);
+    let fast = evaluate(&graph, &clustered.voxels.frame, &clustered.labels, params.modules, None, params.density_kg_m3, &params.printer);
+    let modules: Vec<Module> = kernel.iter().zip(&exact).zip(&fast).map(|((k, &e), f)| Module { kernel: k, exact: e, print_path_m: f.print_path_m }).collect();
+    let all_within = exact.iter().all(|e| e.within_limits);
+
+    let out = OutputDir::create(&args.out)?;
+    write_kernel_outputs(&out, clustered, deflection.as_ref())?;
+    convergence_plot(&out.path("convergence.png"), &done.run, element.name())?;
+    let run = &done.run;
+    let report = Report {
+        element: &element_report,
+        params,
+        voxel_frame: clustered.voxels.frame,
+        voxels: clustered.voxels.coords.len(),
+        run: RunReport { converged: run.converged, steps: run.steps.len(), settled_step: run.settled_step, stop_reason: run.stop_reason, seed: done.variants[done.best].seed },
+        all_within_limits: all_within,
+        modules,
+    };
+    let json = serde_json::to_string_pretty(&report)? + "\n";
+    write_atomically(&out.path("report.json"), |w| w.write_all(json.as_bytes()))?;
+    let variants = Variants { best: done.best, variants: &done.variants, pareto_front: done.variants.iter().filter(|v| v.pareto).map(|v| v.seed).collect(), steps_of_best: &run.steps };
+    let json = serde_json::to_string_pretty(&variants)? + "\n";
+    write_atomically(&out.path("variants.json"), |w| w.write_all(json.as_bytes()))?;
+    let target = out.commit()?;
+
+    let verdict = if run.converged { format!("settled at step {}", run.settled_step) } else { format!("stopped at the step limit ({})", run.steps.len()) };
+    println!("{}: {} voxels, {} modules, best of {} variants (seed {}) {verdict}", element.name(), report.voxels, report.modules.len(), done.variants.len(), report.run.seed);
+    println!("{:>4} {:>9} {:>8} {:>11} {:>8}", "id", "mass kg", "dim m", "path m", "limits");
+    for m in &report.modules {
+        println!("{:>4} {:>9.0} {:>8.2} {:>11.0} {:>8}", m.kernel.id, m.exact.mass_kg, m.exact.dimension_m, m.print_path_m, if m.exact.within_limits { "ok" } else { "OUTSIDE" });
+    }
+    let e = &element_report;
+    println!("element {:.6} m³, modules {:.6} m³, largest overlap {:.1e} m³; wrote {}", e.volume_m3, e.modules_volume_sum_m3, e.max_overlap_m3, target.display());
+    // Exit 3: written, but a module is outside its limits or the run did not settle.
+    Ok(if all_within && run.converged { ExitCode::SUCCESS } else { ExitCode::from(3) })
+}
