@@ -1,13 +1,16 @@
 //! The agent loop: one simulation step at about 200k voxels and 24 agents
-//! (the fixture's curved wall at 0.025 m, 12 modules), as the difference
-//! between a run of one step and a run of none (start, pairing and the
-//! first evaluation), both measured here.
-//! - `agents/start_238k_voxels_24_agents` and `agents/one_step_…`.
+//! (the fixture's curved wall at 0.025 m, 12 modules), as a tenth of the
+//! difference between a run of ten steps and a run of none (start, pairing
+//! and the first evaluation), both measured here.
+//! - `agents/start_238k_voxels_24_agents` and `agents/ten_steps_…`.
+//! - `agents/default_run_curved_wall`: a whole default run (0.05 m voxels,
+//!   K from `auto_modules`, one variant) on the largest printed fixture
+//!   element, to its equilibrium.
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use swarmcast::agents::{modularize, AgentParams};
+use swarmcast::agents::{auto_modules, modularize, AgentParams};
 use swarmcast::voxel::{voxelize, VoxelParams};
 
 fn agent_step(c: &mut Criterion) {
@@ -18,11 +21,17 @@ fn agent_step(c: &mut Criterion) {
     println!("agents bench: {} voxels, 24 agents", v.coords.len());
     let mut g = c.benchmark_group("agents");
     g.sample_size(10);
-    for steps in [0, 1] {
+    for steps in [0, 10] {
         let params = AgentParams { modules: 12, max_steps: steps, ..Default::default() };
-        let name = if steps == 0 { "start_238k_voxels_24_agents" } else { "one_step_238k_voxels_24_agents" };
+        let name = if steps == 0 { "start_238k_voxels_24_agents" } else { "ten_steps_238k_voxels_24_agents" };
         g.bench_function(name, |b| b.iter(|| modularize(&v, None, &params, "wall").unwrap()));
     }
+    let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
+    let mut params = AgentParams::default();
+    params.modules = auto_modules(&v, &params.limits, params.density_kg_m3);
+    let run = modularize(&v, None, &params, "wall").unwrap();
+    println!("agents bench: default run, {} voxels, {} modules: {:?} at step {}", v.coords.len(), params.modules, run.stop_reason, run.settled_step);
+    g.bench_function("default_run_curved_wall", |b| b.iter(|| modularize(&v, None, &params, "wall").unwrap()));
     g.finish();
 }
 

@@ -2,19 +2,19 @@
 //! each step, from the voxels alone.
 //!
 //! Mass = voxels × voxel volume × density. Dimension = the longest side of
-//! the least-area box around the voxel centres among the principal-axes
-//! box turned about its shortest axis, plus one voxel (a fast stand-in for the
+//! the least-area box around the voxel centres that keeps the shortest
+//! principal axis, plus one voxel (a fast stand-in for the
 //! minimum bounding box of the cut module). Deflection:
 //! the mean mapped deflection (−1 … 1) of the module's voxels and of those
 //! on an interface (a face neighbour in another module). Print path: the
 //! print model's fast voxel estimate ([`fast_estimate`]).
 
 use super::Limits;
-use crate::classify::principal_axes_box;
+use crate::classify::{convex_hull_2d, principal_axes_box};
 use crate::cluster::VoxelGraph;
 use crate::grid::GridFrame;
 use crate::print::{fast_estimate, PrinterParams};
-use glam::{DVec3, IVec3};
+use glam::{DVec2, DVec3, IVec3};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -58,25 +58,29 @@ impl ModuleState {
     }
 }
 
-/// The longest side of the least-area box around `points` among the
-/// principal-axes box turned about its shortest axis in 5° steps (the
-/// principal axes alone are arbitrary for a squarish module, whose box may
-/// then lie along its diagonal).
+/// The longest side of the least-area box around `points` that has the
+/// shortest principal axis as one of its axes: in that axis's plane the
+/// least-area rectangle has a side along an edge of the convex hull
+/// (rotating calipers). (The principal axes alone are arbitrary for a
+/// squarish module, whose box may then lie along its diagonal.)
 fn longest_side(points: &[DVec3]) -> f64 {
     let Ok(b) = principal_axes_box(points) else { return 0.0 };
     let (u, v) = (b.axes.x_axis, b.axes.y_axis);
-    let extent = |axis: DVec3| {
-        let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(axis)), hi.max(p.dot(axis))));
-        hi - lo
-    };
-    let (_, sides) = (0..18)
-        .map(|k| {
-            let (sin, cos) = (k as f64 * 5f64.to_radians()).sin_cos();
-            let (a, c) = (extent(u * cos + v * sin), extent(v * cos - u * sin));
-            (a * c, a.max(c))
-        })
-        .fold((f64::INFINITY, 0.0), |best, x| if x.0 < best.0 { x } else { best });
-    sides.max(b.extents.z)
+    let hull = convex_hull_2d(points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect());
+    let mut best = (f64::INFINITY, b.extents.x.max(b.extents.y));
+    for k in 0..hull.len() {
+        let Some(a) = (hull[(k + 1) % hull.len()] - hull[k]).try_normalize() else { continue };
+        let c = a.perp();
+        let span = |axis: DVec2| {
+            let (lo, hi) = hull.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(axis)), hi.max(p.dot(axis))));
+            hi - lo
+        };
+        let (x, y) = (span(a), span(c));
+        if x * y < best.0 {
+            best = (x * y, x.max(y));
+        }
+    }
+    best.1.max(b.extents.z)
 }
 
 /// The states of `clusters` modules of `labels` (one per voxel of `graph`).

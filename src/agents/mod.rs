@@ -45,6 +45,7 @@ use crate::voxel::Voxelization;
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The constraints every module must meet.
@@ -182,10 +183,11 @@ struct Snapshot {
 
 /// The agents' voxels, the clusters of their pairs' paths and the modules.
 fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at: &[u32], pairs: &[[usize; 2]], params: &AgentParams, element: &str) -> Result<Snapshot> {
+    let paths: Vec<Option<Vec<u32>>> = pairs.par_iter().map(|&[a, b]| shortest_path(graph, at[a], at[b])).collect();
     let mut used = vec![false; graph.len()];
     let mut sources = Vec::with_capacity(pairs.len());
-    for &[a, b] in pairs {
-        let path = shortest_path(graph, at[a], at[b]).ok_or_else(|| Error::Clustering { element: element.into(), reason: "two agents of a pair are not connected through the material".into() })?;
+    for path in paths {
+        let path = path.ok_or_else(|| Error::Clustering { element: element.into(), reason: "two agents of a pair are not connected through the material".into() })?;
         // A voxel claimed by an earlier pair's path stays that pair's; a
         // path wholly claimed keeps its first agent's voxel so its cluster
         // is not empty (it will then be small, and grow).
@@ -197,11 +199,10 @@ fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at
         sources.push(fresh);
     }
     let clustering = geodesic_clusters(graph, &sources)?;
-    let mut labels = clustering.labels;
+    let labels = clustering.labels;
     if labels.iter().any(|&l| l < 0) {
         return Err(Error::Clustering { element: element.into(), reason: "some voxels are not connected to any agent through the material (the element has separate parts at this voxel size)".into() });
     }
-    make_face_connected(graph, &mut labels);
     let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
     let distance = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
     Ok(Snapshot { labels, distance, states })
@@ -306,7 +307,16 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
         StopReason::Equilibrium => steps.len() - params.rest_steps,
         StopReason::StepLimit => steps.len(),
     };
-    Ok(Run { labels: snap.labels, distance: snap.distance, modules: snap.states, pairs, trajectory, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
+    // Clusters grown along 26-neighbour steps are connected, but a module
+    // cut from one joined only at an edge or corner falls apart: the final
+    // clusters are made face-connected (the steps skip this; it moves a few
+    // voxels at most).
+    let mut labels = snap.labels;
+    let mut states = snap.states;
+    if make_face_connected(graph, &mut labels) > 0 {
+        states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
+    }
+    Ok(Run { labels, distance: snap.distance, modules: states, pairs, trajectory, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even

@@ -21,6 +21,7 @@ pub mod training;
 pub use bayes::GaussianNb;
 pub use features::{element_features, FeatureParams, Features};
 pub use mbb::{minimum_bounding_box, principal_axes_box, MbbParams, OrientedBox};
+pub(crate) use mbb::convex_hull_2d;
 pub use run::{classify_features, classify_model, ClassProbabilities, ElementClass, MbbReport};
 
 use serde::{Deserialize, Serialize};
