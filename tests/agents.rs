@@ -222,6 +222,19 @@ fn modularize_command_writes_the_run_and_its_variants() {
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(tight.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["all_within_limits"], false);
     assert_eq!(report["run"]["stop_reason"], "step_limit");
+    // A config file sets the limits; a key it does not know is refused, naming the file.
+    let config = dir.path("swarmcast.toml");
+    std::fs::write(&config, "[agents.limits]\nmax_dimension_m = 0.9\n").unwrap();
+    let r = run("2", &dir.path("config"), &["--config", config.to_str().unwrap()]);
+    assert!(r.status.code() == Some(0) || r.status.code() == Some(3), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(dir.path("config").join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["params"]["limits"]["max_dimension_m"], 0.9);
+    assert!(report["modules"].as_array().unwrap().len() > 3, "auto K follows the tighter limit");
+    std::fs::write(&config, "[agents]\nspeed = 2\n").unwrap();
+    let r = run("2", &dir.path("config2"), &["--config", config.to_str().unwrap()]);
+    assert_eq!(r.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("swarmcast.toml"), "{}", String::from_utf8_lossy(&r.stderr));
+    assert!(!dir.path("config2").exists());
     // An unknown element: exit 1, the name and the choices in the message, nothing written.
     let bad = dir.path("bad");
     let r = Command::new(env!("CARGO_BIN_EXE_swarmcast")).arg("modularize").arg(&model).args(["--element", "nope", "--out"]).arg(&bad).output().unwrap();

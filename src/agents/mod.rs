@@ -70,7 +70,9 @@ impl Default for Limits {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AgentParams {
-    /// Modules (agent pairs).
+    /// Modules (agent pairs). Not read from or written to a config file:
+    /// it is chosen per element.
+    #[serde(skip)]
     pub modules: usize,
     /// Seed of the start positions.
     pub seed: u64,

@@ -2,12 +2,12 @@
 //! seeded variants run in parallel and the best one cut exactly.
 
 use super::cluster::{write_kernel_outputs, CutArgs, DeflectionArgs};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::agents::{auto_modules, convergence_plot, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, Limits, StepMetrics, StopReason, VariantMetrics};
+use swarmcast::agents::{auto_modules, convergence_plot, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
 use swarmcast::cluster::VoxelGraph;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::error::Error;
@@ -20,37 +20,46 @@ use swarmcast::voxel::VoxelParams;
 #[derive(Args)]
 pub(crate) struct ModularizeArgs {
     /// Building model (.obj, .stl or .ply).
-    mesh: PathBuf,
+    #[arg(required_unless_present = "print_config")]
+    mesh: Option<PathBuf>,
     /// Name of the element to cut.
-    #[arg(long)]
-    element: String,
+    #[arg(long, required_unless_present = "print_config")]
+    element: Option<String>,
     /// Number of modules, or `auto` (from the element's size and mass and the limits).
     #[arg(long, default_value = "auto")]
     modules: String,
     /// Seeded variants, run in parallel; the best is cut.
     #[arg(long, default_value_t = 4)]
     variants: usize,
-    /// Seed of the first variant (variant v uses seed + v).
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
+    /// Seed of the first variant (variant v uses seed + v) [config: 1].
+    #[arg(long)]
+    seed: Option<u64>,
     /// Voxel size, metres.
     #[arg(long, default_value_t = 0.05)]
     voxel: f64,
     /// Most voxels allowed.
     #[arg(long, default_value_t = 8_000_000)]
     max_voxels: usize,
-    /// Longest module side, metres (the printer's build volume).
-    #[arg(long, default_value_t = Limits::default().max_dimension_m)]
-    max_dimension: f64,
-    /// Heaviest module, kg (the crane).
-    #[arg(long, default_value_t = Limits::default().max_mass_kg)]
-    max_mass: f64,
-    /// Lightest module, kg.
-    #[arg(long, default_value_t = Limits::default().min_mass_kg)]
-    min_mass: f64,
-    /// Most simulation steps.
-    #[arg(long, default_value_t = AgentParams::default().max_steps)]
-    max_steps: usize,
+    /// Longest module side, metres (the printer's build volume) [config: 1.5].
+    #[arg(long)]
+    max_dimension: Option<f64>,
+    /// Heaviest module, kg (the crane) [config: 2000].
+    #[arg(long)]
+    max_mass: Option<f64>,
+    /// Lightest module, kg [config: 100].
+    #[arg(long)]
+    min_mass: Option<f64>,
+    /// Most simulation steps [config: 300].
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// TOML file with an [agents] table (limits, steering weights, rest
+    /// test, printer of the fast estimate); `--print-config` shows the
+    /// defaults. Options given on the command line win.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Print the default [agents] configuration and exit.
+    #[arg(long)]
+    print_config: bool,
     #[command(flatten)]
     cut: CutArgs,
     #[command(flatten)]
@@ -59,8 +68,16 @@ pub(crate) struct ModularizeArgs {
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
     /// Output folder (created; replaced only if swarmcast wrote it).
-    #[arg(long)]
-    out: PathBuf,
+    #[arg(long, required_unless_present = "print_config")]
+    out: Option<PathBuf>,
+}
+
+/// The configuration file's shape (the [agents] table of swarmcast.toml).
+#[derive(Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ConfigFile {
+    #[serde(default)]
+    agents: AgentParams,
 }
 
 /// A module in the report: the kernel's measures plus the agents' figures.
@@ -103,18 +120,38 @@ struct Variants<'a> {
 }
 
 pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
+    if args.print_config {
+        print!("{}", toml::to_string_pretty(&ConfigFile::default())?);
+        return Ok(ExitCode::SUCCESS);
+    }
     anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
     anyhow::ensure!(args.variants >= 1, "--variants must be at least 1");
-    anyhow::ensure!(args.max_dimension > 0.0 && args.max_mass > 0.0 && args.min_mass >= 0.0 && args.min_mass < args.max_mass, "limits: --max-dimension and --max-mass must be positive and --min-mass between 0 and --max-mass");
-    let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
-    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
-        path: args.mesh.clone(),
-        name: args.element.clone(),
+    let mut params = match &args.config {
+        Some(path) => {
+            let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+            toml::from_str::<ConfigFile>(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?.agents
+        }
+        None => AgentParams::default(),
+    };
+    let limits = &mut params.limits;
+    limits.max_dimension_m = args.max_dimension.unwrap_or(limits.max_dimension_m);
+    limits.max_mass_kg = args.max_mass.unwrap_or(limits.max_mass_kg);
+    limits.min_mass_kg = args.min_mass.unwrap_or(limits.min_mass_kg);
+    params.seed = args.seed.unwrap_or(params.seed);
+    params.max_steps = args.max_steps.unwrap_or(params.max_steps);
+    let limits = params.limits;
+    anyhow::ensure!(
+        limits.max_dimension_m > 0.0 && limits.max_mass_kg > 0.0 && limits.min_mass_kg >= 0.0 && limits.min_mass_kg < limits.max_mass_kg,
+        "limits: the largest dimension and mass must be positive and the smallest mass between 0 and the largest"
+    );
+    let (mesh, wanted, out_dir) = (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
+    let model = load_model(mesh, args.unit, &HygieneParams::default())?;
+    let element = model.elements.iter().find(|e| e.name() == *wanted).ok_or_else(|| Error::UnknownElement {
+        path: mesh.clone(),
+        name: wanted.clone(),
         available: model.elements.iter().map(|e| e.name().to_string()).collect(),
     })?;
     let voxels = voxelize_element(element.mesh(), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
-    let limits = Limits { max_dimension_m: args.max_dimension, max_mass_kg: args.max_mass, min_mass_kg: args.min_mass };
-    let mut params = AgentParams { seed: args.seed, limits, max_steps: args.max_steps, ..Default::default() };
     params.modules = match args.modules.as_str() {
         "auto" => auto_modules(&voxels, &limits, params.density_kg_m3),
         k => k.parse().ok().filter(|&k: &usize| k >= 1).ok_or_else(|| anyhow::anyhow!("--modules must be a positive number or `auto`, not `{k}`"))?,
@@ -136,7 +173,7 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let modules: Vec<Module> = kernel.iter().zip(&exact).zip(&fast).map(|((k, &e), f)| Module { kernel: k, exact: e, print_path_m: f.print_path_m }).collect();
     let all_within = exact.iter().all(|e| e.within_limits);
 
-    let out = OutputDir::create(&args.out)?;
+    let out = OutputDir::create(out_dir)?;
     write_kernel_outputs(&out, clustered, deflection.as_ref())?;
     convergence_plot(&out.path("convergence.png"), &done.run, element.name())?;
     let run = &done.run;
