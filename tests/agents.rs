@@ -215,6 +215,15 @@ fn modularize_command_writes_the_run_and_its_variants() {
     assert!(!variants["pareto_front"].as_array().unwrap().is_empty());
     let best = variants["best"].as_u64().unwrap() as usize;
     assert_eq!(variants["variants"][best]["rank"], 0);
+    // Snapshots: the start, every 10 steps and the end.
+    let snaps = dir.path("snaps");
+    assert!(run("2", &snaps, &["--snapshots", "10"]).status.success());
+    let steps = report["run"]["steps"].as_u64().unwrap() as usize;
+    let mut names: Vec<String> = std::fs::read_dir(snaps.join("snapshots")).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    names.sort();
+    let mut expected: Vec<String> = (0..=steps).step_by(10).chain([steps]).map(|k| format!("step_{k:04}.png")).collect();
+    expected.dedup();
+    assert_eq!(names, expected);
     // Limits no module can meet: written, exit 3, and the report says so.
     let tight = dir.path("tight");
     let r = run("2", &tight, &["--modules", "2", "--max-dimension", "0.5", "--max-steps", "20"]);

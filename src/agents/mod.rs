@@ -34,7 +34,7 @@ mod variants;
 
 pub use cut::{exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
 pub use evaluate::{evaluate, ModuleState};
-pub use plot::convergence_plot;
+pub use plot::{convergence_plot, module_colour, snapshot_png};
 pub use steer::Steering;
 pub use variants::{run_variants, VariantMetrics};
 
@@ -93,6 +93,9 @@ pub struct AgentParams {
     pub rest_steps: usize,
     /// The printer of the fast print estimate.
     pub printer: PrinterParams,
+    /// Keep the clusters of every this many steps, the start and the end
+    /// in [`Run::snapshots`] (0: none).
+    pub snapshot_every: usize,
 }
 
 impl Default for AgentParams {
@@ -108,6 +111,7 @@ impl Default for AgentParams {
             rest_speed_voxels: 0.05,
             rest_steps: 5,
             printer: PrinterParams::default(),
+            snapshot_every: 0,
         }
     }
 }
@@ -162,9 +166,14 @@ pub struct Run {
     pub modules: Vec<ModuleState>,
     /// Agent pairs (indices into `positions`).
     pub pairs: Vec<[usize; 2]>,
-    /// Agent positions per step (voxel index coordinates), step 0 first.
+    /// Agent positions (voxel index coordinates) at the start and after
+    /// every step.
     #[serde(skip)]
     pub trajectory: Vec<Vec<DVec3>>,
+    /// (steps done, cluster id per voxel) every `snapshot_every` steps,
+    /// with the start and the end.
+    #[serde(skip)]
+    pub snapshots: Vec<(usize, Vec<i32>)>,
     /// Per-step metrics.
     pub steps: Vec<StepMetrics>,
     /// Whether it ended at an equilibrium.
@@ -281,12 +290,19 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
     let mut steps = Vec::new();
     let mut at_rest = 0;
     let mut snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
+    let mut snapshots = Vec::new();
+    if params.snapshot_every > 0 {
+        snapshots.push((0, snap.labels.clone()));
+    }
     let mut stop = StopReason::StepLimit;
     for step in 0..params.max_steps {
         let moved = agents.step(graph, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
         let next = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
         snap = next;
         trajectory.push(positions.clone());
+        if params.snapshot_every > 0 && (step + 1) % params.snapshot_every == 0 {
+            snapshots.push((step + 1, snap.labels.clone()));
+        }
         let violations = snap.states.iter().filter(|s| !s.within(&limits)).count();
         let interface: Vec<f64> = snap.states.iter().filter_map(|s| s.interface_deflection_mean).collect();
         let max_move = moved.iter().copied().fold(0.0, f64::max);
@@ -318,7 +334,10 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
     if make_face_connected(graph, &mut labels) > 0 {
         states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
     }
-    Ok(Run { labels, distance: snap.distance, modules: states, pairs, trajectory, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
+    if params.snapshot_every > 0 && snapshots.last().is_none_or(|s| s.0 != steps.len()) {
+        snapshots.push((steps.len(), labels.clone()));
+    }
+    Ok(Run { labels, distance: snap.distance, modules: states, pairs, trajectory, snapshots, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even

@@ -130,21 +130,6 @@ struct Report<'a> {
     modules: &'a [ModuleReport],
 }
 
-/// Distinct colours for up to many modules (golden-angle hues).
-fn colour(id: usize) -> [u8; 3] {
-    let h = (id as f64 * 137.508).rem_euclid(360.0) / 60.0;
-    let x = 1.0 - (h % 2.0 - 1.0).abs();
-    let (r, g, b) = match h as u32 {
-        0 => (1.0, x, 0.0),
-        1 => (x, 1.0, 0.0),
-        2 => (0.0, 1.0, x),
-        3 => (0.0, x, 1.0),
-        4 => (x, 0.0, 1.0),
-        _ => (1.0, 0.0, x),
-    };
-    [r, g, b].map(|c: f64| (40.0 + 200.0 * c) as u8)
-}
-
 /// The kernel's outputs into `out`: `modules/module_<id>.obj` and `.stl`,
 /// `modules.ply` (a colour per module) and `grids.vdb` (occupancy, cluster
 /// ids and, with a field, the deflection grids).
@@ -158,7 +143,7 @@ pub(crate) fn write_kernel_outputs(out: &OutputDir, clustered: &swarmcast::cut::
         write_obj(&dir.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
         write_stl(&dir.join(format!("{name}.stl")), mesh)?;
         combined.append(mesh);
-        colours.extend(std::iter::repeat_n(colour(id), mesh.positions.len()));
+        colours.extend(std::iter::repeat_n(swarmcast::agents::module_colour(id), mesh.positions.len()));
     }
     write_ply(&out.path("modules.ply"), &combined, Some(&colours))?;
     let occupancy = clustered.voxels.to_mask_grid()?;

@@ -7,7 +7,7 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::agents::{auto_modules, convergence_plot, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
+use swarmcast::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
 use swarmcast::cluster::VoxelGraph;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::error::Error;
@@ -57,6 +57,10 @@ pub(crate) struct ModularizeArgs {
     /// defaults. Options given on the command line win.
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Also draw the clusters and agents every this many steps (and at the
+    /// start and the end) into snapshots/step_<n>.png.
+    #[arg(long, default_value_t = 0)]
+    snapshots: usize,
     /// Print the default [agents] configuration and exit.
     #[arg(long)]
     print_config: bool,
@@ -139,6 +143,9 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     limits.min_mass_kg = args.min_mass.unwrap_or(limits.min_mass_kg);
     params.seed = args.seed.unwrap_or(params.seed);
     params.max_steps = args.max_steps.unwrap_or(params.max_steps);
+    if args.snapshots > 0 {
+        params.snapshot_every = args.snapshots;
+    }
     let limits = params.limits;
     anyhow::ensure!(
         limits.max_dimension_m > 0.0 && limits.max_mass_kg > 0.0 && limits.min_mass_kg >= 0.0 && limits.min_mass_kg < limits.max_mass_kg,
@@ -176,6 +183,13 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let out = OutputDir::create(out_dir)?;
     write_kernel_outputs(&out, clustered, deflection.as_ref())?;
     convergence_plot(&out.path("convergence.png"), &done.run, element.name())?;
+    if !done.run.snapshots.is_empty() {
+        let dir = out.subdir("snapshots")?;
+        for (step, labels) in &done.run.snapshots {
+            let title = format!("{}: step {step}", element.name());
+            snapshot_png(&dir.join(format!("step_{step:04}.png")), &clustered.voxels, labels, &done.run.trajectory[*step], &done.run.pairs, &title)?;
+        }
+    }
     let run = &done.run;
     let report = Report {
         element: &element_report,
