@@ -239,13 +239,19 @@ mod tests {
         // The start is remembered as the best; nothing pushes, nothing moves.
         let moved = agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(10.0)], &limits, &w);
         assert_eq!(moved, vec![0.0, 0.0]);
-        // Displaced, the agent finds its module's print path 20 % worse and heads back.
+        // Displaced, the agent finds its module's print path worse (here it
+        // grows with the distance from x = 5): it heads back, and keeps its
+        // heading while the path improves.
         positions[0] = DVec3::new(8.0, 1.0, 1.0);
         at[0] = graph.id(glam::IVec3::new(8, 1, 1)).unwrap();
-        for _ in 0..3 {
-            agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(12.0)], &limits, &w);
+        let mut xs = Vec::new();
+        for _ in 0..12 {
+            let path = 10.0 + 2.0 / 3.0 * (positions[0].x - 5.0).abs();
+            agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(path)], &limits, &w);
+            xs.push(positions[0].x);
         }
-        assert!(positions[0].x < 6.5, "the agent is at {} (remembered 5, displaced to 8)", positions[0]);
+        assert!(xs.windows(2).all(|p| p[1] <= p[0]), "the agent turned away again: {xs:?}");
+        assert!(xs[11] < 6.5 && xs[11] > 4.5, "the agent is at {} (remembered 5, displaced to 8): {xs:?}", xs[11]);
         // The other agent, displaced nowhere, also only moves toward its own best (its start).
         assert!(positions[1].distance(DVec3::new(15.0, 1.0, 1.0)) < 1e-9);
     }

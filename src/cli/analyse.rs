@@ -8,7 +8,6 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::error::Error;
 use swarmcast::fem::{self, field, import, FemParams, Load, Support, VoxelField};
 use swarmcast::grid::{write_vdb, GridRef};
 use swarmcast::mesh::io::{load_model, write_ply, Unit};
@@ -115,11 +114,7 @@ pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
     }
     let (mesh, wanted) = (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"));
     let model = load_model(mesh, args.unit, &HygieneParams::default())?;
-    let element = model.elements.iter().find(|e| e.name() == *wanted).ok_or_else(|| Error::UnknownElement {
-        path: mesh.clone(),
-        name: wanted.clone(),
-        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
-    })?;
+    let element = model.element(wanted)?;
     let name = element.name();
     let mbb = minimum_bounding_box(&element.mesh().positions, &MbbParams::default())?;
     let voxels = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;

@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-use swarmcast::error::Error;
 use swarmcast::fem::{self, field, import, FemParams, Load, Support, VoxelField};
 use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
 use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
@@ -166,11 +165,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.modules >= 1, "--modules must be at least 1");
     anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
     let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
-    let element = model.elements.iter().find(|e| e.name() == args.element).ok_or_else(|| Error::UnknownElement {
-        path: args.mesh.clone(),
-        name: args.element.clone(),
-        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
-    })?;
+    let element = model.element(&args.element)?;
     let params = BaselineParams { modules: args.modules, seed: args.seed, voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels }, cut: args.cut.params()? };
     let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
     let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;

@@ -10,7 +10,6 @@ use std::process::ExitCode;
 use swarmcast::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
 use swarmcast::cluster::VoxelGraph;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::error::Error;
 use swarmcast::fem::field;
 use swarmcast::mesh::io::{load_model, Unit};
 use swarmcast::mesh::HygieneParams;
@@ -153,11 +152,7 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     );
     let (mesh, wanted, out_dir) = (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
     let model = load_model(mesh, args.unit, &HygieneParams::default())?;
-    let element = model.elements.iter().find(|e| e.name() == *wanted).ok_or_else(|| Error::UnknownElement {
-        path: mesh.clone(),
-        name: wanted.clone(),
-        available: model.elements.iter().map(|e| e.name().to_string()).collect(),
-    })?;
+    let element = model.element(wanted)?;
     let voxels = voxelize_element(element.mesh(), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
     params.modules = match args.modules.as_str() {
         "auto" => auto_modules(&voxels, &limits, params.density_kg_m3),

@@ -172,3 +172,15 @@ pub struct Model {
     /// Its elements.
     pub elements: Vec<Element>,
 }
+
+impl Model {
+    /// The element called `name`, or an error naming the file and the
+    /// elements it has.
+    pub fn element(&self, name: &str) -> crate::Result<&Element> {
+        self.elements.iter().find(|e| e.name() == name).ok_or_else(|| crate::Error::UnknownElement {
+            path: self.source.clone(),
+            name: name.to_string(),
+            available: self.elements.iter().map(|e| e.name().to_string()).collect(),
+        })
+    }
+}
