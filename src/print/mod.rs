@@ -127,8 +127,9 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     // As a mesh: each thread builds its own Manifold solid from it.
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
     let mut finalists = orient::finalists(module, params)?;
-    finalists.dedup_by(|a, b| a.0.distance(b.0) < 1e-9);
+    // Sorted, a direction found twice (refined onto a box face) is adjacent to itself.
     finalists.sort_by(|(_, a), (_, b)| a.support_volume_m3.total_cmp(&b.support_volume_m3).then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2)).then(a.height_m.total_cmp(&b.height_m)));
+    finalists.dedup_by(|a, b| a.0.distance(b.0) < 1e-9);
     finalists.truncate(params.formwork_candidates.max(1));
     let placed: Vec<Result<(Orientation, Mesh, SupportEstimate)>> = finalists.into_par_iter().map(|(down, support)| place_formwork(module, &closed, Orientation::new(module, down, support), params)).collect();
     let mut best: Option<(Orientation, Mesh, SupportEstimate)> = None;
