@@ -188,7 +188,8 @@ pub struct Run {
 /// Everything one step computes from the agents' positions.
 struct Snapshot {
     labels: Vec<i32>,
-    distance: Vec<f32>,
+    /// Chamfer distance (10 per voxel step) to the cluster's path.
+    distance: Vec<u32>,
     states: Vec<ModuleState>,
 }
 
@@ -199,9 +200,11 @@ fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at
     let mut sources = Vec::with_capacity(pairs.len());
     for path in paths {
         let path = path.ok_or_else(|| Error::Clustering { element: element.into(), reason: "two agents of a pair are not connected through the material".into() })?;
-        // A voxel claimed by an earlier pair's path stays that pair's; a
-        // path wholly claimed keeps its first agent's voxel so its cluster
-        // is not empty (it will then be small, and grow).
+        // A voxel claimed by an earlier pair's path stays that pair's. A pair
+        // whose whole path is claimed keeps its first voxel as a nominal
+        // source (the clustering wants one), but the earlier pair wins it:
+        // the cluster is empty this step, which counts as undersized and
+        // pushes the pair's agents apart.
         let mut fresh: Vec<u32> = path.iter().copied().filter(|&v| !used[v as usize]).collect();
         if fresh.is_empty() {
             fresh.push(path[0]);
@@ -215,8 +218,7 @@ fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at
         return Err(Error::Clustering { element: element.into(), reason: "some voxels are not connected to any agent through the material (the element has separate parts at this voxel size)".into() });
     }
     let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
-    let distance = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
-    Ok(Snapshot { labels, distance, states })
+    Ok(Snapshot { labels, distance: clustering.distance, states })
 }
 
 /// Seeded start voxels, distinct.
@@ -337,7 +339,8 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
     if params.snapshot_every > 0 && snapshots.last().is_none_or(|s| s.0 != steps.len()) {
         snapshots.push((steps.len(), labels.clone()));
     }
-    Ok(Run { labels, distance: snap.distance, modules: states, pairs, trajectory, snapshots, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
+    let distance = snap.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    Ok(Run { labels, distance, modules: states, pairs, trajectory, snapshots, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even
