@@ -23,6 +23,9 @@
 //! 6. **print** ([`print`]): orientation against overhangs, supports by
 //!    ray casting ([`bvh`]), the formwork shell (OpenVDB offset, Manifold)
 //!    and its print path; a fast voxel estimate for the agents.
+//! 7. **pipeline** ([`pipeline`]): every element of a model through the
+//!    stages above (standard ones divided by planes), with one
+//!    configuration, the module table and pictures; `swarmcast run`.
 //!
 //! Shared foundations: [`Mesh`](mesh::Mesh) is the one interchange mesh type;
 //! [`Error`](error::Error) the one error type; [`output`] writes atomically;
@@ -41,6 +44,7 @@ pub(crate) mod ffi;
 pub mod grid;
 pub mod mesh;
 pub mod output;
+pub mod pipeline;
 pub mod print;
 pub mod shapes;
 pub mod solid;

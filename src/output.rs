@@ -83,6 +83,11 @@ impl OutputDir {
         self.staging.path().join(relative)
     }
 
+    /// The staging folder itself.
+    pub fn staging(&self) -> &Path {
+        self.staging.path()
+    }
+
     /// Creates a subfolder inside the staging folder.
     pub fn subdir(&self, relative: impl AsRef<Path>) -> Result<PathBuf> {
         let dir = self.path(relative);

@@ -76,21 +76,13 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in [vec!["--help"], vec!["info", "--help"], vec!["demo", "--help"], vec!["fixtures", "--help"], vec!["train", "--help"], vec!["classify", "--help"]] {
+    for sub in [vec!["--help"], vec!["info", "--help"], vec!["demo", "--help"], vec!["run", "--help"], vec!["config", "--help"], vec!["fixtures", "--help"], vec!["train", "--help"], vec!["classify", "--help"]] {
         let out = swarmcast(&sub);
         assert!(out.status.success(), "{sub:?}");
         assert!(stdout(&out).contains("Usage: swarmcast"), "{sub:?}: {}", stdout(&out));
     }
     let out = swarmcast(&["info"]);
     assert_eq!(out.status.code(), Some(2), "missing argument is a usage error");
-}
-
-#[test]
-fn demo_runs_on_the_embedded_sample() {
-    let out = swarmcast(&["demo", "--json"]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let json: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
-    assert_eq!(json["elements"].as_array().unwrap().len(), 13);
 }
 
 #[test]

@@ -13,5 +13,6 @@ mod hygiene;
 mod mesh_io;
 mod print;
 mod meshlab;
+mod pipeline;
 mod solid;
 mod voxel;

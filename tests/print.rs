@@ -298,8 +298,8 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
             let (small, _) = on_bed(&solid.to_mesh().unwrap());
             let printed = print_module(&small, &params).unwrap();
             // Open: the cavity's surface joins the outside at the opening.
-            assert_eq!(printed.shell.to_mesh().unwrap().surface_count(), 1, "{name} module {i}: the formwork is closed or in pieces");
-            let shell = printed.shell.to_mesh().unwrap();
+            assert_eq!(printed.shell.surface_count(), 1, "{name} module {i}: the formwork is closed or in pieces");
+            let shell = printed.shell.clone();
             let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
             swarmcast::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
             let height = shell.bounds().unwrap().max.z * 1000.0;

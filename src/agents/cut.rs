@@ -43,9 +43,14 @@ pub fn voxelize_element(element: &Mesh, params: &VoxelParams) -> Result<Voxeliza
 pub fn modularize_element(element: &Mesh, voxels: Voxelization, field: Option<&[f32]>, params: &AgentParams, variants: usize, cut: &CutParams, name: &str) -> Result<Modularized> {
     let (mut runs, metrics, best) = run_variants(&voxels, field, params, variants, name)?;
     let run = runs.swap_remove(best);
-    let c = cut_element(element, &voxels, &run.labels, &run.distance, params.modules, cut, name)?;
-    let clustered = Clustered { voxels, labels: c.labels, modules: c.modules, cutter_triangles: c.cutter_triangles, refined_cells: c.refined_cells };
+    let clustered = cut_run(element, voxels, &run, params.modules, cut, name)?;
     Ok(Modularized { clustered, run, variants: metrics, best })
+}
+
+/// Cuts the clusters of `run` (on `voxels` of `element`) exactly.
+pub fn cut_run(element: &Mesh, voxels: Voxelization, run: &Run, modules: usize, cut: &CutParams, name: &str) -> Result<Clustered> {
+    let c = cut_element(element, &voxels, &run.labels, &run.distance, modules, cut, name)?;
+    Ok(Clustered { voxels, labels: c.labels, modules: c.modules, cutter_triangles: c.cutter_triangles, refined_cells: c.refined_cells })
 }
 
 /// Mass, dimension and the limits check of every module of `clustered`.

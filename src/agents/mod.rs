@@ -32,7 +32,7 @@ mod plot;
 mod steer;
 mod variants;
 
-pub use cut::{exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
+pub use cut::{cut_run, exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
 pub use evaluate::{evaluate, ModuleState};
 pub use plot::{convergence_plot, module_colour, snapshot_png};
 pub use steer::Steering;

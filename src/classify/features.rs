@@ -51,6 +51,7 @@ impl Features {
 
 /// Parameters of the feature extraction.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct FeatureParams {
     /// Sections per MBB axis for (c).
     pub slices: usize,

@@ -56,6 +56,7 @@ impl OrientedBox {
 
 /// Search effort of [`minimum_bounding_box`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct MbbParams {
     /// Most hull normals tried exactly before refinement.
     pub max_directions: usize,

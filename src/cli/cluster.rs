@@ -1,9 +1,9 @@
 //! `swarmcast cluster`: the random-line baseline modularization of one element.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
@@ -129,22 +129,12 @@ struct Report<'a> {
     modules: &'a [ModuleReport],
 }
 
-/// The kernel's outputs into `out`: `modules/module_<id>.obj` and `.stl`,
-/// `modules.ply` (a colour per module) and `grids.vdb` (occupancy, cluster
-/// ids and, with a field, the deflection grids).
-pub(crate) fn write_kernel_outputs(out: &OutputDir, clustered: &swarmcast::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
-    let dir = out.subdir("modules")?;
+/// The kernel's outputs into `dir`: the modules (see [`write_modules`])
+/// and `grids.vdb` (occupancy, cluster ids and, with a field, the
+/// deflection grids).
+pub(crate) fn write_kernel_outputs(dir: &Path, clustered: &swarmcast::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
     let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<_>>()?;
-    let mut combined = Mesh::default();
-    let mut colours = Vec::new();
-    for (id, mesh) in meshes.iter().enumerate() {
-        let name = format!("module_{id}");
-        write_obj(&dir.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
-        write_stl(&dir.join(format!("{name}.stl")), mesh)?;
-        combined.append(mesh);
-        colours.extend(std::iter::repeat_n(swarmcast::agents::module_colour(id), mesh.positions.len()));
-    }
-    write_ply(&out.path("modules.ply"), &combined, Some(&colours))?;
+    write_modules(dir, &meshes)?;
     let occupancy = clustered.voxels.to_mask_grid()?;
     let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
     ids.set(&clustered.voxels.coords, &clustered.labels)?;
@@ -157,7 +147,25 @@ pub(crate) fn write_kernel_outputs(out: &OutputDir, clustered: &swarmcast::cut::
         grids.push(("deflection", GridRef::Field(d)));
         grids.push(("deflection_mapped", GridRef::Field(m)));
     }
-    write_vdb(&out.path("grids.vdb"), &grids)?;
+    write_vdb(&dir.join("grids.vdb"), &grids)?;
+    Ok(())
+}
+
+/// Module meshes in place into `dir`: `modules/module_<id>.obj` and `.stl`
+/// and `modules.ply` (a colour per module).
+pub(crate) fn write_modules(dir: &Path, meshes: &[Mesh]) -> Result<()> {
+    let modules = dir.join("modules");
+    std::fs::create_dir_all(&modules).with_context(|| format!("{}: cannot create", modules.display()))?;
+    let mut combined = Mesh::default();
+    let mut colours = Vec::new();
+    for (id, mesh) in meshes.iter().enumerate() {
+        let name = format!("module_{id}");
+        write_obj(&modules.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
+        write_stl(&modules.join(format!("{name}.stl")), mesh)?;
+        combined.append(mesh);
+        colours.extend(std::iter::repeat_n(swarmcast::agents::module_colour(id), mesh.positions.len()));
+    }
+    write_ply(&dir.join("modules.ply"), &combined, Some(&colours))?;
     Ok(())
 }
 
@@ -178,7 +186,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     }
 
     let out = OutputDir::create(&args.out)?;
-    write_kernel_outputs(&out, &clustered, deflection.as_ref())?;
+    write_kernel_outputs(out.staging(), &clustered, deflection.as_ref())?;
     let report = Report {
         element: &element_report,
         params,

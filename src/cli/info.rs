@@ -1,11 +1,11 @@
-//! `swarmcast info` and, for now, `swarmcast demo`.
+//! `swarmcast info`: what is in a mesh file, element by element.
 
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::mesh::io::{read_raw, read_raw_bytes, Format, RawElement, Unit};
+use swarmcast::mesh::io::{read_raw, RawElement, Unit};
 use swarmcast::error::MeshDefect;
 use swarmcast::mesh::{prepare_element, HygieneParams, Repairs};
 
@@ -16,13 +16,6 @@ pub(crate) struct InfoArgs {
     /// Length unit of the file.
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
-    /// Print JSON instead of a table.
-    #[arg(long)]
-    json: bool,
-}
-
-#[derive(Args)]
-pub(crate) struct DemoArgs {
     /// Print JSON instead of a table.
     #[arg(long)]
     json: bool,
@@ -130,7 +123,3 @@ pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
     report(&args.mesh, read_raw(&args.mesh, args.unit)?, args.json)
 }
 
-pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
-    let path = Path::new("embedded:sample_model.obj");
-    report(path, read_raw_bytes(path, super::SAMPLE_MODEL, Format::Obj, Unit::M)?, args.json)
-}

@@ -8,6 +8,7 @@ mod fixtures;
 mod info;
 mod modularize;
 mod print;
+mod run;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -27,8 +28,13 @@ struct Cli {
 enum Command {
     /// Per element: triangles, volume, area, bounds, closedness and repairs.
     Info(info::InfoArgs),
-    /// Runs the main job on the embedded sample model (for now: `info`).
-    Demo(info::DemoArgs),
+    /// The whole pipeline on every element of a model: classified model,
+    /// modules, formwork shells, report.
+    Run(run::RunArgs),
+    /// `run` on the embedded sample model (the README's first command).
+    Demo(run::DemoArgs),
+    /// The configuration file of `run`: `--print-defaults` writes every parameter.
+    Config(run::ConfigArgs),
     /// Regenerates the sample model and the bad-input files of fixtures/.
     Fixtures(fixtures::FixturesArgs),
     /// Classifies every element as standard, combinatorial or custom.
@@ -49,7 +55,9 @@ pub(crate) fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
-        Command::Demo(args) => info::demo(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Demo(args) => run::demo(&args),
+        Command::Config(args) => run::config(&args),
         Command::Fixtures(args) => fixtures::run(&args),
         Command::Train(args) => train::run(&args),
         Command::Classify(args) => classify::run(&args),

@@ -176,7 +176,7 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let all_within = exact.iter().all(|e| e.within_limits);
 
     let out = OutputDir::create(out_dir)?;
-    write_kernel_outputs(&out, clustered, deflection.as_ref())?;
+    write_kernel_outputs(out.staging(), clustered, deflection.as_ref())?;
     convergence_plot(&out.path("convergence.png"), &done.run, element.name())?;
     if !done.run.snapshots.is_empty() {
         let dir = out.subdir("snapshots")?;

@@ -97,7 +97,7 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
         let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "module".into());
         let (module_name, shell_name) = (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"));
         write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * 1e3))?;
-        write_stl(&dir.join(&shell_name), &p.shell.to_mesh()?.map_positions(|x| x * 1e3))?;
+        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * 1e3))?;
         let (s, path_) = (p.support, p.path);
         let euler = o.euler_zyx_deg();
         println!(

@@ -57,6 +57,7 @@ pub enum Interface {
 
 /// Settings of the cutting stage.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct CutParams {
     /// Empty cells around the material that cutters reach into.
     pub band: u32,

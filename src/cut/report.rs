@@ -69,7 +69,13 @@ pub struct ElementReport {
 /// = twice the shared area) and overlaps, for every pair of modules whose
 /// bounding boxes touch.
 pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result<(Vec<ModuleReport>, ElementReport)> {
-    let solids: &[Solid] = &clustered.modules.solids;
+    let m = &clustered.modules;
+    measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)
+}
+
+/// [`measure`] for any modules of an element: `labels` are their voxels'
+/// cluster ids (empty for modules not cut from voxels).
+pub fn measure_solids(name: &str, element_volume: f64, solids: &[Solid], labels: &[i32], reassigned_fragments: usize, welded_vertices: usize) -> Result<(Vec<ModuleReport>, ElementReport)> {
     let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
     let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
     let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
@@ -87,7 +93,7 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
         let b = &boxes[id];
         reports.push(ModuleReport {
             id,
-            voxels: clustered.labels.iter().filter(|&&l| l == id as i32).count(),
+            voxels: labels.iter().filter(|&&l| l == id as i32).count(),
             volume_m3: s.volume(),
             surface_area_m2: s.surface_area(),
             bbox_min: b.min.to_array(),
@@ -116,8 +122,8 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
         volume_m3: element_volume,
         modules_volume_sum_m3: solids.iter().map(|s| s.volume()).sum(),
         max_overlap_m3: max_overlap,
-        reassigned_fragments: clustered.modules.reassigned_fragments,
-        welded_vertices: clustered.modules.welded_vertices,
+        reassigned_fragments,
+        welded_vertices,
     };
     Ok((reports, element))
 }

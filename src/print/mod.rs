@@ -106,7 +106,7 @@ pub struct PrintedModule {
     /// The module in print coordinates.
     pub module: Mesh,
     /// The opened formwork in print coordinates.
-    pub shell: Solid,
+    pub shell: Mesh,
     /// Its volume, m³.
     pub shell_volume_m3: f64,
     /// Supports of the opened formwork.
@@ -140,9 +140,9 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
         }
     }
     let (orientation, shell, support) = best.expect("the search has finalists");
-    let shell = Solid::from_mesh(&shell, "formwork shell")?;
-    let path = print_path(&shell, support.support_volume_m3, &params.printer)?;
-    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: shell.volume(), shell, support, path })
+    let solid = Solid::from_mesh(&shell, "formwork shell")?;
+    let path = print_path(&solid, support.support_volume_m3, &params.printer)?;
+    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: solid.volume(), shell, support, path })
 }
 
 /// The formwork `closed` of `module` placed in `orientation` with its floor

@@ -25,11 +25,16 @@ pub struct ShellParams {
     /// orientation), metres; `None`: one wall thickness. (Cut at the top
     /// itself, a module whose top is a point or an edge would stay closed.)
     pub opening_depth_m: Option<f64>,
+    /// OpenVDB's mesher adaptivity for the outer surface, 0…1: 0 keeps
+    /// every voxel's polygon; more merges polygons where the surface is
+    /// flat (far fewer triangles to cut, support and slice; the inner
+    /// surface is the module's own either way).
+    pub adaptivity: f64,
 }
 
 impl Default for ShellParams {
     fn default() -> Self {
-        ShellParams { wall_thickness_m: 0.003, voxel_fraction: 0.5, opening_depth_m: None }
+        ShellParams { wall_thickness_m: 0.003, voxel_fraction: 0.5, opening_depth_m: None, adaptivity: 0.0 }
     }
 }
 
@@ -44,7 +49,7 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     let frame = GridFrame::axis_aligned(h, b.min - DVec3::splat(2.0 * t));
     // The band must reach past the offset surface.
     let band = (t / h).ceil() as f32 + 3.0;
-    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(t, 0.0)?;
+    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(t, params.adaptivity.clamp(0.0, 1.0))?;
     let outer = Solid::from_mesh(&outer, "formwork offset surface")?;
     outer.difference(&Solid::from_mesh(module, "module")?, "formwork minus module")
 }

@@ -55,7 +55,20 @@ impl Solid {
 
     /// A solid from a closed manifold mesh; `context` names it in errors.
     pub fn from_mesh(mesh: &Mesh, context: &str) -> Result<Solid> {
-        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &mesh.flat_triangles()).map_err(engine(context))?;
+        // Each triangle starts at its smallest vertex (winding kept): Manifold
+        // 3.0 records a triangle's area for its coplanar-face grouping only
+        // when its first edge runs from a lower to a higher vertex index, and
+        // otherwise reads uninitialised memory there, so that the faces it
+        // merges (and the triangles it outputs) change from run to run.
+        let triangles: Vec<u32> = mesh
+            .triangles
+            .iter()
+            .flat_map(|t| {
+                let k = (0..3).min_by_key(|&k| t[k]).expect("three corners");
+                [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+            })
+            .collect();
+        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &triangles).map_err(engine(context))?;
         let solid = Solid::checked(inner, context)?;
         if solid.is_empty() && !mesh.triangles.is_empty() {
             return Err(Error::EmptyResult { context: context.to_string() });

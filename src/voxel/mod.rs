@@ -28,6 +28,7 @@ use serde::{Deserialize, Serialize};
 
 /// Resolution and limits of a voxelization.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
 pub struct VoxelParams {
     /// Voxel edge length, metres.
     pub voxel_size: f64,

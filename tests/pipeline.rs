@@ -1,0 +1,232 @@
+//! The whole pipeline end to end: `swarmcast demo` with a smaller
+//! configuration (coarser voxels, thicker formwork walls and layers, a
+//! shorter orientation search), every module in MeshLab, every partition,
+//! the report's totals against its rows, byte-identical outputs at 1 and 2
+//! threads; `run` with a defective element; the configuration file.
+
+use crate::common::*;
+use serde_json::Value;
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The demo's pipeline at a size CI can afford.
+const SMALL: &str = r#"
+seed = 3
+[voxel]
+voxel_size = 0.08
+[modularize]
+variants = 2
+[print]
+hull_candidates = 8
+sphere_candidates = 40
+refine_best = 2
+formwork_candidates = 2
+[print.shell]
+wall_thickness_m = 0.012
+[print.printer]
+extrusion_width_m = 0.006
+layer_height_m = 0.004
+"#;
+
+fn swarmcast(args: &[&str], threads: &str) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmcast")).env("RAYON_NUM_THREADS", threads).args(args).output().expect("run swarmcast")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push(p.strip_prefix(dir).unwrap().to_path_buf());
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-12)
+}
+
+fn sum(rows: &[Value], f: impl Fn(&Value) -> Option<f64>) -> f64 {
+    rows.iter().filter_map(f).sum()
+}
+
+/// Every total of `totals` is the sum of `rows`' figures.
+fn assert_totals(totals: &Value, rows: &[Value], what: &str) {
+    assert_eq!(totals["modules"].as_u64().unwrap() as usize, rows.len(), "{what}: module count");
+    let outside = rows.iter().filter(|m| !m["within_limits"].as_bool().unwrap()).count();
+    assert_eq!(totals["outside_limits"].as_u64().unwrap() as usize, outside, "{what}: outside limits");
+    for (key, row_key) in [("volume_m3", None), ("mass_kg", None), ("overhang_area_m2", Some("overhang_area_m2")), ("support_volume_m3", Some("support_volume_m3")), ("print_path_m", Some("print_path_m")), ("print_time_h", Some("print_time_h")), ("material_kg", Some("material_kg"))] {
+        let expected = match row_key {
+            None => sum(rows, |m| m[key].as_f64()),
+            Some(k) => sum(rows, |m| m["print"][k].as_f64()),
+        };
+        assert!(close(totals[key].as_f64().unwrap(), expected, 1e-9), "{what}: total {key} {} vs Σ rows {expected}", totals[key]);
+    }
+}
+
+#[test]
+fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
+    let dir = scratch("pipeline_demo");
+    let config = dir.path("small.toml");
+    std::fs::write(&config, SMALL).unwrap();
+    let (one, two) = (dir.path("one"), dir.path("two"));
+    let started = std::time::Instant::now();
+    let a = swarmcast(&["demo", "--config", config.to_str().unwrap(), "--out", one.to_str().unwrap(), "--json"], "2");
+    eprintln!("demo, small config, 2 threads: {:.1} s", started.elapsed().as_secs_f64());
+    let report: Value = serde_json::from_slice(&a.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&a)));
+    let elements = report["elements"].as_array().unwrap();
+    assert_eq!(elements.len(), 13, "{}", text(&a));
+    assert!(report["failed"].as_array().unwrap().is_empty(), "{}", report["failed"]);
+    let all_good = elements.iter().all(|e| e["totals"]["outside_limits"] == 0 && e["totals"]["print_failures"] == 0 && e["run"].get("converged").is_none_or(|c| c.as_bool().unwrap()));
+    assert_eq!(a.status.code(), Some(if all_good { 0 } else { 3 }), "exit code against the report: {}", text(&a));
+
+    // What ran, recorded.
+    assert_eq!(report["swarmcast_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(report["config"]["seed"], 3);
+    assert_eq!(report["config"]["voxel"]["voxel_size"], 0.08);
+    let hash: String = Sha256::digest(std::fs::read(fixture("sample_model.obj")).unwrap()).iter().map(|b| format!("{b:02x}")).collect();
+    assert_eq!(report["input"]["sha256"], hash.as_str());
+
+    // The folder.
+    for f in ["classification.json", "classified_model.obj", "classified_model.mtl", "classified_model.png", "feature_space.png", "report.json", "report.md", "swarmcast.toml"] {
+        assert!(one.join(f).is_file(), "{f} missing");
+    }
+    let markdown = std::fs::read_to_string(one.join("report.md")).unwrap();
+    let mut modules = Vec::new();
+    let mut shells = Vec::new();
+    for e in elements {
+        let (name, folder) = (e["name"].as_str().unwrap(), one.join(e["folder"].as_str().unwrap()));
+        assert!(markdown.contains(&format!("## {name} (")), "report.md has no section for {name}");
+        for f in ["modules.ply", "modules.png", "report.json"] {
+            assert!(folder.join(f).is_file(), "{name}: {f} missing");
+        }
+        let printed = e["class"] != "standard";
+        assert_eq!(e["method"], if printed { "agents" } else { "plane division" });
+        if printed {
+            for f in ["grids.vdb", "convergence.png"] {
+                assert!(folder.join(f).is_file(), "{name}: {f} missing");
+            }
+        }
+        // The partition: exact, no overlaps.
+        let p = &e["partition"];
+        let (v, s) = (p["volume_m3"].as_f64().unwrap(), p["modules_volume_sum_m3"].as_f64().unwrap());
+        assert!(close(v, s, 1e-6), "{name}: modules {s} m³ vs element {v} m³");
+        assert!(p["max_overlap_m3"].as_f64().unwrap() < 1e-9 * v, "{name}: overlap {}", p["max_overlap_m3"]);
+        let rows = e["modules"].as_array().unwrap();
+        assert_totals(&e["totals"], rows, name);
+        for m in rows {
+            let id = m["id"].as_u64().unwrap();
+            let mesh = folder.join(format!("modules/module_{id}.obj"));
+            assert!(folder.join(format!("modules/module_{id}.stl")).is_file());
+            modules.push((mesh, m["volume_m3"].as_f64().unwrap()));
+            let d = m["dimensions_m"].as_array().unwrap();
+            let longest = d[0].as_f64().unwrap();
+            assert!(d.windows(2).all(|w| w[0].as_f64() >= w[1].as_f64()), "{name} {id}: dimensions longest first");
+            let mass = m["mass_kg"].as_f64().unwrap();
+            let limits = &report["config"]["agents"]["limits"];
+            let within = mass <= limits["max_mass_kg"].as_f64().unwrap() && mass >= limits["min_mass_kg"].as_f64().unwrap() && longest <= limits["max_dimension_m"].as_f64().unwrap();
+            assert_eq!(m["within_limits"].as_bool().unwrap(), within, "{name} {id}: limits flag");
+            if printed {
+                assert!(m["print_error"].is_null(), "{name} {id}: {}", m["print_error"]);
+                assert!(m["print"]["print_path_m"].as_f64().unwrap() > 0.0);
+                for f in [format!("print/module_{id}_oriented_mm.stl"), format!("print/module_{id}_shell_mm.stl")] {
+                    assert!(folder.join(&f).is_file(), "{name}: {f} missing");
+                }
+                shells.push(folder.join(format!("print/module_{id}_shell_mm.stl")));
+            } else {
+                assert!(m["print"].is_null());
+            }
+        }
+    }
+    let all: Vec<Value> = elements.iter().flat_map(|e| e["modules"].as_array().unwrap().clone()).collect();
+    assert_totals(&report["totals"], &all, "model");
+    let printed: Vec<Value> = elements.iter().filter(|e| e["class"] != "standard").flat_map(|e| e["modules"].as_array().unwrap().clone()).collect();
+    assert_totals(&report["printed_totals"], &printed, "printed formwork");
+
+    // Every module in MeshLab: closed two-manifold, one piece, the reported volume.
+    let paths: Vec<PathBuf> = modules.iter().map(|(p, _)| p.clone()).collect();
+    for (v, (_, volume)) in crate::meshlab::meshlab(&paths).iter().zip(&modules) {
+        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: MeshLab: two-manifold {}, {} boundary edges, {} components", v.file, v.two_manifold, v.boundary_edges, v.components);
+        assert!(close(v.volume.unwrap(), *volume, 1e-5), "{}: MeshLab volume {:?} vs report {volume}", v.file, v.volume);
+    }
+    // Every formwork shell: a closed two-manifold cup, one piece.
+    for v in crate::meshlab::meshlab(&shells) {
+        assert!(v.two_manifold && v.components == 1 && v.boundary_edges == 0, "{}: shell two-manifold {}, {} components, {} boundary edges", v.file, v.two_manifold, v.components, v.boundary_edges);
+    }
+    eprintln!("{} modules ({} printed) and {} shells pass MeshLab", modules.len(), printed.len(), shells.len());
+
+    // The same command at one thread: byte-identical files.
+    let b = swarmcast(&["demo", "--config", config.to_str().unwrap(), "--out", two.to_str().unwrap(), "--quiet"], "1");
+    assert_eq!(b.status.code(), a.status.code(), "{}", text(&b));
+    let (fa, fb) = (files_under(&one), files_under(&two));
+    assert_eq!(fa, fb, "different file lists");
+    for f in &fa {
+        assert!(std::fs::read(one.join(f)).unwrap() == std::fs::read(two.join(f)).unwrap(), "{} differs between 2 threads and 1", f.display());
+    }
+}
+
+/// A model with a defective element: it is reported with the file, the
+/// element and the defect; the others finish; exit code 4.
+#[test]
+fn run_reports_a_defective_element_and_finishes_the_others() {
+    use glam::DVec3;
+    use swarmcast::mesh::io::{write_obj, ObjGroup};
+    use swarmcast::shapes::box_mesh;
+    let dir = scratch("pipeline_bad_element");
+    let beam = box_mesh(DVec3::ZERO, DVec3::new(4.0, 0.3, 0.5));
+    let column = box_mesh(DVec3::new(5.0, 0.0, 0.0), DVec3::new(5.4, 0.4, 3.0));
+    let mut open = box_mesh(DVec3::new(7.0, 0.0, 0.0), DVec3::new(8.0, 1.0, 1.0));
+    open.triangles.truncate(open.triangles.len() - 2);
+    let model = dir.path("model.obj");
+    let groups = [ObjGroup { name: "beam", mesh: &beam, material: None }, ObjGroup { name: "open_box", mesh: &open, material: None }, ObjGroup { name: "column", mesh: &column, material: None }];
+    write_obj(&model, &groups, None).unwrap();
+    let out = dir.path("out");
+    let r = swarmcast(&["run", model.to_str().unwrap(), "--out", out.to_str().unwrap()], "2");
+    assert_eq!(r.status.code(), Some(4), "{}", text(&r));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let failed = report["failed"].as_array().unwrap();
+    assert_eq!(failed.len(), 1);
+    let error = failed[0]["error"].as_str().unwrap();
+    assert!(failed[0]["name"] == "open_box" && error.contains("model.obj") && error.contains("open_box") && error.contains("boundary"), "{error}");
+    assert!(text(&r).contains("open_box"), "the summary names the failed element: {}", text(&r));
+    let names: Vec<&str> = report["elements"].as_array().unwrap().iter().map(|e| e["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["beam", "column"]);
+    // The 4 m beam in bays of at most 1.5 m; the 3 m column in two.
+    let counts: Vec<usize> = report["elements"].as_array().unwrap().iter().map(|e| e["modules"].as_array().unwrap().len()).collect();
+    assert_eq!(counts, [3, 2]);
+    assert!(out.join("elements/beam/modules/module_2.obj").is_file());
+}
+
+/// `config --print-defaults` is a complete configuration that reads back
+/// as the defaults; a wrong key names the file and writes nothing.
+#[test]
+fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
+    let dir = scratch("pipeline_config");
+    let r = swarmcast(&["config", "--print-defaults"], "2");
+    assert!(r.status.success(), "{}", text(&r));
+    let printed = String::from_utf8(r.stdout).unwrap();
+    let parsed: swarmcast::pipeline::Config = toml::from_str(&printed).unwrap();
+    assert_eq!(parsed, swarmcast::pipeline::Config::default());
+    for table in ["[voxel]", "[deflection.analysis]", "[modularize]", "[agents.limits]", "[agents.steering]", "[cut]", "[print.shell]", "[print.printer]"] {
+        assert!(printed.contains(table), "{table} missing from the defaults");
+    }
+    let bad = dir.path("bad.toml");
+    std::fs::write(&bad, "[agents.limits]\nmax_mass = 3\n").unwrap();
+    let out = dir.path("out");
+    let r = swarmcast(&["demo", "--config", bad.to_str().unwrap(), "--out", out.to_str().unwrap()], "2");
+    assert_eq!(r.status.code(), Some(1));
+    assert!(text(&r).contains("bad.toml") && text(&r).contains("max_mass"), "{}", text(&r));
+    assert!(!out.exists(), "nothing is written for a bad configuration");
+}
