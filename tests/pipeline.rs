@@ -230,3 +230,39 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     assert!(text(&r).contains("bad.toml") && text(&r).contains("max_mass"), "{}", text(&r));
     assert!(!out.exists(), "nothing is written for a bad configuration");
 }
+
+/// `[deflection.imported]` gives an element an external result: the report
+/// names the file, and the modules carry its means.
+#[test]
+fn run_takes_an_imported_deflection_for_a_named_element() {
+    use swarmcast::mesh::io::{load_model, write_obj, ObjGroup, Unit};
+    let dir = scratch("pipeline_imported");
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
+    let column = model.element("custom_column_twisted_01").unwrap();
+    let path = dir.path("column.obj");
+    write_obj(&path, &[ObjGroup { name: column.name(), mesh: column.mesh(), material: None }], None).unwrap();
+    // A result on a 4 cm lattice over the column's box: the height itself.
+    let b = column.mesh().bounds().unwrap();
+    let mut csv = String::from("x,y,z,deflection\n");
+    let n = ((b.max - b.min) / 0.04).ceil().as_ivec3() + 1;
+    for i in 0..n.x {
+        for j in 0..n.y {
+            for k in 0..n.z {
+                let p = b.min + glam::DVec3::new(i as f64, j as f64, k as f64) * 0.04;
+                csv.push_str(&format!("{},{},{},{}\n", p.x, p.y, p.z, p.z - b.min.z));
+            }
+        }
+    }
+    std::fs::write(dir.path("field.csv"), csv).unwrap();
+    let config = dir.path("swarmcast.toml");
+    std::fs::write(&config, format!("{SMALL}\n[deflection.imported.custom_column_twisted_01]\nfile = \"field.csv\"\n")).unwrap();
+    let out = dir.path("out");
+    let r = swarmcast(&["run", path.to_str().unwrap(), "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"], "2");
+    let report: Value = serde_json::from_slice(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&r)));
+    let e = &report["elements"][0];
+    assert!(e["run"]["deflection_source"].as_str().unwrap().ends_with("field.csv"), "{}", e["run"]);
+    let means: Vec<f64> = e["modules"].as_array().unwrap().iter().map(|m| m["deflection_mean"].as_f64().unwrap()).collect();
+    assert!(means.len() >= 2 && means.iter().all(|m| (-1.0..=1.0).contains(m)), "{means:?}");
+    // The field grows with height: the modules' means differ.
+    assert!(means.iter().copied().fold(f64::NEG_INFINITY, f64::max) - means.iter().copied().fold(f64::INFINITY, f64::min) > 0.2, "{means:?}");
+}

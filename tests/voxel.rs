@@ -119,6 +119,9 @@ fn clusters_are_connected_nearest_through_material_and_deterministic() {
     for w in path.windows(2) {
         assert!(graph.neighbours(w[0]).any(|(n, _)| n == w[1]));
     }
+    // And it is a shortest one (A* against Dijkstra's distance from its start).
+    let cost: u32 = path.windows(2).map(|w| graph.neighbours(w[0]).find(|&(n, _)| n == w[1]).unwrap().1).sum();
+    assert_eq!(cost, swarmcast::cluster::distances_from(&graph, tip_a)[base as usize]);
     let sources = vec![path.clone(), vec![tip_b]];
     let c = geodesic_clusters(&graph, &sources).unwrap();
     assert!(c.labels.iter().all(|&l| l == 0 || l == 1));
@@ -254,19 +257,13 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
             .output()
             .unwrap()
     };
-    // Smooth interfaces are not yet byte-identical from run to run (the last
-    // bits of a few modules' coordinates vary; issue 4 stays open): two runs
-    // agree on the partition to 1e-9.
+    // Smooth interfaces, like the others: byte-identical at 1 and 2 threads.
     let (s1, s2) = (dir.path("s1"), dir.path("s2"));
     let out = run(&s1, "2", "smooth");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(run(&s2, "1", "smooth").status.success());
-    let volumes = |dir: &std::path::Path| -> Vec<f64> {
-        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-        r["modules"].as_array().unwrap().iter().map(|m| m["volume_m3"].as_f64().unwrap()).collect()
-    };
-    for (x, y) in volumes(&s1).iter().zip(volumes(&s2)) {
-        assert!((x - y).abs() <= 1e-9 * x, "smooth runs disagree: {x} vs {y}");
+    for f in ["report.json", "modules.ply", "grids.vdb", "modules/module_0.obj", "modules/module_5.stl"] {
+        assert!(std::fs::read(s1.join(f)).unwrap() == std::fs::read(s2.join(f)).unwrap(), "smooth: {f} differs between 2 threads and 1");
     }
     // Smoothing flattens the interface staircases: less interface area.
     let area = |dir: &std::path::Path| -> f64 {

@@ -17,7 +17,6 @@
 
 use crate::error::{Error, Result};
 use glam::{IVec3, UVec3};
-use std::collections::VecDeque;
 
 const NO_VOXEL: u32 = u32::MAX;
 /// Distance of a voxel no source reaches.
@@ -122,22 +121,25 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
     let n = graph.len();
     let (mut label, mut dist, mut from) = (vec![-1; n], vec![UNREACHED; n], vec![NO_VOXEL; n]);
     const RING: usize = 18; // > the largest step weight
-    let mut buckets: Vec<VecDeque<u32>> = vec![VecDeque::new(); RING];
+    // Every step costs at least 10, so nothing joins the bucket being
+    // settled: it is taken out whole and put back empty (keeping its memory).
+    let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); RING];
     let (weights, offsets) = (graph.weights, graph.offsets);
     let mut pending = 0usize;
     for (v, l) in seeds {
         if dist[v as usize] != 0 {
             dist[v as usize] = 0;
             label[v as usize] = l;
-            buckets[0].push_back(v);
+            buckets[0].push(v);
             pending += 1;
         }
     }
     let mut current = 0u32;
     while pending > 0 {
         let slot = current as usize % RING;
-        while let Some(v) = buckets[slot].pop_front() {
-            pending -= 1;
+        let mut settling = std::mem::take(&mut buckets[slot]);
+        pending -= settling.len();
+        for &v in &settling {
             // A voxel is queued once per improvement; only its last entry,
             // at its final distance, is settled. Settled voxels need no
             // mark: no step can improve on their distance.
@@ -147,7 +149,7 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
             if Some(v) == stop_at {
                 return (label, dist, from);
             }
-            let base = graph.cell_of[v as usize] as i64;
+            let (base, l) = (graph.cell_of[v as usize] as i64, label[v as usize]);
             for (&o, &w) in offsets.iter().zip(&weights) {
                 let u = graph.index[(base + o) as usize];
                 if u == NO_VOXEL {
@@ -156,13 +158,15 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
                 let d = current + w;
                 if d < dist[u as usize] {
                     dist[u as usize] = d;
-                    label[u as usize] = label[v as usize];
+                    label[u as usize] = l;
                     from[u as usize] = v;
-                    buckets[d as usize % RING].push_back(u);
+                    buckets[d as usize % RING].push(u);
                     pending += 1;
                 }
             }
         }
+        settling.clear();
+        buckets[slot] = settling;
         current += 1;
     }
     (label, dist, from)

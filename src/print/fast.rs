@@ -31,7 +31,9 @@ pub struct FastPrint {
     pub height_m: f64,
 }
 
-/// Occupancy of a box of voxels, dense.
+/// Occupancy of a box of voxels, dense, with one empty voxel of padding on
+/// every side: a voxel's face, edge and corner neighbours are always in the
+/// box, so they are looked up by a fixed offset without bounds checks.
 struct Dense {
     lo: IVec3,
     dims: IVec3,
@@ -43,22 +45,23 @@ impl Dense {
         let lo = coords.iter().fold(IVec3::MAX, |a, &c| a.min(c)) - 1;
         let hi = coords.iter().fold(IVec3::MIN, |a, &c| a.max(c)) + 1;
         let dims = hi - lo + 1;
-        let mut filled = vec![false; (dims.x * dims.y * dims.z) as usize];
-        let mut d = Dense { lo, dims, filled: Vec::new() };
+        let mut d = Dense { lo, dims, filled: vec![false; (dims.x * dims.y * dims.z) as usize] };
         for &c in coords {
-            filled[d.index(c)] = true;
+            let i = d.index(c);
+            d.filled[i] = true;
         }
-        d.filled = filled;
         d
     }
     fn index(&self, c: IVec3) -> usize {
         let r = c - self.lo;
         ((r.x * self.dims.y + r.y) * self.dims.z + r.z) as usize
     }
-    /// Filled, false outside the box.
-    fn at(&self, c: IVec3) -> bool {
-        let r = c - self.lo;
-        r.cmpge(IVec3::ZERO).all() && r.cmplt(self.dims).all() && self.filled[self.index(c)]
+    /// The index step of `d`.
+    fn offset(&self, d: IVec3) -> isize {
+        ((d.x * self.dims.y + d.y) * self.dims.z + d.z) as isize
+    }
+    fn at(&self, i: usize, offset: isize) -> bool {
+        self.filled[i.wrapping_add_signed(offset)]
     }
 }
 
@@ -69,25 +72,24 @@ pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParam
     }
     let h = frame.voxel_size;
     let grid = Dense::new(coords);
+    let cells: Vec<usize> = coords.iter().map(|&c| grid.index(c)).collect();
     let mut best: Option<FastPrint> = None;
     for axis in 0..3 {
         let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
-        let (eu, ew) = (unit(u), unit(w));
+        let (eu, ew) = (grid.offset(unit(u)), grid.offset(unit(w)));
+        let sides = [eu, -eu, ew, -ew];
+        // Per corner of a cell: the 2 × 2 block's first cell, and which of
+        // the block's cells (0: base, 1: +u, 2: +w, 3: +u+w) the cell is.
+        let corners: [(isize, usize); 4] = [(0, 0), (-eu, 1), (-ew, 2), (-eu - ew, 3)];
         let mut perimeter_edges = 0usize;
         let mut turns = 0usize;
-        for &c in coords {
-            for d in [eu, -eu, ew, -ew] {
-                if !grid.at(c + d) {
-                    perimeter_edges += 1;
-                }
-            }
+        for &i in &cells {
+            perimeter_edges += sides.iter().filter(|&&d| !grid.at(i, d)).count();
             // Turns at this cell's four corners, each corner counted by the
             // first filled cell of its 2 × 2 block: one or three filled make
             // one turn, two diagonal make two.
-            for (du, dv) in [(0, 0), (-1, 0), (0, -1), (-1, -1)] {
-                let base = c + eu * du + ew * dv;
-                let block = [grid.at(base), grid.at(base + eu), grid.at(base + ew), grid.at(base + eu + ew)];
-                let own = ((-du) + 2 * (-dv)) as usize;
+            for &(base, own) in &corners {
+                let block = [grid.at(i, base), grid.at(i, base + eu), grid.at(i, base + ew), grid.at(i, base + eu + ew)];
                 if block.iter().position(|&f| f) != Some(own) {
                     continue;
                 }
@@ -104,22 +106,23 @@ pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParam
         let (lowest, highest) = coords.iter().fold((i32::MAX, i32::MIN), |(a, b), c| (a.min(c[axis]), b.max(c[axis])));
         for side in [-1, 1] {
             // Toward the plate is +side along the axis.
-            let down = unit(axis) * side;
+            let down = grid.offset(unit(axis) * side);
             let plate = if side < 0 { lowest } else { highest };
             let mut support_cells = 0usize;
-            for &c in coords {
-                if c[axis] == plate || grid.at(c + down) {
+            for (&c, &i) in coords.iter().zip(&cells) {
+                if c[axis] == plate || grid.at(i, down) {
                     continue;
                 }
-                let below = c + down;
-                if [eu, -eu, ew, -ew].iter().any(|&d| grid.at(below + d)) {
+                let below = i.wrapping_add_signed(down);
+                if sides.iter().any(|&d| grid.at(below, d)) {
                     continue;
                 }
                 // Column down to the next material, or the plate.
-                let mut k = below;
-                while !grid.at(k) && (k[axis] - plate) * side <= 0 {
+                let (mut k, mut level) = (below, c[axis] + side);
+                while !grid.filled[k] && (level - plate) * side <= 0 {
                     support_cells += 1;
-                    k += down;
+                    k = k.wrapping_add_signed(down);
+                    level += side;
                 }
             }
             let support = support_cells as f64 * h.powi(3);
