@@ -380,7 +380,7 @@ impl Progress {
     fn new(elements: usize, hidden: bool) -> Progress {
         let multi = MultiProgress::with_draw_target(if hidden { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() });
         let overall = multi.add(ProgressBar::new(elements as u64));
-        overall.set_style(ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} elements").expect("a valid template").progress_chars("=> "));
+        overall.set_style(ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} elements  {msg}").expect("a valid template").progress_chars("=> "));
         Progress { multi, overall, lines: Mutex::new(BTreeMap::new()) }
     }
 
