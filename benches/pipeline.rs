@@ -20,8 +20,9 @@ fn main() {
     let start = Instant::now();
     let run = Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(["demo", "--quiet", "--timings", "--out"]).arg(out.path().join("demo")).output().unwrap();
     let wall = start.elapsed().as_secs_f64();
-    let text = String::from_utf8_lossy(&run.stdout);
-    assert!(run.status.code().is_some_and(|c| c == 0 || c == 3), "demo failed: {text}{}", String::from_utf8_lossy(&run.stderr));
+    // The stage table goes to stderr (stdout may carry --json).
+    let text = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.code().is_some_and(|c| c == 0 || c == 3), "demo failed: {}{text}", String::from_utf8_lossy(&run.stdout));
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
     let stages = &header[1..header.len() - 1];

@@ -157,12 +157,16 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
 
     // Every module in MeshLab: closed two-manifold, one piece, the reported volume.
     let paths: Vec<PathBuf> = modules.iter().map(|(p, _)| p.clone()).collect();
-    for (v, (_, volume)) in crate::meshlab::meshlab(&paths).iter().zip(&modules) {
+    let verdicts = crate::meshlab::meshlab(&paths);
+    assert_eq!(verdicts.len(), paths.len(), "MeshLab checked every module");
+    for (v, (_, volume)) in verdicts.iter().zip(&modules) {
         assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: MeshLab: two-manifold {}, {} boundary edges, {} components", v.file, v.two_manifold, v.boundary_edges, v.components);
         assert!(close(v.volume.unwrap(), *volume, 1e-5), "{}: MeshLab volume {:?} vs report {volume}", v.file, v.volume);
     }
     // Every formwork shell: a closed two-manifold cup, one piece.
-    for v in crate::meshlab::meshlab(&shells) {
+    let verdicts = crate::meshlab::meshlab(&shells);
+    assert_eq!(verdicts.len(), shells.len(), "MeshLab checked every shell");
+    for v in verdicts {
         assert!(v.two_manifold && v.components == 1 && v.boundary_edges == 0, "{}: shell two-manifold {}, {} components, {} boundary edges", v.file, v.two_manifold, v.components, v.boundary_edges);
     }
     eprintln!("{} modules ({} printed) and {} shells pass MeshLab", modules.len(), printed.len(), shells.len());
@@ -206,6 +210,10 @@ fn run_reports_a_defective_element_and_finishes_the_others() {
     // The 4 m beam in bays of at most 1.5 m; the 3 m column in two.
     let counts: Vec<usize> = report["elements"].as_array().unwrap().iter().map(|e| e["modules"].as_array().unwrap().len()).collect();
     assert_eq!(counts, [3, 2]);
+    // Bays of exactly the largest dimension (the 3 m column's) are within it.
+    for e in report["elements"].as_array().unwrap() {
+        assert!(e["modules"].as_array().unwrap().iter().all(|m| m["within_limits"] == true), "{}: {}", e["name"], e["modules"]);
+    }
     assert!(out.join("elements/beam/modules/module_2.obj").is_file());
 }
 
@@ -219,6 +227,12 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     let printed = String::from_utf8(r.stdout).unwrap();
     let parsed: swarmcast::pipeline::Config = toml::from_str(&printed).unwrap();
     assert_eq!(parsed, swarmcast::pipeline::Config::default());
+    // A partial table keeps the pipeline's defaults for the keys it leaves out.
+    let partial = swarmcast::pipeline::Config::from_toml("[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n").unwrap();
+    let defaults = swarmcast::pipeline::Config::default();
+    assert_eq!(partial.print.shell.wall_thickness_m, 0.004);
+    assert_eq!((partial.print.shell.voxel_fraction, partial.print.shell.adaptivity), (defaults.print.shell.voxel_fraction, defaults.print.shell.adaptivity));
+    assert_eq!(partial.deflection.analysis.supports, defaults.deflection.analysis.supports);
     for table in ["[voxel]", "[deflection.analysis]", "[modularize]", "[agents.limits]", "[agents.steering]", "[cut]", "[print.shell]", "[print.printer]"] {
         assert!(printed.contains(table), "{table} missing from the defaults");
     }
@@ -229,6 +243,12 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     assert_eq!(r.status.code(), Some(1));
     assert!(text(&r).contains("bad.toml") && text(&r).contains("max_mass"), "{}", text(&r));
     assert!(!out.exists(), "nothing is written for a bad configuration");
+    // An imported result for an element the model does not have.
+    std::fs::write(&bad, "[deflection.imported.no_such_element]\nfile = \"x.csv\"\n").unwrap();
+    let r = swarmcast(&["demo", "--config", bad.to_str().unwrap(), "--out", out.to_str().unwrap()], "2");
+    assert_eq!(r.status.code(), Some(1));
+    assert!(text(&r).contains("no_such_element"), "{}", text(&r));
+    assert!(!out.exists());
 }
 
 /// `[deflection.imported]` gives an element an external result: the report
@@ -241,7 +261,8 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
     let column = model.element("custom_column_twisted_01").unwrap();
     let path = dir.path("column.obj");
     write_obj(&path, &[ObjGroup { name: column.name(), mesh: column.mesh(), material: None }], None).unwrap();
-    // A result on a 4 cm lattice over the column's box: the height itself.
+    // A result on a 4 cm lattice over the column's box, largest at the foot
+    // (the built-in analysis of a column clamped there is largest at the top).
     let b = column.mesh().bounds().unwrap();
     let mut csv = String::from("x,y,z,deflection\n");
     let n = ((b.max - b.min) / 0.04).ceil().as_ivec3() + 1;
@@ -249,7 +270,7 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
         for j in 0..n.y {
             for k in 0..n.z {
                 let p = b.min + glam::DVec3::new(i as f64, j as f64, k as f64) * 0.04;
-                csv.push_str(&format!("{},{},{},{}\n", p.x, p.y, p.z, p.z - b.min.z));
+                csv.push_str(&format!("{},{},{},{}\n", p.x, p.y, p.z, b.max.z - p.z));
             }
         }
     }
@@ -261,8 +282,14 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
     let report: Value = serde_json::from_slice(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&r)));
     let e = &report["elements"][0];
     assert!(e["run"]["deflection_source"].as_str().unwrap().ends_with("field.csv"), "{}", e["run"]);
-    let means: Vec<f64> = e["modules"].as_array().unwrap().iter().map(|m| m["deflection_mean"].as_f64().unwrap()).collect();
+    assert!(matches!(r.status.code(), Some(0 | 3)), "{}", text(&r));
+    assert_eq!(e["class"], "custom");
+    let modules = e["modules"].as_array().unwrap();
+    let means: Vec<f64> = modules.iter().map(|m| m["deflection_mean"].as_f64().unwrap()).collect();
     assert!(means.len() >= 2 && means.iter().all(|m| (-1.0..=1.0).contains(m)), "{means:?}");
-    // The field grows with height: the modules' means differ.
-    assert!(means.iter().copied().fold(f64::NEG_INFINITY, f64::max) - means.iter().copied().fold(f64::INFINITY, f64::min) > 0.2, "{means:?}");
+    // The module whose centre is highest has the lowest mean, the lowest the highest.
+    let height = |m: &Value| m["bbox_min"][2].as_f64().unwrap() + m["bbox_max"][2].as_f64().unwrap();
+    let by_height = |pick: fn(f64, f64) -> bool| (0..modules.len()).reduce(|a, b| if pick(height(&modules[b]), height(&modules[a])) { b } else { a }).unwrap();
+    let (top, foot) = (by_height(|x, y| x > y), by_height(|x, y| x < y));
+    assert!(means[top] < means[foot], "{means:?}: top module {top}, foot module {foot}");
 }

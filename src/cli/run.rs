@@ -1,9 +1,9 @@
 //! `swarmcast run` (and `demo`, the same on the embedded sample model):
 //! the whole pipeline on every element of a model, written as one folder.
 //!
-//! Exit codes: 0 everything finished within its limits; 3 written, but a
-//! module is outside its limits, a print model failed or an agents' run
-//! did not come to rest; 4 written, but an element failed (it is in the
+//! Exit codes: 0 everything finished, exactly partitioned, within its
+//! limits; 3 written, but a module is outside its limits, a print model
+//! failed, a partition is not exact or an agents' run did not come to rest; 4 written, but an element failed (it is in the
 //! report with its error); 1 bad input or configuration, nothing written.
 
 use super::cluster::{write_kernel_outputs, write_modules};
@@ -105,15 +105,29 @@ fn load_config(args: &PipelineArgs) -> Result<(Config, PathBuf)> {
     let (mut config, dir) = match &args.config {
         Some(path) => {
             let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-            let config: Config = toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+            let config = Config::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
             (config, path.parent().map(Path::to_path_buf).unwrap_or_default())
         }
         None => (Config::default(), PathBuf::from(".")),
     };
     config.seed = args.seed.unwrap_or(config.seed);
+    // One seed: the agents' own is the run's.
+    config.agents.seed = config.seed;
+    // Files named in the config, absolute: the written swarmcast.toml then
+    // repeats the run from anywhere.
+    if let Some(c) = &mut config.classify.classifier {
+        *c = absolute(&dir.join(&*c));
+    }
+    for imported in config.deflection.imported.values_mut() {
+        imported.file = absolute(&dir.join(&imported.file));
+    }
     let origin = args.config.as_ref().map_or("the default configuration".into(), |p| p.display().to_string());
     config.validate().map_err(|e| anyhow::anyhow!("{origin}: {e}"))?;
     Ok((config, dir))
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
 /// What one element's worker hands back.
@@ -156,6 +170,7 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
         }
     }
 
+    check_imported(config, &classes, args, source)?;
     let out = OutputDir::create(out_dir)?;
     write_classification(&out, source, &classifier, &classes)?;
     let folders = folder_names(classes.iter().map(|(e, _)| e.name()));
@@ -216,6 +231,21 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
     } else {
         ExitCode::from(3)
     })
+}
+
+/// Every imported deflection names a printed-formwork element of the model
+/// and a file that exists (a misspelt name would silently fall back).
+fn check_imported(config: &Config, classes: &[(&Element, ElementClass)], args: &PipelineArgs, source: &Path) -> Result<()> {
+    let origin = args.config.as_ref().map_or("the configuration".into(), |p| p.display().to_string());
+    for (name, imported) in &config.deflection.imported {
+        match classes.iter().find(|(e, _)| e.name() == name) {
+            None => anyhow::bail!("{origin}: [deflection.imported.{name}]: {} has no element called `{name}`", source.display()),
+            Some((_, c)) if c.class == Class::Standard => anyhow::bail!("{origin}: [deflection.imported.{name}]: `{name}` is a standard element (divided by planes, no deflection)"),
+            Some(_) if !imported.file.is_file() => anyhow::bail!("{origin}: [deflection.imported.{name}]: {} does not exist", imported.file.display()),
+            Some(_) => {}
+        }
+    }
+    Ok(())
 }
 
 /// Runs one element and writes its folder; any error becomes its failure.
@@ -316,16 +346,21 @@ fn write_classification(out: &OutputDir, source: &Path, classifier: &ModelFile, 
     Ok(())
 }
 
-/// Folder names from element names: safe characters only, and unique.
+/// Folder names from element names: safe characters only, and unique even
+/// on file systems that ignore case.
 fn folder_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String> {
-    let mut seen = BTreeMap::<String, usize>::new();
+    let mut taken = std::collections::BTreeSet::<String>::new();
     names
         .map(|n| {
             let safe: String = n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
             let safe = if safe.is_empty() || safe.starts_with('.') { format!("element{safe}") } else { safe };
-            let count = seen.entry(safe.clone()).or_insert(0);
-            *count += 1;
-            if *count == 1 { safe } else { format!("{safe}_{count}") }
+            let mut name = safe.clone();
+            let mut k = 1;
+            while !taken.insert(name.to_lowercase()) {
+                k += 1;
+                name = format!("{safe}_{k}");
+            }
+            name
         })
         .collect()
 }
@@ -361,10 +396,10 @@ fn summary(report: &ModelReport, target: &Path, seconds: f64) {
 }
 
 fn print_timings(times: &[(String, StageTimes)]) {
-    println!("{:<34} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}  (seconds)", "element", "divide", "voxel", "deflect", "agents", "cut", "measure", "print");
+    eprintln!("{:<34} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}  (seconds)", "element", "divide", "voxel", "deflect", "agents", "cut", "measure", "print");
     for (name, t) in times {
         let s = [t.divide, t.voxelize, t.deflection, t.agents, t.cut, t.measure, t.print].map(|d| d.as_secs_f64());
-        println!("{name:<34} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2}", s[0], s[1], s[2], s[3], s[4], s[5], s[6]);
+        eprintln!("{name:<34} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2}", s[0], s[1], s[2], s[3], s[4], s[5], s[6]);
     }
 }
 

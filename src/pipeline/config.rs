@@ -145,6 +145,17 @@ impl Default for ModularizeConfig {
 }
 
 impl Config {
+    /// Reads a `swarmcast.toml`: every key it gives replaces the default's,
+    /// every key it leaves out keeps the pipeline's default, at any depth
+    /// (serde's own defaults would refill a partly given table from the
+    /// stage's defaults instead). Unknown keys are errors.
+    pub fn from_toml(text: &str) -> std::result::Result<Config, String> {
+        let given: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+        let mut merged = toml::Table::try_from(Config::default()).map_err(|e| e.to_string())?;
+        merge(&mut merged, given);
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
     /// Checks the values a TOML file can get wrong but serde cannot see.
     pub fn validate(&self) -> std::result::Result<(), String> {
         let l = &self.agents.limits;
@@ -167,5 +178,17 @@ impl Config {
             return Err("agents.density_kg_m3 must be positive".into());
         }
         Ok(())
+    }
+}
+
+/// `over`'s keys into `base`, tables merged key by key.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
     }
 }

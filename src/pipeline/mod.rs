@@ -180,7 +180,18 @@ pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ct
 fn print_all(solids: &[Solid], config: &Config, name: &str) -> Result<Vec<std::result::Result<PrintedModule, String>>> {
     // As meshes: a Manifold solid stays on the thread that made it.
     let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<Mesh>>>()?;
-    Ok(meshes.par_iter().enumerate().map(|(id, m)| print_module(m, &config.print).map_err(|e| format!("{name} module {id}: print model: {e}"))).collect())
+    Ok(meshes
+        .par_iter()
+        .enumerate()
+        .map(|(id, m)| {
+            // A panic (a bug) stays with its module's row too.
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| print_module(m, &config.print))) {
+                Ok(Ok(p)) => Ok(p),
+                Ok(Err(e)) => Err(format!("{name} module {id}: print model: {e}")),
+                Err(_) => Err(format!("{name} module {id}: print model: internal error (please report)")),
+            }
+        })
+        .collect())
 }
 
 /// The element's deflection field: imported for this element, else built in or none.

@@ -28,7 +28,9 @@ impl ModuleFigures {
         let mut sides = extents.to_array();
         sides.sort_by(|a, b| b.total_cmp(a));
         let mass_kg = volume_m3 * density_kg_m3;
-        let within_limits = mass_kg <= limits.max_mass_kg && mass_kg >= limits.min_mass_kg && sides[0] <= limits.max_dimension_m;
+        // A bay of exactly the largest dimension measures it to rounding.
+        let slack = 1.0 + 1e-9;
+        let within_limits = mass_kg <= limits.max_mass_kg * slack && mass_kg * slack >= limits.min_mass_kg && sides[0] <= limits.max_dimension_m * slack;
         ModuleFigures { volume_m3, mass_kg, dimensions_m: sides, within_limits }
     }
 }
@@ -95,6 +97,10 @@ pub struct ModuleRow {
     pub figures: ModuleFigures,
     /// Surface area, m².
     pub surface_area_m2: f64,
+    /// Bounding box in the model, m.
+    pub bbox_min: [f64; 3],
+    /// See `bbox_min`.
+    pub bbox_max: [f64; 3],
     /// Neighbouring modules and the interface area shared with each.
     pub neighbours: Vec<crate::cut::report::Neighbour>,
     /// Mean mapped deflection (−1 least … 1 largest of the element) of its voxels.
@@ -113,6 +119,8 @@ impl ModuleRow {
             id: kernel.id,
             figures,
             surface_area_m2: kernel.surface_area_m2,
+            bbox_min: kernel.bbox_min,
+            bbox_max: kernel.bbox_max,
             neighbours: kernel.neighbours.clone(),
             deflection_mean: kernel.deflection_mean,
             interface_deflection_mean: kernel.interface_deflection_mean,
@@ -277,9 +285,11 @@ impl ElementRow {
         ElementRow { name: name.into(), class, probabilities, method: "agents", folder, bays: None, run: Some(run), partition: (&e.partition).into(), modules, totals }
     }
 
-    /// Every module within its limits, every print model done and, for
-    /// agents, a run that came to rest.
+    /// An exact partition, every module within its limits, every print
+    /// model done and, for agents, a run that came to rest.
     pub fn all_good(&self) -> bool {
-        self.totals.outside_limits == 0 && self.totals.print_failures == 0 && self.run.as_ref().is_none_or(|r| r.converged)
+        let p = &self.partition;
+        let exact = p.relative_difference <= 1e-6 && p.max_overlap_m3 <= 1e-9 * p.volume_m3.abs();
+        exact && self.totals.outside_limits == 0 && self.totals.print_failures == 0 && self.run.as_ref().is_none_or(|r| r.converged)
     }
 }

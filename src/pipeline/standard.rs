@@ -25,8 +25,8 @@ pub struct Division {
     pub pieces: Vec<Solid>,
 }
 
-/// Most bays along one axis before the division gives up.
-const MAX_BAYS: usize = 1000;
+/// Most bays before the division gives up.
+const MAX_PIECES: usize = 10_000;
 
 /// Divides `element` (with its minimum bounding box `mbb`) into pieces
 /// within `limits` at `density_kg_m3`. A piece lighter than the minimum
@@ -35,16 +35,23 @@ pub fn divide_standard(element: &Mesh, mbb: &OrientedBox, limits: &Limits, densi
     let solid = Solid::from_mesh(element, name)?;
     let e = mbb.extents;
     let mut bays = [(e.x / limits.max_dimension_m).ceil().max(1.0) as usize, (e.y / limits.max_dimension_m).ceil().max(1.0) as usize, 1];
+    let longer_bays = |b: &[usize; 3]| if e.x / b[0] as f64 >= e.y / b[1] as f64 { 0 } else { 1 };
+    // At least as many pieces as the mass needs, before cutting anything.
+    let needed = (solid.volume() * density_kg_m3 / limits.max_mass_kg).ceil();
+    while ((bays[0] * bays[1]) as f64) < needed && bays[0] * bays[1] < MAX_PIECES {
+        let axis = longer_bays(&bays);
+        bays[axis] += 1;
+    }
     loop {
         let pieces = cut_bays(&solid, mbb, bays, name)?;
         let heaviest = pieces.iter().map(|p| p.volume() * density_kg_m3).fold(0.0, f64::max);
         if heaviest <= limits.max_mass_kg {
             return Ok(Division { bays, pieces });
         }
-        let axis = if e.x / bays[0] as f64 >= e.y / bays[1] as f64 { 0 } else { 1 };
+        let axis = longer_bays(&bays);
         bays[axis] += 1;
-        if bays[axis] > MAX_BAYS {
-            return Err(Error::Engine { context: format!("{name}: dividing the standard element"), message: format!("pieces stay heavier than {} kg at {MAX_BAYS} bays", limits.max_mass_kg) });
+        if bays[0] * bays[1] > MAX_PIECES {
+            return Err(Error::Engine { context: format!("{name}: dividing the standard element"), message: format!("pieces stay heavier than {} kg at {MAX_PIECES} bays (is the mass limit in kg?)", limits.max_mass_kg) });
         }
     }
 }
@@ -77,8 +84,10 @@ fn cut_bays(solid: &Solid, mbb: &OrientedBox, bays: [usize; 3], name: &str) -> R
                     continue;
                 }
                 let mut parts = piece.components()?;
-                // Largest first, so the order does not depend on Manifold's.
-                parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
+                // Largest first, so the order does not depend on Manifold's
+                // (equal volumes: by the lowest corner).
+                let corner = |s: &Solid| s.to_mesh().ok().and_then(|m| m.bounds()).map_or([0.0; 3], |b| b.min.to_array());
+                parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()).then_with(|| corner(a).partial_cmp(&corner(b)).unwrap_or(std::cmp::Ordering::Equal)));
                 pieces.extend(parts);
             }
         }
