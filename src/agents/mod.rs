@@ -298,9 +298,13 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
     }
     let mut stop = StopReason::StepLimit;
     for step in 0..params.max_steps {
+        let before = at.clone();
         let moved = agents.step(graph, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
-        let next = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
-        snap = next;
+        // The clusters and their figures depend on the agents' voxels alone:
+        // when no agent changed voxel (sub-voxel moves near rest), they stand.
+        if at != before {
+            snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
+        }
         trajectory.push(positions.clone());
         if params.snapshot_every > 0 && (step + 1) % params.snapshot_every == 0 {
             snapshots.push((step + 1, snap.labels.clone()));
