@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-use swarmcast::fem::{self, field, import, FemParams, Load, Support, VoxelField};
+use swarmcast::fem::{self, import, FemParams, Load, Support, VoxelField};
 use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
 use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
 use swarmcast::mesh::{HygieneParams, Mesh};
@@ -179,10 +179,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
     let deflection = args.deflection.field(&clustered.voxels, element.name())?;
     if let Some(f) = &deflection {
-        for (m, (mean, interface)) in modules.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, args.modules)) {
-            m.deflection_mean = mean;
-            m.interface_deflection_mean = interface;
-        }
+        swarmcast::cut::report::add_deflection_means(&mut modules, &clustered, &f.mapped);
     }
 
     let out = OutputDir::create(&args.out)?;

@@ -10,7 +10,6 @@ use std::process::ExitCode;
 use swarmcast::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
 use swarmcast::cluster::VoxelGraph;
 use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::fem::field;
 use swarmcast::mesh::io::{load_model, Unit};
 use swarmcast::mesh::HygieneParams;
 use swarmcast::output::{write_atomically, OutputDir};
@@ -164,10 +163,7 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let clustered = &done.clustered;
     let (mut kernel, element_report) = measure(element.name(), element.mesh().signed_volume(), clustered)?;
     if let Some(f) = &deflection {
-        for (m, (mean, interface)) in kernel.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, params.modules)) {
-            m.deflection_mean = mean;
-            m.interface_deflection_mean = interface;
-        }
+        swarmcast::cut::report::add_deflection_means(&mut kernel, clustered, &f.mapped);
     }
     let exact = exact_figures(clustered, params.density_kg_m3, &limits)?;
     let graph = VoxelGraph::new(&clustered.voxels.coords, clustered.voxels.dims);

@@ -127,3 +127,13 @@ pub fn measure_solids(name: &str, element_volume: f64, solids: &[Solid], labels:
     };
     Ok((reports, element))
 }
+
+/// Sets every module's deflection means from the mapped `field` (one value
+/// per voxel of `clustered`).
+pub fn add_deflection_means(modules: &mut [ModuleReport], clustered: &Clustered, field: &[f32]) {
+    let means = crate::fem::field::cluster_means(&clustered.voxels, &clustered.labels, field, modules.len());
+    for (m, (mean, interface)) in modules.iter_mut().zip(means) {
+        m.deflection_mean = mean;
+        m.interface_deflection_mean = interface;
+    }
+}

@@ -31,10 +31,10 @@ pub use standard::{divide_standard, piece_figures, Division};
 
 use crate::agents::{auto_modules, cut_run, run_variants, voxelize_element, AgentParams, Run, VariantMetrics};
 use crate::classify::OrientedBox;
-use crate::cut::report::{measure, measure_solids, ElementReport, ModuleReport};
+use crate::cut::report::{add_deflection_means, measure, measure_solids, ElementReport, ModuleReport};
 use crate::cut::Clustered;
 use crate::error::Result;
-use crate::fem::{self, field, import, VoxelField};
+use crate::fem::{self, import, VoxelField};
 use crate::mesh::Mesh;
 use crate::print::{print_module, PrintedModule};
 use crate::solid::Solid;
@@ -163,10 +163,7 @@ pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ct
     let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
         let (mut kernel, partition) = measure(name, mesh.signed_volume(), &clustered)?;
         if let Some((f, _)) = &deflection {
-            for (m, (mean, interface)) in kernel.iter_mut().zip(field::cluster_means(&clustered.voxels, &clustered.labels, &f.mapped, agents.modules)) {
-                m.deflection_mean = mean;
-                m.interface_deflection_mean = interface;
-            }
+            add_deflection_means(&mut kernel, &clustered, &f.mapped);
         }
         let figures = clustered.modules.solids.iter().map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits)).collect::<Result<Vec<_>>>()?;
         Ok((kernel, partition, figures))
