@@ -58,7 +58,8 @@ impl ModuleState {
     }
 }
 
-/// The longest side of the least-area box around `points` that has the
+/// The longest side of the least-area box around `points` (their convex
+/// hull's vertices are enough) that has the
 /// shortest principal axis as one of its axes: in that axis's plane the
 /// least-area rectangle has a side along an edge of the convex hull
 /// (rotating calipers). (The principal axes alone are arbitrary for a
@@ -81,6 +82,41 @@ fn longest_side(points: &[DVec3]) -> f64 {
         }
     }
     best.1.max(b.extents.z)
+}
+
+/// The voxels of `coords` that may be vertices of their convex hull: those
+/// first or last in their row along every grid axis (any other lies between
+/// two voxels on a grid line). A module's hull is built from a few hundred
+/// of these instead of all its voxels.
+fn hull_candidates(coords: &[IVec3]) -> Vec<IVec3> {
+    let lo = coords.iter().fold(IVec3::MAX, |a, &c| a.min(c));
+    let hi = coords.iter().fold(IVec3::MIN, |a, &c| a.max(c));
+    let dims = hi - lo + 1;
+    // Per axis, the lowest and highest coordinate in every row along it,
+    // rows indexed by the other two coordinates.
+    let rows = |axis: usize| {
+        let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
+        let mut span = vec![(i32::MAX, i32::MIN); (dims[u] * dims[w]) as usize];
+        let key = move |r: IVec3| (r[u] * dims[w] + r[w]) as usize;
+        for &c in coords {
+            let r = c - lo;
+            let s = &mut span[key(r)];
+            *s = (s.0.min(r[axis]), s.1.max(r[axis]));
+        }
+        (span, key)
+    };
+    let spans = [rows(0), rows(1), rows(2)];
+    coords
+        .iter()
+        .copied()
+        .filter(|&c| {
+            let r = c - lo;
+            spans.iter().enumerate().all(|(axis, (span, key))| {
+                let s = span[key(r)];
+                r[axis] == s.0 || r[axis] == s.1
+            })
+        })
+        .collect()
 }
 
 /// The states of `clusters` modules of `labels` (one per voxel of `graph`).
@@ -108,7 +144,7 @@ pub fn evaluate(graph: &VoxelGraph, frame: &GridFrame, labels: &[i32], clusters:
             if voxels.is_empty() {
                 return ModuleState::default();
             }
-            let points: Vec<DVec3> = voxels.iter().map(|c| c.as_dvec3() * h).collect();
+            let points: Vec<DVec3> = hull_candidates(voxels).iter().map(|c| c.as_dvec3() * h).collect();
             let dimension = longest_side(&points) + h;
             let mean = |sum: f64, n: f64| (n > 0.0).then(|| sum / n);
             ModuleState {
@@ -122,4 +158,31 @@ pub fn evaluate(graph: &VoxelGraph, frame: &GridFrame, labels: &[i32], clusters:
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hull_candidates_keep_the_hull_of_all_voxels() {
+        // A lumpy, skewed blob: the box from the candidates is the box from all.
+        let coords: Vec<IVec3> = (0..30)
+            .flat_map(|x| (0..20).flat_map(move |y| (0..12).map(move |z| IVec3::new(x, y, z))))
+            .filter(|c| {
+                let p = c.as_dvec3() - DVec3::new(14.0 + 0.3 * c.z as f64, 9.0, 6.0);
+                (p.x / 14.0).powi(2) + (p.y / 9.0).powi(2) + (p.z / 6.0).powi(2) + 0.2 * (p.x * 0.7 + p.y).sin() < 1.0
+            })
+            .collect();
+        let candidates = hull_candidates(&coords);
+        assert!(candidates.len() * 4 < coords.len(), "{} of {}", candidates.len(), coords.len());
+        let points = |c: &[IVec3]| c.iter().map(|c| c.as_dvec3() * 0.05).collect::<Vec<_>>();
+        let hull = |c: &[IVec3]| crate::solid::Solid::hull_of_points(&points(c)).unwrap().to_mesh().unwrap().signed_volume();
+        let (all, few) = (hull(&coords), hull(&candidates));
+        assert!((all - few).abs() < 1e-12 * all, "hull volume {all} against {few}");
+        // The hull's vertex list may keep a coplanar point more or less, and
+        // the principal axes follow the vertices a little.
+        let (all, few) = (longest_side(&points(&coords)), longest_side(&points(&candidates)));
+        assert!((all - few).abs() < 1e-3 * all, "{all} against {few}");
+    }
 }

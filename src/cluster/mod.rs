@@ -34,7 +34,15 @@ pub struct VoxelGraph {
     coords: Vec<IVec3>,
     offsets: [i64; 26],
     weights: [u32; 26],
+    /// Per step a voxel was reached by (and [`SEED`] for a source), the
+    /// steps worth relaxing from it: see [`pruned_steps`].
+    relax: Vec<Vec<u8>>,
+    /// Unique per graph made: a thread's reusable search knows its graph.
+    key: u64,
 }
+
+/// The step index of a source voxel, reached by no step.
+const SEED: u8 = 26;
 
 /// The 26 neighbour steps with chamfer weights 10, 14, 17.
 fn steps() -> Vec<(IVec3, u8)> {
@@ -56,6 +64,32 @@ fn steps() -> Vec<(IVec3, u8)> {
     s
 }
 
+/// For a voxel v reached from p by step d, a neighbour u = v + e that is
+/// also p's neighbour with w(d + e) ≤ w(d) + w(e) cannot be improved
+/// through v: p, settled before v, already offered u at most that distance
+/// (or p's own predecessor did, by the same argument). Skipping those
+/// relaxations changes no distance, label or predecessor, and leaves 9 of
+/// the 26 steps after a face step, 15 after an edge step and 19 after a
+/// corner step.
+fn pruned_steps(steps: &[(IVec3, u8)]) -> Vec<Vec<u8>> {
+    let weight = |d: IVec3| steps.iter().find(|s| s.0 == d).map(|s| s.1);
+    let mut relax: Vec<Vec<u8>> = steps
+        .iter()
+        .map(|&(d, wd)| {
+            (0..steps.len() as u8)
+                .filter(|&k| {
+                    let (e, we) = steps[k as usize];
+                    let via_p = d + e;
+                    let redundant = via_p == IVec3::ZERO || weight(via_p).is_some_and(|w| w <= wd + we);
+                    !redundant
+                })
+                .collect()
+        })
+        .collect();
+    relax.push((0..steps.len() as u8).collect());
+    relax
+}
+
 impl VoxelGraph {
     /// The graph of `coords`, all inside `0 <= ijk < dims`.
     pub fn new(coords: &[IVec3], dims: UVec3) -> Self {
@@ -72,7 +106,10 @@ impl VoxelGraph {
             (d.x * padded.y + d.y) * padded.z + d.z
         });
         let weights = std::array::from_fn(|k| steps[k].1 as u32);
-        VoxelGraph { dims, index, cell_of, coords: coords.to_vec(), offsets, weights }
+        let relax = pruned_steps(&steps);
+        static GRAPHS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let key = GRAPHS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        VoxelGraph { dims, index, cell_of, coords: coords.to_vec(), offsets, weights, relax, key }
     }
 
     /// Number of voxels.
@@ -116,21 +153,81 @@ pub struct Clustering {
     pub distance: Vec<u32>,
 }
 
-/// Dial's algorithm from every source voxel at once.
-fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, stop_at: Option<u32>) -> (Vec<i32>, Vec<u32>, Vec<u32>) {
-    let n = graph.len();
-    let (mut label, mut dist, mut from) = (vec![-1; n], vec![UNREACHED; n], vec![NO_VOXEL; n]);
+/// The state of a search, per cell of the graph's padded index box: label,
+/// distance and the step it was reached by. Indexing by cell spares the
+/// hot loop the look-up from cell to voxel: an empty cell has distance 0,
+/// so no step ever improves it.
+///
+/// A search that stops early (a path) touches a small part of a large
+/// graph; its state is kept per thread and only the cells it reached are
+/// reset, so a short path costs what it explores, not the graph's size.
+struct Search {
+    /// The graph it was set up for ([`VoxelGraph::key`]).
+    graph: u64,
+    label: Vec<i32>,
+    dist: Vec<u32>,
+    /// Index of the step from the predecessor ([`SEED`] for a source).
+    via: Vec<u8>,
+    /// Cells reached, when kept for the reset.
+    reached: Option<Vec<u32>>,
+}
+
+impl Search {
+    fn new(graph: &VoxelGraph, keep_reached: bool) -> Search {
+        let cells = graph.index.len();
+        let dist = graph.index.iter().map(|&id| if id == NO_VOXEL { 0 } else { UNREACHED }).collect();
+        Search { graph: graph.key, label: vec![-1; cells], dist, via: vec![SEED; cells], reached: keep_reached.then(Vec::new) }
+    }
+    /// Back to unreached, the cells this search reached only.
+    fn reset(&mut self) {
+        for c in self.reached.as_mut().expect("a reusable search").drain(..) {
+            (self.label[c as usize], self.dist[c as usize], self.via[c as usize]) = (-1, UNREACHED, SEED);
+        }
+    }
+    /// Per voxel of `graph`, the value of `per_cell`.
+    fn gather<T: Copy>(graph: &VoxelGraph, per_cell: &[T]) -> Vec<T> {
+        graph.cell_of.iter().map(|&c| per_cell[c as usize]).collect()
+    }
+}
+
+thread_local! {
+    /// Each thread's reusable search for early-stopping queries.
+    static SCRATCH: std::cell::RefCell<Option<Search>> = const { std::cell::RefCell::new(None) };
+}
+
+/// Runs `query` with this thread's reusable search state for `graph`
+/// (reset afterwards, cheaply).
+fn with_scratch<T>(graph: &VoxelGraph, query: impl FnOnce(&mut Search) -> T) -> T {
+    SCRATCH.with_borrow_mut(|slot| {
+        if slot.as_ref().is_none_or(|s| s.graph != graph.key) {
+            *slot = Some(Search::new(graph, true));
+        }
+        let search = slot.as_mut().expect("just set");
+        let out = query(search);
+        search.reset();
+        out
+    })
+}
+
+/// Dial's algorithm from every source voxel at once, into `search`
+/// (unreached on entry). Stops when the voxel `stop_at` is settled.
+fn multi_source(graph: &VoxelGraph, search: &mut Search, seeds: impl Iterator<Item = (u32, i32)>, stop_at: Option<u32>) {
+    let Search { label, dist, via, reached, .. } = search;
     const RING: usize = 18; // > the largest step weight
     // Every step costs at least 10, so nothing joins the bucket being
     // settled: it is taken out whole and put back empty (keeping its memory).
     let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); RING];
     let (weights, offsets) = (graph.weights, graph.offsets);
+    let stop_at = stop_at.map(|v| graph.cell_of[v as usize]);
     let mut pending = 0usize;
     for (v, l) in seeds {
-        if dist[v as usize] != 0 {
-            dist[v as usize] = 0;
-            label[v as usize] = l;
-            buckets[0].push(v);
+        let c = graph.cell_of[v as usize];
+        if dist[c as usize] != 0 {
+            if let Some(r) = reached.as_mut() {
+                r.push(c);
+            }
+            (dist[c as usize], label[c as usize], via[c as usize]) = (0, l, SEED);
+            buckets[0].push(c);
             pending += 1;
         }
     }
@@ -139,28 +236,26 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
         let slot = current as usize % RING;
         let mut settling = std::mem::take(&mut buckets[slot]);
         pending -= settling.len();
-        for &v in &settling {
-            // A voxel is queued once per improvement; only its last entry,
-            // at its final distance, is settled. Settled voxels need no
+        for &c in &settling {
+            // A cell is queued once per improvement; only its last entry,
+            // at its final distance, is settled. Settled cells need no
             // mark: no step can improve on their distance.
-            if dist[v as usize] != current {
+            if dist[c as usize] != current {
                 continue;
             }
-            if Some(v) == stop_at {
-                return (label, dist, from);
+            if Some(c) == stop_at {
+                return;
             }
-            let (base, l) = (graph.cell_of[v as usize] as i64, label[v as usize]);
-            for (&o, &w) in offsets.iter().zip(&weights) {
-                let u = graph.index[(base + o) as usize];
-                if u == NO_VOXEL {
-                    continue;
-                }
-                let d = current + w;
-                if d < dist[u as usize] {
-                    dist[u as usize] = d;
-                    label[u as usize] = l;
-                    from[u as usize] = v;
-                    buckets[d as usize % RING].push(u);
+            let l = label[c as usize];
+            for &k in &graph.relax[via[c as usize] as usize] {
+                let u = (c as i64 + offsets[k as usize]) as usize;
+                let d = current + weights[k as usize];
+                if d < dist[u] {
+                    if let (Some(r), UNREACHED) = (reached.as_mut(), dist[u]) {
+                        r.push(u as u32);
+                    }
+                    (dist[u], label[u], via[u]) = (d, l, k);
+                    buckets[d as usize % RING].push(u as u32);
                     pending += 1;
                 }
             }
@@ -169,7 +264,6 @@ fn multi_source(graph: &VoxelGraph, seeds: impl Iterator<Item = (u32, i32)>, sto
         buckets[slot] = settling;
         current += 1;
     }
-    (label, dist, from)
 }
 
 /// Assigns every voxel to its nearest source set (cluster id = index of the
@@ -182,29 +276,36 @@ pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clu
         return Err(Error::Clustering { element: "clustering".into(), reason: format!("source set {empty} is empty") });
     }
     let seeds = sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32)));
-    let (labels, distance, _) = multi_source(graph, seeds, None);
-    Ok(Clustering { labels, distance })
+    let mut search = Search::new(graph, false);
+    multi_source(graph, &mut search, seeds, None);
+    Ok(Clustering { labels: Search::gather(graph, &search.label), distance: Search::gather(graph, &search.dist) })
 }
 
 /// Chamfer distance (10 per voxel step) from voxel `from` to every voxel
 /// through the material ([`UNREACHED`] where not connected).
 pub fn distances_from(graph: &VoxelGraph, from: u32) -> Vec<u32> {
-    multi_source(graph, std::iter::once((from, 0)), None).1
+    let mut search = Search::new(graph, false);
+    multi_source(graph, &mut search, std::iter::once((from, 0)), None);
+    Search::gather(graph, &search.dist)
 }
 
 /// The shortest voxel path from `from` to `to` through occupied voxels
 /// (both ends included), or `None` when they are not connected.
 pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>> {
-    let (_, dist, pred) = multi_source(graph, std::iter::once((from, 0)), Some(to));
-    if dist[to as usize] == UNREACHED {
-        return None;
-    }
-    let mut path = vec![to];
-    while *path.last().unwrap() != from {
-        path.push(pred[*path.last().unwrap() as usize]);
-    }
-    path.reverse();
-    Some(path)
+    with_scratch(graph, |search| {
+        multi_source(graph, search, std::iter::once((from, 0)), Some(to));
+        let mut cell = graph.cell_of[to as usize] as usize;
+        if search.dist[cell] == UNREACHED {
+            return None;
+        }
+        let mut path = vec![to];
+        while search.via[cell] != SEED {
+            cell = (cell as i64 - graph.offsets[search.via[cell] as usize]) as usize;
+            path.push(graph.index[cell]);
+        }
+        path.reverse();
+        Some(path)
+    })
 }
 
 /// Makes every cluster face-connected (6-connected): a module cut from a

@@ -73,33 +73,13 @@ pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParam
     let h = frame.voxel_size;
     let grid = Dense::new(coords);
     let cells: Vec<usize> = coords.iter().map(|&c| grid.index(c)).collect();
+    let (edges_along, turns_across) = contour_counts(&grid);
     let mut best: Option<FastPrint> = None;
     for axis in 0..3 {
         let (u, w) = ((axis + 1) % 3, (axis + 2) % 3);
         let (eu, ew) = (grid.offset(unit(u)), grid.offset(unit(w)));
         let sides = [eu, -eu, ew, -ew];
-        // Per corner of a cell: the 2 × 2 block's first cell, and which of
-        // the block's cells (0: base, 1: +u, 2: +w, 3: +u+w) the cell is.
-        let corners: [(isize, usize); 4] = [(0, 0), (-eu, 1), (-ew, 2), (-eu - ew, 3)];
-        let mut perimeter_edges = 0usize;
-        let mut turns = 0usize;
-        for &i in &cells {
-            perimeter_edges += sides.iter().filter(|&&d| !grid.at(i, d)).count();
-            // Turns at this cell's four corners, each corner counted by the
-            // first filled cell of its 2 × 2 block: one or three filled make
-            // one turn, two diagonal make two.
-            for &(base, own) in &corners {
-                let block = [grid.at(i, base), grid.at(i, base + eu), grid.at(i, base + ew), grid.at(i, base + eu + ew)];
-                if block.iter().position(|&f| f) != Some(own) {
-                    continue;
-                }
-                turns += match block.iter().filter(|&&f| f).count() {
-                    1 | 3 => 1,
-                    2 if block[0] == block[3] => 2,
-                    _ => 0,
-                };
-            }
-        }
+        let (perimeter_edges, turns) = (edges_along[u] + edges_along[w], turns_across[axis]);
         let edges = perimeter_edges as f64 - (1.0 - std::f64::consts::FRAC_1_SQRT_2) * turns as f64;
         let contour = 2.0 * edges * h * (h / printer.layer_height_m);
         let wall = contour * printer.walls as f64;
@@ -135,6 +115,38 @@ pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParam
         }
     }
     best
+}
+
+/// Over the whole padded box at once: per grid axis, the exposed voxel
+/// edges along it (filled cells next to empty ones), and per build axis the
+/// staircase turns in the layers across it: in every 2 × 2 block of a layer,
+/// one or three filled cells make one turn, two diagonal ones make two.
+fn contour_counts(grid: &Dense) -> ([usize; 3], [usize; 3]) {
+    // Turns per 2 × 2 pattern (bit k: block cell k filled).
+    const TURNS: [u8; 16] = [0, 1, 1, 0, 1, 0, 2, 1, 1, 2, 0, 1, 0, 1, 1, 0];
+    let e = [grid.offset(unit(0)), grid.offset(unit(1)), grid.offset(unit(2))];
+    let f = |i: usize, o: isize| grid.at(i, o) as usize;
+    let (mut edges, mut turns) = ([0usize; 3], [0usize; 3]);
+    // Every cell but the last of its row along each axis: the cell and its
+    // +x, +y, +z, +xy, +yz, +zx neighbours are in the box.
+    let d = grid.dims;
+    for x in 0..d.x - 1 {
+        for y in 0..d.y - 1 {
+            let row = grid.index(grid.lo + IVec3::new(x, y, 0));
+            for i in row..row + (d.z - 1) as usize {
+                let c = f(i, 0);
+                let (cx, cy, cz) = (f(i, e[0]), f(i, e[1]), f(i, e[2]));
+                edges[0] += c ^ cx;
+                edges[1] += c ^ cy;
+                edges[2] += c ^ cz;
+                // Across axis a, the block spans its (a + 1, a + 2) plane.
+                turns[0] += TURNS[c | cy << 1 | cz << 2 | f(i, e[1] + e[2]) << 3] as usize;
+                turns[1] += TURNS[c | cz << 1 | cx << 2 | f(i, e[2] + e[0]) << 3] as usize;
+                turns[2] += TURNS[c | cx << 1 | cy << 2 | f(i, e[0] + e[1]) << 3] as usize;
+            }
+        }
+    }
+    (edges, turns)
 }
 
 fn unit(axis: usize) -> IVec3 {
