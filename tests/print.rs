@@ -203,6 +203,17 @@ fn print_command_orients_modules_and_reports_them() {
     assert_eq!(r.status.code(), Some(1));
     assert!(stderr.contains("open.stl") && stderr.contains("boundary edges"), "{stderr}");
     assert!(!dir.path("out2").exists());
+    // Two modules of the same file name from different folders: both kept.
+    std::fs::create_dir_all(dir.path("other")).unwrap();
+    let twin = dir.path("other/bracket.stl");
+    swarmcast::mesh::io::write_stl(&twin, &box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.04, 0.03))).unwrap();
+    let r = run(&[&input, &twin], &dir.path("out3"));
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("out3/report.json")).unwrap()).unwrap();
+    let shells: Vec<&str> = report["modules"].as_array().unwrap().iter().map(|m| m["shell_mesh"].as_str().unwrap()).collect();
+    assert_eq!(shells, ["oriented/bracket_shell_mm.stl", "oriented/bracket_2_shell_mm.stl"]);
+    let volumes: Vec<f64> = shells.iter().map(|s| crate::meshlab::meshlab(&[dir.path("out3").join(s)])[0].volume.unwrap()).collect();
+    assert!((volumes[0] - volumes[1]).abs() > 1.0, "the second shell overwrote the first: {volumes:?}");
 }
 
 /// PrusaSlicer's extruding paths (metres) for `stl` (millimetres), by the

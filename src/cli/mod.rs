@@ -74,3 +74,23 @@ pub(crate) fn main() -> ExitCode {
         }
     }
 }
+
+/// File or folder names from element or file names: safe characters only,
+/// and unique even on file systems that ignore case (a repeated name gets
+/// `_2`, `_3`, …).
+pub(crate) fn file_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String> {
+    let mut taken = std::collections::BTreeSet::<String>::new();
+    names
+        .map(|n| {
+            let safe: String = n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+            let safe = if safe.is_empty() || safe.starts_with('.') { format!("element{safe}") } else { safe };
+            let mut name = safe.clone();
+            let mut k = 1;
+            while !taken.insert(name.to_lowercase()) {
+                k += 1;
+                name = format!("{safe}_{k}");
+            }
+            name
+        })
+        .collect()
+}

@@ -91,13 +91,14 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     let out = OutputDir::create(&args.out)?;
     let dir = out.subdir("oriented")?;
     let mut modules = Vec::new();
-    for (path, element) in &meshes {
+    // Two modules from different folders may share a file name.
+    let stems = super::file_names(meshes.iter().map(|(path, _)| path.file_stem().and_then(|s| s.to_str()).unwrap_or("module")));
+    for ((path, element), stem) in meshes.iter().zip(stems) {
         let p = print_module(element.mesh(), &params).with_context(|| format!("{}: formwork", path.display()))?;
         let o = &p.orientation;
-        let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "module".into());
         let (module_name, shell_name) = (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"));
         write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * 1e3))?;
-        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * 1e3))?;
+        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::print::SHELL_FILE_SCALE))?;
         let (s, path_) = (p.support, p.path);
         let euler = o.euler_zyx_deg();
         println!(

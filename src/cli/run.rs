@@ -173,7 +173,7 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
     check_imported(config, &classes, args, source)?;
     let out = OutputDir::create(out_dir)?;
     write_classification(&out, source, &classifier, &classes)?;
-    let folders = folder_names(classes.iter().map(|(e, _)| e.name()));
+    let folders = super::file_names(classes.iter().map(|(e, _)| e.name()));
 
     let progress = Progress::new(classes.len(), args.quiet || args.json);
     let on_stage = |element: &str, stage: &str| progress.stage(element, stage);
@@ -289,7 +289,7 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
                 if let Ok(p) = p {
                     // Millimetres, as slicers expect.
                     write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * 1e3))?;
-                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * 1e3))?;
+                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::print::SHELL_FILE_SCALE))?;
                 }
             }
             let row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
@@ -346,24 +346,6 @@ fn write_classification(out: &OutputDir, source: &Path, classifier: &ModelFile, 
     Ok(())
 }
 
-/// Folder names from element names: safe characters only, and unique even
-/// on file systems that ignore case.
-fn folder_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String> {
-    let mut taken = std::collections::BTreeSet::<String>::new();
-    names
-        .map(|n| {
-            let safe: String = n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
-            let safe = if safe.is_empty() || safe.starts_with('.') { format!("element{safe}") } else { safe };
-            let mut name = safe.clone();
-            let mut k = 1;
-            while !taken.insert(name.to_lowercase()) {
-                k += 1;
-                name = format!("{safe}_{k}");
-            }
-            name
-        })
-        .collect()
-}
 
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
     panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_else(|| "a panic".into())

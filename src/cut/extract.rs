@@ -2,7 +2,7 @@
 //! stray piece of a module joined to a neighbour.
 
 use crate::error::Result;
-use crate::mesh::{split_nonmanifold_vertices, Mesh};
+use crate::mesh::Mesh;
 use crate::solid::Solid;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -78,31 +78,16 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
     let mut welded = 0;
     let mut out = Vec::with_capacity(solids.len());
     for (solid, mesh) in solids.into_iter().zip(meshes) {
-        let mut index: HashMap<[u32; 3], u32> = HashMap::new();
-        let mut merged = Mesh::default();
-        let remap: Vec<u32> = mesh
-            .positions
-            .iter()
-            .map(|p| {
-                *index.entry(key(p)).or_insert_with(|| {
-                    merged.positions.push(representative[&key(p)]);
-                    merged.positions.len() as u32 - 1
-                })
-            })
-            .collect();
-        let moved = merged.positions.len() < mesh.positions.len() || mesh.positions.iter().any(|p| representative[&key(p)] != *p);
+        let moved = mesh.positions.iter().any(|p| representative[&key(p)] != *p) || {
+            let mut distinct = HashSet::with_capacity(mesh.positions.len());
+            !mesh.positions.iter().all(|p| distinct.insert(key(p)))
+        };
         if !moved {
             out.push(solid);
             continue;
         }
-        merged.triangles = mesh
-            .triangles
-            .iter()
-            .map(|t| t.map(|i| remap[i as usize]))
-            .filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0])
-            .collect();
-        let mut check = merged.clone();
-        let manifold = merged.edge_census().is_closed_manifold() && split_nonmanifold_vertices(&mut check) == 0;
+        let merged = mesh.merged_by(|p| key(&p), |p| representative[&key(&p)]);
+        let manifold = merged.is_closed_two_manifold();
         match manifold.then(|| Solid::from_mesh(&merged, "welded module")) {
             Some(Ok(w)) if w.component_count()? == solid.component_count()? => {
                 welded += mesh.positions.len() - merged.positions.len();

@@ -22,6 +22,7 @@ pub mod hygiene;
 pub mod io;
 mod measure;
 mod topology;
+mod weld;
 
 pub use hygiene::{prepare_element, HygieneParams, Repairs};
 pub use measure::Aabb;

@@ -99,6 +99,9 @@ impl PrintParams {
     }
 }
 
+/// The formwork's files store millimetres, in single precision (STL).
+pub const SHELL_FILE_SCALE: f64 = 1e3;
+
 /// A module with its formwork, ready to print.
 pub struct PrintedModule {
     /// How the module and its formwork lie on the plate.
@@ -157,6 +160,9 @@ fn place_formwork(module: &Mesh, closed: &Mesh, orientation: Orientation, params
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
     let floor = shell.bounds().map_or(0.0, |s| s.min.z);
     let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
+    // Written as STL in millimetres: vertices that file cannot tell apart
+    // are merged here, so the file is as closed and manifold as the mesh.
+    let shell = shell.welded_to_single_precision(SHELL_FILE_SCALE).unwrap_or(shell);
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
     let support = params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
     Ok((orientation, shell, support))

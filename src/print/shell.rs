@@ -4,7 +4,9 @@
 //! The offset is OpenVDB's: the module's narrow-band signed distance
 //! (`meshToLevelSet`) meshed at +thickness (`volumeToMesh`); the cavity is
 //! the module itself, subtracted exactly with Manifold, so the formwork's
-//! inner surface is the module's surface.
+//! inner surface is the module's surface. The offset keeps no sealed
+//! bubbles, and the placed formwork is welded for its STL file in
+//! millimetres (see [`crate::print::print_module`]).
 
 use crate::error::{Error, Result};
 use crate::grid::{mesh_to_level_set, GridFrame};
@@ -50,15 +52,22 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     // The band must reach past the offset surface.
     let band = (t / h).ceil() as f32 + 3.0;
     let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(t, params.adaptivity.clamp(0.0, 1.0))?;
-    let outer = Solid::from_mesh(&outer, "formwork offset surface")?;
+    // In a crease of the module a pocket a little farther than the wall
+    // from every side becomes a sealed bubble in the wall, a second surface
+    // a slicer fills anyway: the wall is solid there.
+    let outer = Solid::from_mesh(&outer.without_voids(), "formwork offset surface")?;
     outer.difference(&Solid::from_mesh(module, "module")?, "formwork minus module")
 }
 
 /// `shell` (already in print coordinates) with everything above
 /// `top − opening_depth` removed, `top` being the module's highest point.
 pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<Solid> {
-    let cut = module_top_z - params.opening_depth_m.unwrap_or(params.wall_thickness_m);
+    let depth = params.opening_depth_m.unwrap_or(params.wall_thickness_m);
     let mesh = shell.to_mesh()?;
+    // A plane passing nanometres from a vertex leaves edges that short; a
+    // file in single precision then merges their ends. The cut moves down
+    // by at most 5 % of the depth to the height farthest from every vertex.
+    let cut = clear_height(mesh.positions.iter().map(|p| p.z), module_top_z - depth, 0.05 * depth);
     let b = mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell is empty".into() })?;
     if cut >= b.max.z {
         return shell.try_clone();
@@ -66,4 +75,31 @@ pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<
     let pad = DVec3::splat(1.0 + b.diagonal());
     let lid = crate::shapes::box_mesh(DVec3::new(b.min.x, b.min.y, cut) - pad * DVec3::new(1.0, 1.0, 0.0), b.max + pad);
     shell.difference(&Solid::from_mesh(&lid, "formwork opening")?, "opening the formwork")
+}
+
+/// The height in `[z − slack, z]` farthest from every one of `heights`
+/// (ties: the highest); `z` when none is near.
+fn clear_height(heights: impl Iterator<Item = f64>, z: f64, slack: f64) -> f64 {
+    let mut near: Vec<f64> = heights.filter(|&h| h >= z - 2.0 * slack && h <= z + slack).collect();
+    if near.is_empty() {
+        return z;
+    }
+    near.sort_by(f64::total_cmp);
+    let clearance = |c: f64| near.iter().map(|&h| (h - c).abs()).fold(f64::INFINITY, f64::min);
+    let mut candidates = vec![z, z - slack];
+    candidates.extend(near.windows(2).map(|w| 0.5 * (w[0] + w[1])).filter(|&c| c >= z - slack && c <= z));
+    candidates.into_iter().max_by(|&a, &b| clearance(a).total_cmp(&clearance(b)).then(a.total_cmp(&b))).expect("two candidates")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_opening_keeps_clear_of_vertex_heights() {
+        // Vertices 1 nm under the nominal cut: it moves to the middle of the
+        // widest gap within its slack.
+        let heights = [0.999_999_999, 0.999_96, 0.999_86, 0.5];
+        let z = super::clear_height(heights.into_iter(), 1.0, 0.000_15);
+        assert!((z - 0.999_91).abs() < 1e-12, "{z}");
+        assert_eq!(super::clear_height([0.5].into_iter(), 1.0, 0.000_15), 1.0);
+    }
 }
