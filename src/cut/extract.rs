@@ -65,31 +65,47 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
         (s, m)
     }).unzip();
     let meshes = meshes.into_iter().collect::<Result<Vec<_>>>()?;
-    // Representative of every single-precision position: an element vertex
-    // if one falls there, else the first position seen (modules in order,
-    // vertices in canonical order).
+    // Every vertex by its single-precision key, in order of modules and
+    // vertices (canonical order) within a key.
+    let mut entries: Vec<([u32; 3], u32, u32)> = meshes.iter().enumerate().flat_map(|(m, mesh)| mesh.positions.iter().enumerate().map(move |(v, p)| (key(p), m as u32, v as u32))).collect();
+    entries.par_sort_unstable();
+    let position = |&(_, m, v): &([u32; 3], u32, u32)| meshes[m as usize].positions[v as usize];
+    // Keys whose vertices do not all coincide, or that one module has twice,
+    // with their representative: the last element vertex among them if
+    // any, else the first.
     let mut representative: HashMap<[u32; 3], DVec3> = HashMap::new();
-    for m in &meshes {
-        for p in &m.positions {
-            let is_original = originals.contains(&p.to_array().map(f64::to_bits));
-            representative.entry(key(p)).and_modify(|r| if is_original { *r = *p }).or_insert(*p);
+    let mut moved = vec![false; meshes.len()];
+    for group in entries.chunk_by(|a, b| a.0 == b.0) {
+        let first = position(&group[0]);
+        let repeated_module = group.windows(2).any(|w| w[0].1 == w[1].1);
+        if !repeated_module && group.iter().all(|e| position(e).to_array().map(f64::to_bits) == first.to_array().map(f64::to_bits)) {
+            continue;
+        }
+        let original = group.iter().rev().map(position).find(|p| originals.contains(&p.to_array().map(f64::to_bits)));
+        let r = original.unwrap_or(first);
+        representative.insert(group[0].0, r);
+        // A module moves where its vertex is not the representative, or
+        // where two of its vertices merge.
+        for (k, e) in group.iter().enumerate() {
+            let twice = group.get(k + 1).is_some_and(|n| n.1 == e.1) || (k > 0 && group[k - 1].1 == e.1);
+            if twice || position(e) != r {
+                moved[e.1 as usize] = true;
+            }
         }
     }
     let mut welded = 0;
     let mut out = Vec::with_capacity(solids.len());
-    for (solid, mesh) in solids.into_iter().zip(meshes) {
-        let moved = mesh.positions.iter().any(|p| representative[&key(p)] != *p) || {
-            let mut distinct = HashSet::with_capacity(mesh.positions.len());
-            !mesh.positions.iter().all(|p| distinct.insert(key(p)))
-        };
+    for ((solid, mesh), moved) in solids.into_iter().zip(meshes.iter()).zip(moved) {
         if !moved {
             out.push(solid);
             continue;
         }
-        let merged = mesh.merged_by(|p| key(&p), |p| representative[&key(&p)]);
-        let manifold = merged.is_closed_two_manifold();
-        match manifold.then(|| Solid::from_mesh(&merged, "welded module")) {
-            Some(Ok(w)) if w.component_count()? == solid.component_count()? => {
+        let merged = mesh.merged_by(|p| key(&p), |p| representative.get(&key(&p)).copied().unwrap_or(p));
+        // Counted on the meshes: as solids, a module in pieces would be
+        // decomposed twice.
+        let keeps_shape = merged.is_closed_two_manifold() && merged.piece_count() == mesh.piece_count();
+        match keeps_shape.then(|| Solid::from_mesh(&merged, "welded module")) {
+            Some(Ok(w)) => {
                 welded += mesh.positions.len() - merged.positions.len();
                 out.push(w);
             }
@@ -181,4 +197,32 @@ fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
         keep[owner] = keep[owner].union(&fragment, "keeping a fragment")?;
     }
     Ok(Modules { solids: keep, reassigned_fragments: reassigned, welded_vertices: 0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapes::box_mesh;
+
+    #[test]
+    fn a_vertex_single_precision_cannot_tell_from_its_neighbours_moves_onto_it() {
+        let a = box_mesh(DVec3::ZERO, DVec3::ONE);
+        // The neighbour's corner at (1, 1, 1) is 1e-9 m off: the same point
+        // in single precision.
+        let mut b = box_mesh(DVec3::new(1.0, 0.0, 0.0), DVec3::new(2.0, 1.0, 1.0));
+        let corner = b.positions.iter().position(|&p| p == DVec3::ONE).unwrap();
+        b.positions[corner] = DVec3::new(1.0 + 1e-9, 1.0, 1.0);
+        let element = box_mesh(DVec3::ZERO, DVec3::new(2.0, 1.0, 1.0));
+        let solids = vec![Solid::from_mesh(&a, "a").unwrap(), Solid::from_mesh(&b, "b").unwrap()];
+        let (out, welded) = weld_single_precision(&element, solids).unwrap();
+        assert_eq!(welded, 0, "no vertex of one module merges with another of the same");
+        let (ma, mb) = (out[0].to_mesh().unwrap(), out[1].to_mesh().unwrap());
+        let sorted = |m: &Mesh| {
+            let mut p: Vec<[u64; 3]> = m.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect();
+            p.sort_unstable();
+            p
+        };
+        assert_eq!(sorted(&ma), sorted(&a), "the first module keeps its vertices");
+        assert!(mb.positions.contains(&DVec3::ONE) && !mb.positions.iter().any(|p| p.x > 1.0 && p.x < 1.0 + 1e-6), "{:?}", mb.positions);
+    }
 }

@@ -26,7 +26,14 @@ pub struct LabelledCells {
     /// Distance to the cluster's source through the material, in voxels
     /// (band cells: continued outward in straight steps).
     pub distance: Vec<f32>,
+    /// Per cell, the material voxel (an index into the first cells) its
+    /// label came from: itself for a voxel; [`NO_SOURCE`] for a cell the
+    /// label repair added.
+    pub source: Vec<u32>,
 }
+
+/// The source of a cell that has none ([`LabelledCells::source`]).
+pub const NO_SOURCE: u32 = u32::MAX;
 
 /// Extends cluster labels from the material's voxels to every empty cell
 /// within `band` steps (26-neighbour) of the material. Layer by layer, each
@@ -44,9 +51,7 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
     let inside = |q: IVec3| !(q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any());
     // Slot in `out` of each labelled cell.
     let mut slot = vec![u32::MAX; (dims.x * dims.y * dims.z) as usize];
-    let mut out = LabelledCells { coords: voxels.coords.clone(), labels: labels.to_vec(), distance: distance.to_vec() };
-    // The material voxel each cell's label came from.
-    let mut source: Vec<u32> = (0..voxels.coords.len() as u32).collect();
+    let mut out = LabelledCells { coords: voxels.coords.clone(), labels: labels.to_vec(), distance: distance.to_vec(), source: (0..voxels.coords.len() as u32).collect() };
     for (i, c) in voxels.coords.iter().enumerate() {
         slot[cell(*c)] = i as u32;
     }
@@ -82,7 +87,7 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
                         if s >= u32::MAX - 1 {
                             continue;
                         }
-                        let src = source[s as usize];
+                        let src = out.source[s as usize];
                         let d2 = (q - voxels.coords[src as usize]).length_squared();
                         let key = (d2, out.labels[s as usize], src, s as usize);
                         if best.is_none_or(|b| (key.0, key.1, key.2) < (b.0, b.1, b.2)) {
@@ -98,7 +103,7 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
             out.coords.push(q);
             out.labels.push(l);
             out.distance.push(out.distance[src as usize] + (d2 as f32).sqrt());
-            source.push(src);
+            out.source.push(src);
         }
         layer = (start..out.coords.len()).collect();
     }
@@ -170,6 +175,7 @@ impl LabelStore for CoarseStore<'_> {
                 // A cell that gets a label from the repair is one step from
                 // a cell of that label; its distance follows in `settle`.
                 self.cells.distance.push(f32::INFINITY);
+                self.cells.source.push(NO_SOURCE);
             }
         }
         Ok(())

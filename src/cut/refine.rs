@@ -6,13 +6,15 @@
 //! of another cluster is split into `r³` fine cells, each labelled by the
 //! cluster whose source is nearest: the coarse distance of a neighbouring
 //! cell of that cluster plus the straight distance from that cell's centre
-//! (one step of a fast-marching update). Coarse cells away from interfaces
-//! stay whole, so memory grows with interface area, not element volume.
+//! (one step of a fast-marching update); a band cell outside the material
+//! instead continues the fine labels of the voxel its label came from.
+//! Coarse cells away from interfaces stay whole, so memory grows with
+//! interface area, not element volume.
 //!
 //! The fine labels are then repaired like the coarse ones, so every
 //! cluster's boundary on the mixed lattice is a 2-manifold.
 
-use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE};
+use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE, NO_SOURCE};
 use crate::error::{Error, Result};
 use glam::{IVec3, Vec3};
 use rayon::prelude::*;
@@ -57,37 +59,80 @@ impl RefinedLabels {
         };
         let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE).collect();
         candidates.sort_unstable_by_key(|c| c.to_array());
-        let split: Vec<IVec3> = candidates
+        let mut split: Vec<IVec3> = candidates
             .into_par_iter()
             .filter(|&c| neighbourhood(c).any(|q| label(q) != NONE && label(q) != label(c)))
             .collect();
-        let blocks: Vec<(IVec3, Vec<i32>)> = split
-            .par_iter()
-            .map(|&c| {
-                let near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
-                    .filter_map(|q| {
-                        let l = label(q);
-                        let d = distance[coarse.at(q)?];
-                        (l != NONE && d.is_finite()).then_some((l, q.as_vec3(), d))
-                    })
-                    .collect();
-                let mut fine = Vec::with_capacity((r * r * r) as usize);
-                for i in 0..r {
-                    for j in 0..r {
-                        for k in 0..r {
-                            let x = c.as_vec3() + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / r as f32 - 0.5;
-                            let best = near
-                                .iter()
-                                .map(|&(l, q, d)| (d + x.distance(q), l))
-                                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
-                                .map_or(label(c), |(_, l)| l);
-                            fine.push(best);
-                        }
+        // A band cell continues the fine labels of the voxel its label came
+        // from (see below), so it is split whenever that voxel is.
+        let source_of = |c: IVec3| -> Option<IVec3> {
+            let i = coarse.slot(c)?;
+            let s = cells.source[i];
+            (s != NO_SOURCE && s as usize != i).then(|| cells.coords[s as usize])
+        };
+        {
+            let mut is_split = vec![false; coarse.label.len()];
+            split.iter().for_each(|&c| is_split[coarse.at(c).expect("cell inside its box")] = true);
+            let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("inside")] && source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("inside")])).collect();
+            split.extend(extra);
+            split.sort_unstable_by_key(|c| c.to_array());
+        }
+        let by_distance = |c: IVec3| -> Vec<i32> {
+            let near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
+                .filter_map(|q| {
+                    let l = label(q);
+                    let d = distance[coarse.at(q)?];
+                    (l != NONE && d.is_finite()).then_some((l, q.as_vec3(), d))
+                })
+                .collect();
+            let mut fine = Vec::with_capacity((r * r * r) as usize);
+            for i in 0..r {
+                for j in 0..r {
+                    for k in 0..r {
+                        let x = c.as_vec3() + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / r as f32 - 0.5;
+                        let best = near
+                            .iter()
+                            .map(|&(l, q, d)| (d + x.distance(q), l))
+                            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                            .map_or(label(c), |(_, l)| l);
+                        fine.push(best);
                     }
                 }
-                (c, fine)
-            })
-            .collect();
+            }
+            fine
+        };
+        // Material cells (and cells the coarse repair added) by distance; band
+        // cells copy the nearest fine cell of their source voxel: outside the
+        // material, interfaces run straight out from the voxels, as the
+        // coarse band labels do. (Labelled by distance there too, interfaces
+        // bend across the sliver of element between the voxels and its
+        // surface and cut sub-millimetre pieces off their modules.)
+        let (band, own): (Vec<IVec3>, Vec<IVec3>) = split.iter().partition(|&&c| source_of(c).is_some());
+        let mut blocks: Vec<(IVec3, Vec<i32>)> = own.par_iter().map(|&c| (c, by_distance(c))).collect();
+        if !band.is_empty() {
+            let block_at: std::collections::HashMap<[i32; 3], usize> = blocks.iter().enumerate().map(|(b, (c, _))| (c.to_array(), b)).collect();
+            let copied: Vec<(IVec3, Vec<i32>)> = band
+                .par_iter()
+                .map(|&c| {
+                    let s = source_of(c).expect("a band cell");
+                    let Some(&b) = block_at.get(&s.to_array()) else { return (c, vec![label(c); (r * r * r) as usize]) };
+                    let from = &blocks[b].1;
+                    let mut fine = Vec::with_capacity((r * r * r) as usize);
+                    for i in 0..r {
+                        for j in 0..r {
+                            for k in 0..r {
+                                // The fine cell of the source nearest to this one.
+                                let f = (c * r + IVec3::new(i, j, k)).clamp(s * r, s * r + (r - 1)) - s * r;
+                                fine.push(from[((f.x * r + f.y) * r + f.z) as usize]);
+                            }
+                        }
+                    }
+                    (c, fine)
+                })
+                .collect();
+            blocks.extend(copied);
+            blocks.sort_unstable_by_key(|(c, _)| c.to_array());
+        }
         for (c, fine) in blocks {
             let at = out.coarse.at(c).expect("cell inside its box");
             out.block_of[at] = out.blocks.len() as u32;

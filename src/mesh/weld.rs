@@ -76,9 +76,9 @@ impl Mesh {
         });
     }
 
-    /// This closed mesh without its void surfaces: the vertex-connected
-    /// surfaces enclosing negative volume (a solid's inner cavities).
-    pub fn without_voids(&self) -> Mesh {
+    /// Signed volume of each vertex-connected surface of this closed mesh,
+    /// and the surface of every triangle.
+    fn surface_volumes(&self) -> (Vec<f64>, Vec<u32>) {
         let n = self.positions.len();
         let mut root: Vec<u32> = (0..n as u32).collect();
         fn find(root: &mut [u32], mut x: u32) -> u32 {
@@ -96,13 +96,36 @@ impl Mesh {
                 root[hi as usize] = lo;
             }
         }
-        // Signed volume per surface (the divergence theorem, about the origin).
-        let mut volume: HashMap<u32, f64> = HashMap::new();
+        let mut surface_of_root: HashMap<u32, u32> = HashMap::new();
+        let mut volumes = Vec::new();
+        let mut surface = Vec::with_capacity(self.triangles.len());
         for (t, tri) in self.triangles.iter().enumerate() {
+            let r = find(&mut root, tri[0]);
+            let s = *surface_of_root.entry(r).or_insert_with(|| {
+                volumes.push(0.0);
+                volumes.len() as u32 - 1
+            });
+            // The divergence theorem, about the origin.
             let [a, b, c] = self.corners(t);
-            *volume.entry(find(&mut root, tri[0])).or_default() += a.dot(b.cross(c)) / 6.0;
+            volumes[s as usize] += a.dot(b.cross(c)) / 6.0;
+            surface.push(s);
         }
-        let keep: Vec<[u32; 3]> = self.triangles.iter().filter(|t| volume[&find(&mut root, t[0])] >= 0.0).copied().collect();
+        (volumes, surface)
+    }
+
+    /// Pieces of material of this closed mesh: its surfaces that enclose
+    /// positive volume (as [`crate::solid::Solid::component_count`] counts
+    /// them, without building a solid).
+    pub fn piece_count(&self) -> usize {
+        self.surface_volumes().0.iter().filter(|&&v| v > 0.0).count()
+    }
+
+    /// This closed mesh without its void surfaces: the vertex-connected
+    /// surfaces enclosing negative volume (a solid's inner cavities).
+    pub fn without_voids(&self) -> Mesh {
+        let n = self.positions.len();
+        let (volumes, surface) = self.surface_volumes();
+        let keep: Vec<[u32; 3]> = self.triangles.iter().zip(&surface).filter(|(_, &s)| volumes[s as usize] >= 0.0).map(|(t, _)| *t).collect();
         if keep.len() == self.triangles.len() {
             return self.clone();
         }
