@@ -97,8 +97,8 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
         let p = print_module(element.mesh(), &params).with_context(|| format!("{}: formwork", path.display()))?;
         let o = &p.orientation;
         let (module_name, shell_name) = (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"));
-        write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * 1e3))?;
-        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::print::SHELL_FILE_SCALE))?;
+        write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
+        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
         let (s, path_) = (p.support, p.path);
         let euler = o.euler_zyx_deg();
         println!(

@@ -288,8 +288,8 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
             for (id, p) in e.printed.iter().enumerate() {
                 if let Ok(p) = p {
                     // Millimetres, as slicers expect.
-                    write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * 1e3))?;
-                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::print::SHELL_FILE_SCALE))?;
+                    write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
+                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
                 }
             }
             let row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);

@@ -77,8 +77,9 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
     let mut moved = vec![false; meshes.len()];
     for group in entries.chunk_by(|a, b| a.0 == b.0) {
         let first = position(&group[0]);
-        let repeated_module = group.windows(2).any(|w| w[0].1 == w[1].1);
-        if !repeated_module && group.iter().all(|e| position(e).to_array().map(f64::to_bits) == first.to_array().map(f64::to_bits)) {
+        // Two vertices of one module merge (entries are sorted by module).
+        let twice: Vec<u32> = group.windows(2).filter(|w| w[0].1 == w[1].1).map(|w| w[0].1).collect();
+        if twice.is_empty() && group.iter().all(|e| position(e) == first) {
             continue;
         }
         let original = group.iter().rev().map(position).find(|p| originals.contains(&p.to_array().map(f64::to_bits)));
@@ -86,12 +87,8 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
         representative.insert(group[0].0, r);
         // A module moves where its vertex is not the representative, or
         // where two of its vertices merge.
-        for (k, e) in group.iter().enumerate() {
-            let twice = group.get(k + 1).is_some_and(|n| n.1 == e.1) || (k > 0 && group[k - 1].1 == e.1);
-            if twice || position(e) != r {
-                moved[e.1 as usize] = true;
-            }
-        }
+        twice.iter().for_each(|&m| moved[m as usize] = true);
+        group.iter().filter(|e| position(e) != r).for_each(|e| moved[e.1 as usize] = true);
     }
     let mut welded = 0;
     let mut out = Vec::with_capacity(solids.len());

@@ -70,13 +70,12 @@ impl RefinedLabels {
             let s = cells.source[i];
             (s != NO_SOURCE && s as usize != i).then(|| cells.coords[s as usize])
         };
-        {
-            let mut is_split = vec![false; coarse.label.len()];
-            split.iter().for_each(|&c| is_split[coarse.at(c).expect("cell inside its box")] = true);
-            let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("inside")] && source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("inside")])).collect();
-            split.extend(extra);
-            split.sort_unstable_by_key(|c| c.to_array());
-        }
+        let mut is_split = vec![false; coarse.label.len()];
+        split.iter().for_each(|&c| is_split[coarse.at(c).expect("cell inside its box")] = true);
+        let split_source = |c: IVec3| source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("cell inside its box")]);
+        let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("cell inside its box")] && split_source(c)).collect();
+        split.extend(extra);
+        split.sort_unstable_by_key(|c| c.to_array());
         let by_distance = |c: IVec3| -> Vec<i32> {
             let near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
                 .filter_map(|q| {
@@ -110,12 +109,13 @@ impl RefinedLabels {
         let (band, own): (Vec<IVec3>, Vec<IVec3>) = split.iter().partition(|&&c| source_of(c).is_some());
         let mut blocks: Vec<(IVec3, Vec<i32>)> = own.par_iter().map(|&c| (c, by_distance(c))).collect();
         if !band.is_empty() {
-            let block_at: std::collections::HashMap<[i32; 3], usize> = blocks.iter().enumerate().map(|(b, (c, _))| (c.to_array(), b)).collect();
+            // `own` is sorted, so are its blocks.
+            let block_at = |s: IVec3| blocks.binary_search_by_key(&s.to_array(), |(c, _)| c.to_array()).ok();
             let copied: Vec<(IVec3, Vec<i32>)> = band
                 .par_iter()
                 .map(|&c| {
                     let s = source_of(c).expect("a band cell");
-                    let Some(&b) = block_at.get(&s.to_array()) else { return (c, vec![label(c); (r * r * r) as usize]) };
+                    let Some(b) = block_at(s) else { return (c, vec![label(c); (r * r * r) as usize]) };
                     let from = &blocks[b].1;
                     let mut fine = Vec::with_capacity((r * r * r) as usize);
                     for i in 0..r {

@@ -99,8 +99,9 @@ impl PrintParams {
     }
 }
 
-/// The formwork's files store millimetres, in single precision (STL).
-pub const SHELL_FILE_SCALE: f64 = 1e3;
+/// The print files (oriented module, formwork) store millimetres, in
+/// single precision (STL), as slicers expect.
+pub const PRINT_FILE_SCALE: f64 = 1e3;
 
 /// A module with its formwork, ready to print.
 pub struct PrintedModule {
@@ -162,7 +163,7 @@ fn place_formwork(module: &Mesh, closed: &Mesh, orientation: Orientation, params
     let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
     // Written as STL in millimetres: vertices that file cannot tell apart
     // are merged here, so the file is as closed and manifold as the mesh.
-    let shell = shell.welded_to_single_precision(SHELL_FILE_SCALE).unwrap_or(shell);
+    let shell = shell.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or(shell);
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
     let support = params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
     Ok((orientation, shell, support))

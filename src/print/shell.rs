@@ -85,7 +85,13 @@ fn clear_height(heights: impl Iterator<Item = f64>, z: f64, slack: f64) -> f64 {
         return z;
     }
     near.sort_by(f64::total_cmp);
-    let clearance = |c: f64| near.iter().map(|&h| (h - c).abs()).fold(f64::INFINITY, f64::min);
+    // The nearest height to `c` is one of the two around it in sorted order.
+    let clearance = |c: f64| {
+        let i = near.partition_point(|&h| h < c);
+        let above = near.get(i).map_or(f64::INFINITY, |&h| h - c);
+        let below = i.checked_sub(1).map_or(f64::INFINITY, |j| c - near[j]);
+        above.min(below)
+    };
     let mut candidates = vec![z, z - slack];
     candidates.extend(near.windows(2).map(|w| 0.5 * (w[0] + w[1])).filter(|&c| c >= z - slack && c <= z));
     candidates.into_iter().max_by(|&a, &b| clearance(a).total_cmp(&clearance(b)).then(a.total_cmp(&b))).expect("two candidates")
