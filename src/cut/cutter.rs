@@ -15,7 +15,7 @@ use crate::grid::GridFrame;
 use crate::mesh::{split_sheets, Mesh};
 use glam::{DVec3, IVec3};
 use rayon::prelude::*;
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// An axis-aligned rectangle of the fine lattice between two labels:
 /// `back` on its −axis side, `front` on its +axis side.
@@ -47,73 +47,97 @@ fn point(axis: usize, plane: i32, u: i32, v: i32) -> IVec3 {
     IVec3::from_array(p)
 }
 
+/// Index of local fine cell `q` in a refined cell's block.
+fn block_index(q: [i32; 3], r: i32) -> usize {
+    ((q[0] * r + q[1]) * r + q[2]) as usize
+}
+
 /// Faces of the lattice between different labels, as (key, u, v): those
 /// between two unrefined coarse cells in coarse units, the others in fine
 /// units.
 fn faces(labels: &RefinedLabels) -> (Vec<Face>, Vec<Face>) {
-    let r = labels.refine;
     let cells = labels.cells();
-    let present = |c: IVec3| labels.coarse_label(c) != NONE || labels.is_refined(c);
-    let per_cell: Vec<(Vec<_>, Vec<_>)> = cells
-        .par_iter()
-        .map(|&c| {
+    // In chunks of cells: one pair of face lists per cell would cost more
+    // in allocations than the faces themselves.
+    let per_chunk: Vec<(Vec<_>, Vec<_>)> = cells
+        .par_chunks(256)
+        .map(|chunk| {
             let (mut coarse, mut fine) = (Vec::new(), Vec::new());
-            let refined = labels.is_refined(c);
-            for axis in 0..3 {
-                let (ua, va) = axes(axis);
-                let e = IVec3::from_array(std::array::from_fn(|k| (k == axis) as i32));
-                for positive in [true, false] {
-                    let n = if positive { c + e } else { c - e };
-                    if !positive && present(n) {
-                        continue; // n emits this face as its +axis face
-                    }
-                    if !refined && !labels.is_refined(n) {
-                        let (a, b) = (labels.coarse_label(c), labels.coarse_label(n));
-                        if a != b {
-                            let (plane, back, front) = if positive { (c[axis] + 1, a, b) } else { (c[axis], b, a) };
-                            coarse.push(((axis, plane, back, front), c[ua], c[va]));
-                        }
-                        continue;
-                    }
-                    for s in 0..r {
-                        for t in 0..r {
-                            let mut local = [0; 3];
-                            local[axis] = if positive { r - 1 } else { 0 };
-                            local[ua] = s;
-                            local[va] = t;
-                            let f = c * r + IVec3::from_array(local);
-                            let g = if positive { f + e } else { f - e };
-                            let (a, b) = (labels.fine_label(f), labels.fine_label(g));
-                            if a != b {
-                                let (plane, back, front) = if positive { (f[axis] + 1, a, b) } else { (f[axis], b, a) };
-                                fine.push(((axis, plane, back, front), f[ua], f[va]));
-                            }
-                        }
-                    }
-                }
-                if refined {
-                    for i in 0..r - 1 {
-                        for s in 0..r {
-                            for t in 0..r {
-                                let mut local = [0; 3];
-                                local[axis] = i;
-                                local[ua] = s;
-                                local[va] = t;
-                                let f = c * r + IVec3::from_array(local);
-                                let (a, b) = (labels.fine_label(f), labels.fine_label(f + e));
-                                if a != b {
-                                    fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));
-                                }
-                            }
-                        }
-                    }
-                }
+            for &c in chunk {
+                cell_faces(labels, c, &mut coarse, &mut fine);
             }
             (coarse, fine)
         })
         .collect();
-    let (coarse, fine): (Vec<_>, Vec<_>) = per_cell.into_iter().unzip();
+    let (coarse, fine): (Vec<_>, Vec<_>) = per_chunk.into_iter().unzip();
     (coarse.concat(), fine.concat())
+}
+
+/// Appends the faces cell `c` emits: toward each +axis neighbour, and
+/// toward a −axis neighbour that is not a cell (which emits nothing), plus
+/// the faces inside a refined cell.
+fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &mut Vec<Face>) {
+    let r = labels.refine;
+    let present = |c: IVec3| labels.coarse_label(c) != NONE || labels.is_refined(c);
+    let refined = labels.is_refined(c);
+    for axis in 0..3 {
+        let (ua, va) = axes(axis);
+        let e = IVec3::from_array(std::array::from_fn(|k| (k == axis) as i32));
+        for positive in [true, false] {
+            let n = if positive { c + e } else { c - e };
+            if !positive && present(n) {
+                continue; // n emits this face as its +axis face
+            }
+            if !refined && !labels.is_refined(n) {
+                let (a, b) = (labels.coarse_label(c), labels.coarse_label(n));
+                if a != b {
+                    let (plane, back, front) = if positive { (c[axis] + 1, a, b) } else { (c[axis], b, a) };
+                    coarse.push(((axis, plane, back, front), c[ua], c[va]));
+                }
+                continue;
+            }
+            // Fine labels on both sides: from the blocks where refined,
+            // else the coarse cell's label.
+            let (here, there) = (labels.fine_block(c), labels.fine_block(n));
+            let (own, other) = (labels.coarse_label(c), labels.coarse_label(n));
+            for s in 0..r {
+                for t in 0..r {
+                    let mut local = [0; 3];
+                    local[axis] = if positive { r - 1 } else { 0 };
+                    local[ua] = s;
+                    local[va] = t;
+                    let mut across = local;
+                    across[axis] = r - 1 - local[axis];
+                    let a = here.map_or(own, |b| b[block_index(local, r)]);
+                    let b = there.map_or(other, |b| b[block_index(across, r)]);
+                    if a != b {
+                        let f = c * r + IVec3::from_array(local);
+                        let (plane, back, front) = if positive { (f[axis] + 1, a, b) } else { (f[axis], b, a) };
+                        fine.push(((axis, plane, back, front), f[ua], f[va]));
+                    }
+                }
+            }
+        }
+        if let Some(block) = labels.fine_block(c) {
+            for i in 0..r - 1 {
+                for s in 0..r {
+                    for t in 0..r {
+                        let mut local = [0; 3];
+                        local[axis] = i;
+                        local[ua] = s;
+                        local[va] = t;
+                        let mut next = local;
+                        next[axis] = i + 1;
+                        let (a, b) = (block[block_index(local, r)], block[block_index(next, r)]);
+                        if a != b {
+                            let f = c * r + IVec3::from_array(local);
+                            fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));
+                        }
+                    }
+                }
+            }
+        }
+    }
 }
 
 /// Greedy maximal rectangles over unit squares grouped by key, scaled by
@@ -229,7 +253,7 @@ fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
 /// stay, so every cutter still meets its neighbours on identical triangles.
 fn smoothed(rects: &[Rect], triangles: &[Vec<[IVec3; 3]>], r: i32, steps: u32) -> HashMap<IVec3, DVec3> {
     let scale = 1.0 / (2 * r) as f64;
-    let mut index: HashMap<IVec3, u32> = HashMap::new();
+    let mut index: HashMap<IVec3, u32> = HashMap::default();
     let mut keys: Vec<IVec3> = Vec::new();
     let mut sheet: Vec<Option<(i32, i32)>> = Vec::new();
     let mut fixed: Vec<bool> = Vec::new();
@@ -293,7 +317,7 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoot
     let merge_interfaces = smoothing_steps == 0;
     let mut rects = merge(coarse, r, merge_interfaces);
     rects.extend(merge(fine, 1, merge_interfaces));
-    let mut lines: Lines = HashMap::new();
+    let mut lines: Lines = HashMap::default();
     for rect in &rects {
         for p in corners(rect) {
             for d in 0..3 {
@@ -316,12 +340,12 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoot
         }
     }
     let scale = 1.0 / (2 * r) as f64;
-    let moved = if smoothing_steps > 0 { smoothed(&rects, &triangles, r, smoothing_steps) } else { HashMap::new() };
+    let moved = if smoothing_steps > 0 { smoothed(&rects, &triangles, r, smoothing_steps) } else { HashMap::default() };
     sides
         .par_iter()
         .map(|side| {
             let mut mesh = Mesh::default();
-            let mut vertex: HashMap<IVec3, u32> = HashMap::new();
+            let mut vertex: HashMap<IVec3, u32> = HashMap::default();
             for &(i, reversed) in side {
                 for t in &triangles[i] {
                     let idx = t.map(|p| {

@@ -28,15 +28,17 @@ pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<M
 
 /// element ∩ cutter `i` for each `i` of `which`, in parallel.
 pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], name: &str) -> Result<Vec<Solid>> {
-    // Manifold numbers every mesh it is given; the numbers are handed out
-    // here in a fixed order, the intersections then run in parallel.
-    // The element is converted once; its copies share Manifold's mesh.
+    // The element is converted once; its copies share Manifold's mesh. The
+    // cutters are converted in parallel, so Manifold numbers them in no
+    // fixed order: its numbers only tell meshes apart, and `to_mesh` puts
+    // every result in canonical order.
     let solid = Solid::from_mesh(element, name)?;
-    let pairs = which
-        .iter()
-        .map(|&i| Ok((i, solid.try_clone()?, Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?)))
-        .collect::<Result<Vec<_>>>()?;
-    pairs.into_par_iter().map(|(i, element, cutter)| element.intersection(&cutter, &format!("{name}: module {i}"))).collect()
+    let copies = which.iter().map(|_| solid.try_clone()).collect::<Result<Vec<_>>>()?;
+    copies
+        .into_par_iter()
+        .zip(which.par_iter())
+        .map(|(element, &i)| element.intersection(&Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?, &format!("{name}: module {i}")))
+        .collect()
 }
 
 /// Welding and the solid-level fragment join, after the cuts.
@@ -54,7 +56,8 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules>
 /// leave where a cutter passes close to an element vertex), so modules
 /// survive STL files and slicers. Each merged group moves to one position
 /// shared by all modules (an element vertex where the group has one), so
-/// interfaces still coincide. A module whose merge would not be a closed
+/// interfaces still coincide; vertices of different modules only rounding
+/// apart ([`same_point`]) stay where they are. A module whose merge would not be a closed
 /// 2-manifold (its surface really touches itself there) stays as it was.
 /// Returns the modules and how many vertices were merged away.
 fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Solid>, usize)> {
@@ -79,7 +82,7 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
         let first = position(&group[0]);
         // Two vertices of one module merge (entries are sorted by module).
         let twice: Vec<u32> = group.windows(2).filter(|w| w[0].1 == w[1].1).map(|w| w[0].1).collect();
-        if twice.is_empty() && group.iter().all(|e| position(e) == first) {
+        if twice.is_empty() && group.iter().all(|e| same_point(position(e), first)) {
             continue;
         }
         let original = group.iter().rev().map(position).find(|p| originals.contains(&p.to_array().map(f64::to_bits)));
@@ -88,7 +91,7 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
         // A module moves where its vertex is not the representative, or
         // where two of its vertices merge.
         twice.iter().for_each(|&m| moved[m as usize] = true);
-        group.iter().filter(|e| position(e) != r).for_each(|e| moved[e.1 as usize] = true);
+        group.iter().filter(|e| !same_point(position(e), r)).for_each(|e| moved[e.1 as usize] = true);
     }
     let mut welded = 0;
     let mut out = Vec::with_capacity(solids.len());
@@ -112,6 +115,18 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
     Ok((out, welded))
 }
 
+/// Whether two vertices of different modules are one point computed twice:
+/// two intersections that find where the same cutter edge crosses the same
+/// element face round it a few units in the last place apart (1e-15 m at
+/// 5 m). Left so: no file, figure or later boolean can tell them apart,
+/// and moving them would rebuild most modules.
+fn same_point(a: DVec3, b: DVec3) -> bool {
+    (a - b).abs().max_element() <= ROUNDING * a.abs().max_element().max(1.0)
+}
+
+/// Relative distance [`same_point`] accepts: 45 units in the last place.
+const ROUNDING: f64 = 1e-14;
+
 /// Places where a solid's surface touches itself: distinct vertices at the
 /// same position once rounded to single precision, as a single-precision
 /// file (STL) would merge them into a non-manifold vertex or edge.
@@ -121,8 +136,10 @@ pub fn self_contacts(solid: &Solid) -> Result<usize> {
     Ok(mesh.positions.iter().filter(|p| !seen.insert(p.as_vec3().to_array().map(f32::to_bits))).count())
 }
 
-fn vertex_keys(solid: &Solid) -> Result<HashSet<[u64; 3]>> {
-    Ok(solid.to_mesh()?.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect())
+/// Vertex positions in single precision, where neighbouring modules'
+/// shared vertices coincide (see [`same_point`]).
+fn vertex_keys(solid: &Solid) -> Result<HashSet<[u32; 3]>> {
+    Ok(solid.to_mesh()?.positions.iter().map(|p| p.as_vec3().to_array().map(f32::to_bits)).collect())
 }
 
 /// Joins every piece of a module beyond its largest to a neighbour: the

@@ -5,6 +5,7 @@
 use crate::error::{Error, Result};
 use crate::voxel::Voxelization;
 use glam::IVec3;
+use rayon::prelude::*;
 
 /// Label of a cell that belongs to no cluster.
 pub const NONE: i32 = i32::MAX;
@@ -73,8 +74,7 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
             }
         }
         let start = out.coords.len();
-        let mut picks = Vec::with_capacity(fresh.len());
-        for &q in &fresh {
+        let picks: Vec<(i32, i32, u32, usize)> = fresh.par_iter().map(|&q| {
             let mut best: Option<(i32, i32, u32, usize)> = None;
             for dz in -1..=1 {
                 for dy in -1..=1 {
@@ -96,8 +96,8 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
                     }
                 }
             }
-            picks.push(best.expect("a fresh cell has a labelled neighbour"));
-        }
+            best.expect("a fresh cell has a labelled neighbour")
+        }).collect();
         for (&q, (d2, l, src, _)) in fresh.iter().zip(picks) {
             slot[cell(q)] = out.coords.len() as u32;
             out.coords.push(q);
@@ -228,63 +228,28 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
 ///
 /// Each fix lowers one cell's label: a cell with a higher label (or none)
 /// joins X; otherwise one of X's cells joins the lowest other label. Labels
-/// only ever decrease, so the repair ends; cells are scanned in a fixed
-/// order, so it is deterministic. Returns how many cells changed.
+/// only ever decrease, so the repair ends. Each pass finds the bad blocks
+/// in parallel and fixes them in scan order, so it is deterministic. Returns how many cells changed.
 ///
 /// The repair moves single cells between neighbouring clusters, so a
 /// cluster can lose its connectivity where it touched itself only across
 /// such an edge; extraction reassigns the fragments that follow.
-pub(crate) fn repair_manifold<S: LabelStore>(store: &mut S, anchors: impl FnOnce(&S) -> Vec<(IVec3, IVec3)>) -> Result<usize> {
-    // Block cells are indexed by bits x, y, z; the three squares anchored at
-    // the block's corner, as block indices in cyclic order.
-    const SQUARES: [[usize; 4]; 3] = [[0, 2, 6, 4], [0, 4, 5, 1], [0, 1, 3, 2]];
-    let offset = |i: usize| IVec3::new((i & 1) as i32, ((i >> 1) & 1) as i32, ((i >> 2) & 1) as i32);
+pub(crate) fn repair_manifold<S: LabelStore + Sync>(store: &mut S, anchors: impl FnOnce(&S) -> Vec<(IVec3, IVec3)>) -> Result<usize> {
     let mut changed = 0;
     let mut boxes = anchors(store);
     loop {
-        let mut fixes = 0;
-        // After the first pass only blocks holding a changed cell can have
-        // become bad.
-        let mut touched = Vec::new();
-        let mut set = |store: &mut S, c: IVec3, l: i32| {
-            touched.push((c - IVec3::ONE, c + IVec3::ONE));
-            store.set_label(c, l)
+        // Bad blocks are found in parallel (reading only) and fixed one
+        // after another in scan order. A fix can only spoil the blocks
+        // around the cell it changed: they are checked in the next pass.
+        let slabs: Vec<(IVec3, IVec3)> = boxes.iter().flat_map(|&(lo, hi)| slabs(lo, hi)).collect();
+        let bad: Vec<IVec3> = {
+            let store = &*store;
+            slabs.par_iter().flat_map_iter(|&(lo, hi)| bad_blocks(store, lo, hi)).collect()
         };
-        for &(lo, hi) in &boxes {
-            for x in lo.x..hi.x {
-                for y in lo.y..hi.y {
-                    for z in lo.z..hi.z {
-                        let base = IVec3::new(x, y, z);
-                        let mut l: [i32; 8] = std::array::from_fn(|i| store.label(base + offset(i)));
-                        if l.iter().all(|&v| v == l[0]) {
-                            continue;
-                        }
-                        for square in SQUARES {
-                            for (p, r) in [(0usize, 1usize), (1, 0)] {
-                                let q = square.map(|i| l[i]);
-                                let x_label = q[p];
-                                if x_label == NONE || q[p + 2] != x_label || q[r] == x_label || q[r + 2] == x_label {
-                                    continue;
-                                }
-                                let (cell, to) = if q[r] > x_label {
-                                    (square[r], x_label)
-                                } else if q[r + 2] > x_label {
-                                    (square[r + 2], x_label)
-                                } else {
-                                    (square[p], q[r].min(q[r + 2]))
-                                };
-                                set(store, base + offset(cell), to)?;
-                                l[cell] = to;
-                                fixes += 1;
-                            }
-                        }
-                        if let Some((cell, to)) = pinch_fix(&l) {
-                            set(store, base + offset(cell), to)?;
-                            fixes += 1;
-                        }
-                    }
-                }
-            }
+        let mut fixes = 0;
+        let mut touched = Vec::new();
+        for base in bad {
+            fixes += fix_block(store, base, &mut touched)?;
         }
         changed += fixes;
         if fixes == 0 {
@@ -294,30 +259,138 @@ pub(crate) fn repair_manifold<S: LabelStore>(store: &mut S, anchors: impl FnOnce
     }
 }
 
-/// Face-connected groups of the block cells (bit i = cell i, cells indexed
-/// by bits x, y, z) selected by `mask`.
-fn block_components(mask: u8) -> u32 {
-    let mut seen = 0u8;
-    let mut count = 0;
-    for start in 0..8 {
-        if mask & (1 << start) == 0 || seen & (1 << start) != 0 {
-            continue;
+/// Block cells are indexed by bits x, y, z.
+fn block_offset(i: usize) -> IVec3 {
+    IVec3::new((i & 1) as i32, ((i >> 1) & 1) as i32, ((i >> 2) & 1) as i32)
+}
+
+/// The three squares anchored at a block's corner, as block indices in
+/// cyclic order.
+const SQUARES: [[usize; 4]; 3] = [[0, 2, 6, 4], [0, 4, 5, 1], [0, 1, 3, 2]];
+
+/// Anchors per slab along x, so one large box is checked in parallel too.
+const SLAB: i32 = 8;
+
+fn slabs(lo: IVec3, hi: IVec3) -> impl Iterator<Item = (IVec3, IVec3)> {
+    (lo.x..hi.x).step_by(SLAB as usize).map(move |x| (IVec3::new(x, lo.y, lo.z), IVec3::new((x + SLAB).min(hi.x), hi.y, hi.z)))
+}
+
+/// Whether a square of a block's labels is a checkerboard with cluster X
+/// on its diagonal `p` (the other diagonal `r` holds no X).
+fn checkerboard(l: &[i32; 8], square: [usize; 4], p: usize, r: usize) -> bool {
+    let q = square.map(|i| l[i]);
+    q[p] != NONE && q[p + 2] == q[p] && q[r] != q[p] && q[r + 2] != q[p]
+}
+
+/// Anchors in `[lo, hi)` whose 2×2×2 block needs a fix, in scan order; the
+/// labels of the box's cells are read once.
+fn bad_blocks<S: LabelStore>(store: &S, lo: IVec3, hi: IVec3) -> Vec<IVec3> {
+    let d = hi - lo + 1;
+    let at = |q: IVec3| ((q.x * d.y + q.y) * d.z + q.z) as usize;
+    let mut labels = Vec::with_capacity((d.x * d.y * d.z) as usize);
+    for x in 0..d.x {
+        for y in 0..d.y {
+            for z in 0..d.z {
+                labels.push(store.label(lo + IVec3::new(x, y, z)));
+            }
         }
-        count += 1;
-        let mut stack = vec![start];
-        seen |= 1 << start;
-        while let Some(c) = stack.pop() {
-            for bit in [1, 2, 4] {
-                let n = c ^ bit;
-                if mask & (1 << n) != 0 && seen & (1 << n) == 0 {
-                    seen |= 1 << n;
-                    stack.push(n);
+    }
+    let mut bad = Vec::new();
+    for x in 0..d.x - 1 {
+        for y in 0..d.y - 1 {
+            for z in 0..d.z - 1 {
+                let q = IVec3::new(x, y, z);
+                let l: [i32; 8] = std::array::from_fn(|i| labels[at(q + block_offset(i))]);
+                if l.iter().all(|&v| v == l[0]) {
+                    continue;
+                }
+                let squares = SQUARES.iter().any(|&square| checkerboard(&l, square, 0, 1) || checkerboard(&l, square, 1, 0));
+                if squares || pinch_fix(&l).is_some() {
+                    bad.push(lo + q);
                 }
             }
         }
     }
-    count
+    bad
 }
+
+/// Fixes the block anchored at `base` on the current labels; returns how
+/// many cells changed, each recorded with the box of blocks around it.
+fn fix_block<S: LabelStore>(store: &mut S, base: IVec3, touched: &mut Vec<(IVec3, IVec3)>) -> Result<usize> {
+    let mut l: [i32; 8] = std::array::from_fn(|i| store.label(base + block_offset(i)));
+    let mut fixes = 0;
+    let mut set = |store: &mut S, cell: usize, to: i32| {
+        let c = base + block_offset(cell);
+        touched.push((c - IVec3::ONE, c + IVec3::ONE));
+        fixes += 1;
+        store.set_label(c, to)
+    };
+    for square in SQUARES {
+        for (p, r) in [(0usize, 1usize), (1, 0)] {
+            if !checkerboard(&l, square, p, r) {
+                continue;
+            }
+            let q = square.map(|i| l[i]);
+            let x_label = q[p];
+            let (cell, to) = if q[r] > x_label {
+                (square[r], x_label)
+            } else if q[r + 2] > x_label {
+                (square[r + 2], x_label)
+            } else {
+                (square[p], q[r].min(q[r + 2]))
+            };
+            set(store, cell, to)?;
+            l[cell] = to;
+        }
+    }
+    if let Some((cell, to)) = pinch_fix(&l) {
+        set(store, cell, to)?;
+    }
+    Ok(fixes)
+}
+
+/// Face-connected groups of the block cells (bit i = cell i, cells indexed
+/// by bits x, y, z) selected by `mask`.
+fn block_components(mask: u8) -> u32 {
+    BLOCK_COMPONENTS[mask as usize] as u32
+}
+
+/// [`block_components`] of every mask, by flood fill over the three face
+/// neighbours of a cell (its index with one bit flipped).
+const BLOCK_COMPONENTS: [u8; 256] = {
+    let mut table = [0u8; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        let (mut seen, mut count, mut start) = (0u32, 0u8, 0);
+        while start < 8 {
+            if mask & (1 << start) != 0 && seen & (1 << start) == 0 {
+                count += 1;
+                seen |= 1 << start;
+                let mut grew = true;
+                while grew {
+                    grew = false;
+                    let mut c = 0;
+                    while c < 8 {
+                        let mut bit = 1;
+                        while seen & (1 << c) != 0 && bit < 8 {
+                            let n = c ^ bit;
+                            if mask & (1 << n) != 0 && seen & (1 << n) == 0 {
+                                seen |= 1 << n;
+                                grew = true;
+                            }
+                            bit <<= 1;
+                        }
+                        c += 1;
+                    }
+                }
+            }
+            start += 1;
+        }
+        table[mask] = count;
+        mask += 1;
+    }
+    table
+};
 
 /// For a 2×2×2 block of labels, a relabelling that removes a pinch of some
 /// cluster (its cells, or the cells around it, in more than one
@@ -344,4 +417,24 @@ fn pinch_fix(l: &[i32; 8]) -> Option<(usize, i32)> {
         return Some((i, lowest));
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_components_counts_face_connected_groups() {
+        assert_eq!(block_components(0), 0);
+        assert_eq!(block_components(0xff), 1);
+        // Opposite corners, and the two cells of a face diagonal, touch at
+        // a point or an edge only.
+        assert_eq!(block_components(0b1000_0001), 2);
+        assert_eq!(block_components(0b0000_0110), 2);
+        // An L of three cells, and everything but two opposite corners.
+        assert_eq!(block_components(0b0000_1011), 1);
+        assert_eq!(block_components(0b0111_1110), 1);
+        // The four cells of a tetrahedral checkerboard.
+        assert_eq!(block_components(0b1001_0110), 4);
+    }
 }

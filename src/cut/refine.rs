@@ -77,24 +77,32 @@ impl RefinedLabels {
         split.extend(extra);
         split.sort_unstable_by_key(|c| c.to_array());
         let by_distance = |c: IVec3| -> Vec<i32> {
-            let near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
+            let mut near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
                 .filter_map(|q| {
                     let l = label(q);
                     let d = distance[coarse.at(q)?];
                     (l != NONE && d.is_finite()).then_some((l, q.as_vec3(), d))
                 })
                 .collect();
+            // Nearest sources first: a cell whose own distance exceeds the
+            // best sum so far cannot win or tie.
+            near.sort_unstable_by(|a, b| a.2.total_cmp(&b.2));
             let mut fine = Vec::with_capacity((r * r * r) as usize);
             for i in 0..r {
                 for j in 0..r {
                     for k in 0..r {
                         let x = c.as_vec3() + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / r as f32 - 0.5;
-                        let best = near
-                            .iter()
-                            .map(|&(l, q, d)| (d + x.distance(q), l))
-                            .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
-                            .map_or(label(c), |(_, l)| l);
-                        fine.push(best);
+                        let mut best: Option<(f32, i32)> = None;
+                        for &(l, q, d) in &near {
+                            if best.is_some_and(|b| d > b.0) {
+                                break;
+                            }
+                            let sum = (d + x.distance(q), l);
+                            if best.is_none_or(|b| sum.0.total_cmp(&b.0).then(sum.1.cmp(&b.1)).is_lt()) {
+                                best = Some(sum);
+                            }
+                        }
+                        fine.push(best.map_or(label(c), |(_, l)| l));
                     }
                 }
             }
@@ -153,6 +161,13 @@ impl RefinedLabels {
     /// Whether coarse cell `c` is split into fine cells.
     pub fn is_refined(&self, c: IVec3) -> bool {
         self.coarse.at(c).is_some_and(|i| self.block_of[i] != NO_BLOCK)
+    }
+
+    /// The `r³` fine labels of coarse cell `c` (x-major, then y, then z)
+    /// if it is refined.
+    pub(crate) fn fine_block(&self, c: IVec3) -> Option<&[i32]> {
+        let at = self.coarse.at(c)?;
+        (self.block_of[at] != NO_BLOCK).then(|| self.blocks[self.block_of[at] as usize].1.as_slice())
     }
 
     /// Label of fine cell `f`.
