@@ -183,11 +183,34 @@ fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> 
     rects.concat()
 }
 
-/// Lattice points on each lattice line: (direction, the two other
-/// coordinates) → sorted coordinates along the line.
-type Lines = HashMap<(usize, i32, i32), Vec<i32>>;
+/// A lattice line: its direction and the two other coordinates.
+type LineKey = (usize, i32, i32);
 
-fn line_key(p: IVec3, d: usize) -> (usize, i32, i32) {
+/// Every rectangle corner on every lattice line through it, sorted by line
+/// and then by the coordinate along the line.
+struct Lines {
+    keys: Vec<LineKey>,
+    along: Vec<i32>,
+}
+
+impl Lines {
+    fn new(rects: &[Rect]) -> Lines {
+        let mut points: Vec<(LineKey, i32)> = rects.par_iter().flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| (line_key(p, d), p[d])))).collect();
+        points.par_sort_unstable();
+        points.dedup();
+        let (keys, along) = points.into_iter().unzip();
+        Lines { keys, along }
+    }
+
+    /// Sorted coordinates of the points on a line.
+    fn on(&self, key: LineKey) -> &[i32] {
+        let start = self.keys.partition_point(|&k| k < key);
+        let end = start + self.keys[start..].partition_point(|&k| k == key);
+        &self.along[start..end]
+    }
+}
+
+fn line_key(p: IVec3, d: usize) -> LineKey {
     (d, p[(d + 1) % 3], p[(d + 2) % 3])
 }
 
@@ -209,7 +232,7 @@ fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
     // Points strictly inside the edge from corner a to corner b along d.
     let inside = |a: IVec3, b: IVec3, d: usize| -> Vec<IVec3> {
         let (lo, hi) = (a[d].min(b[d]), a[d].max(b[d]));
-        let on = lines.get(&line_key(a, d)).map_or(&[][..], |v| v.as_slice());
+        let on = lines.on(line_key(a, d));
         let start = on.partition_point(|&x| x <= lo);
         let end = on.partition_point(|&x| x < hi);
         let mut pts: Vec<IVec3> = on[start..end]
@@ -317,19 +340,7 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoot
     let merge_interfaces = smoothing_steps == 0;
     let mut rects = merge(coarse, r, merge_interfaces);
     rects.extend(merge(fine, 1, merge_interfaces));
-    let mut lines: Lines = HashMap::default();
-    for rect in &rects {
-        for p in corners(rect) {
-            for d in 0..3 {
-                let (key, x) = (line_key(p, d), p[d]);
-                lines.entry(key).or_default().push(x);
-            }
-        }
-    }
-    lines.par_iter_mut().for_each(|(_, v)| {
-        v.sort_unstable();
-        v.dedup();
-    });
+    let lines = Lines::new(&rects);
     let triangles: Vec<Vec<[IVec3; 3]>> = rects.par_iter().map(|rect| triangulate(rect, &lines)).collect();
     let mut sides: Vec<Vec<(usize, bool)>> = vec![Vec::new(); clusters];
     for (i, rect) in rects.iter().enumerate() {
