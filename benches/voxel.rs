@@ -10,8 +10,9 @@
 //! - `extract/<mode>_12_modules` vs `extract/<mode>_12_intersections`: the
 //!   whole cut of 12 modules from clustered voxels (labels, cutters,
 //!   intersections, fragment passes, welding) against the 12 Manifold
-//!   intersections of the same element with the same cutters alone, wall
-//!   time; target: within 1.5×.
+//!   intersections of the same element with the same (first-pass) cutters
+//!   alone, each cutter converted for Manifold in the same parallel task,
+//!   wall time; target: within 1.5×.
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use cpu_time::ProcessTime;
@@ -22,7 +23,7 @@ use std::path::Path;
 use std::time::Duration;
 use swarmcast::classify::{minimum_bounding_box, MbbParams};
 use swarmcast::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use swarmcast::cut::{cut_element, cutters, extend_labels, repair_checkerboards, CutParams, Interface, RefinedLabels};
+use swarmcast::cut::{cut_element, first_cutters, CutParams, Interface};
 use swarmcast::grid::mesh_to_level_set;
 use swarmcast::mesh::io::{load_model, Unit};
 use swarmcast::mesh::HygieneParams;
@@ -77,10 +78,7 @@ fn benches(c: &mut Criterion) {
     g.sample_size(10);
     for (mode, interface) in [("voxel", Interface::Voxel), ("fine", Interface::Fine)] {
         let params = CutParams { interface, ..Default::default() };
-        let mut cells = extend_labels(&v, &labels, &distance, params.band);
-        repair_checkerboards(&mut cells).unwrap();
-        let refine = if interface == Interface::Voxel { 1 } else { params.refine };
-        let meshes = cutters(&RefinedLabels::refined(&cells, refine).unwrap(), 12, &v.frame, 0);
+        let meshes = first_cutters(column.mesh(), &v, &labels, &distance, 12, &params).unwrap();
         println!("extract bench ({mode}): {} cutter triangles", meshes.iter().map(|m| m.triangles.len()).sum::<usize>());
         g.bench_function(format!("{mode}_12_modules"), |b| {
             b.iter(|| cut_element(column.mesh(), &v, &labels, &distance, 12, &params, "column").unwrap())

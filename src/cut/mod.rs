@@ -3,9 +3,10 @@
 //! **Input → output:** an element mesh, its [`Voxelization`] and a cluster id
 //! (with its distance to the cluster's source) per voxel → labelled cells
 //! ([`extend_labels`], [`repair_checkerboards`]) → optionally finer labels
-//! near interfaces ([`RefinedLabels`]) → one closed cutter mesh per cluster
+//! near interfaces ([`RefinedLabels`]), conformed to the element so that no
+//! cluster's cells inside it fall apart → one closed cutter mesh per cluster
 //! ([`cutters`], interfaces optionally smoothed) → modules = element ∩
-//! cutter ([`extract_modules`]), pieces cut off a module handed to a
+//! cutter ([`extract_modules`]), pieces still cut off a module handed to a
 //! neighbour through the labels and cut again.
 //!
 //! Cutters must cover the whole element, including the sliver between the
@@ -26,6 +27,7 @@ mod extract;
 mod fragments;
 mod labels;
 mod refine;
+mod surface;
 pub mod report;
 
 pub use baseline::{random_line_modules, BaselineParams, Clustered};
@@ -92,12 +94,9 @@ pub struct Cut {
 /// `labels` (one per voxel of `voxels`, with `distance` to the cluster's
 /// source in voxels).
 pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], clusters: usize, params: &CutParams, name: &str) -> Result<Cut> {
-    let mut cells = extend_labels(voxels, labels, distance, params.band);
-    repair_checkerboards(&mut cells)?;
     let frame = &voxels.frame;
-    let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
-    let smoothing = if params.interface == Interface::Smooth { params.smoothing_steps } else { 0 };
-    let mut refined = RefinedLabels::refined(&cells, refine)?;
+    let smoothing = smoothing_steps(params);
+    let mut refined = cut_labels(element, voxels, labels, distance, params)?;
     let mut meshes = cutters(&refined, clusters, frame, smoothing);
     let mut solids = intersect_all(element, &meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
@@ -116,6 +115,36 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
     let modules = finish_modules(element, solids)?;
     let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
     Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: refined.refined_cells() })
+}
+
+/// Passes that conform the fine labels to the element (see `surface`).
+const CONFORM_PASSES: usize = 2;
+
+/// The cutters [`cut_element`] intersects the element with first, before
+/// any fragment pass (the benchmark's reference intersects these).
+pub fn first_cutters(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], clusters: usize, params: &CutParams) -> Result<Vec<Mesh>> {
+    Ok(cutters(&cut_labels(element, voxels, labels, distance, params)?, clusters, &voxels.frame, smoothing_steps(params)))
+}
+
+/// Labelled cells, refined near interfaces and conformed to the element.
+fn cut_labels(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], params: &CutParams) -> Result<RefinedLabels> {
+    let mut cells = extend_labels(voxels, labels, distance, params.band);
+    repair_checkerboards(&mut cells)?;
+    let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
+    let mut refined = RefinedLabels::refined(&cells, refine)?;
+    // Twice: the repair after the first pass can leave a few new islands.
+    for _ in 0..CONFORM_PASSES {
+        surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame)?;
+    }
+    Ok(refined)
+}
+
+fn smoothing_steps(params: &CutParams) -> u32 {
+    if params.interface == Interface::Smooth {
+        params.smoothing_steps
+    } else {
+        0
+    }
 }
 
 /// Label passes that hand module pieces to neighbours; pieces left after

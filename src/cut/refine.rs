@@ -170,6 +170,43 @@ impl RefinedLabels {
         (self.block_of[at] != NO_BLOCK).then(|| self.blocks[self.block_of[at] as usize].1.as_slice())
     }
 
+    /// Number of refined coarse cells (blocks).
+    pub(crate) fn block_count(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// The coarse cell of every block, in block order.
+    pub(crate) fn block_cells(&self) -> Vec<IVec3> {
+        self.blocks.iter().map(|(c, _)| *c).collect()
+    }
+
+    /// The block of coarse cell `c`, if refined.
+    pub(crate) fn block_index(&self, c: IVec3) -> Option<usize> {
+        let at = self.coarse.at(c)?;
+        (self.block_of[at] != NO_BLOCK).then_some(self.block_of[at] as usize)
+    }
+
+    /// Min corner and size of the dense box of coarse cells.
+    pub(crate) fn dense_box(&self) -> (IVec3, IVec3) {
+        (self.coarse.lo, self.coarse.dims)
+    }
+
+    /// Gives unrefined coarse cell `c` a label.
+    pub(crate) fn set_coarse(&mut self, c: IVec3, l: i32) {
+        let at = self.coarse.at(c).expect("a labelled cell");
+        debug_assert_eq!(self.block_of[at], NO_BLOCK);
+        self.coarse.label[at] = l;
+    }
+
+    /// Gives fine cell `f` of a refined cell a label.
+    pub(crate) fn set_fine(&mut self, f: IVec3, l: i32) {
+        let r = self.refine;
+        let c = f.div_euclid(IVec3::splat(r));
+        let b = self.block_index(c).expect("a fine cell of a refined cell");
+        let q = f - c * r;
+        self.blocks[b].1[((q.x * r + q.y) * r + q.z) as usize] = l;
+    }
+
     /// Label of fine cell `f`.
     pub fn fine_label(&self, f: IVec3) -> i32 {
         let r = self.refine;
