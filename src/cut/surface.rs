@@ -22,6 +22,7 @@ use super::refine::RefinedLabels;
 use crate::bvh::TriangleBvh;
 use crate::error::Result;
 use crate::grid::GridFrame;
+use crate::mesh::union_find_root as root;
 use crate::mesh::Mesh;
 use glam::IVec3;
 use rayon::prelude::*;
@@ -243,13 +244,6 @@ impl Graph {
     fn join_islands(&mut self) {
         let count = self.label.len();
         let mut parent: Vec<u32> = (0..count as u32).collect();
-        fn root(parent: &mut [u32], mut a: u32) -> u32 {
-            while parent[a as usize] != a {
-                parent[a as usize] = parent[parent[a as usize] as usize];
-                a = parent[a as usize];
-            }
-            a
-        }
         let mut near = Vec::new();
         for id in 0..count {
             if !self.is_inside(id) || self.label[id] == NONE {

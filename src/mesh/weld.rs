@@ -81,13 +81,6 @@ impl Mesh {
     fn surface_volumes(&self) -> (Vec<f64>, Vec<u32>) {
         let n = self.positions.len();
         let mut root: Vec<u32> = (0..n as u32).collect();
-        fn find(root: &mut [u32], mut x: u32) -> u32 {
-            while root[x as usize] != x {
-                root[x as usize] = root[root[x as usize] as usize];
-                x = root[x as usize];
-            }
-            x
-        }
         for t in &self.triangles {
             let a = find(&mut root, t[0]);
             for &v in &t[1..] {
@@ -141,6 +134,16 @@ impl Mesh {
         let scalars = self.scalars.iter().map(|s| VertexScalar { name: s.name.clone(), values: (0..n).filter(|&v| used[v]).map(|v| s.values[v]).collect() }).collect();
         Mesh { positions, triangles: keep.iter().map(|t| t.map(|v| index[v as usize])).collect(), scalars }
     }
+}
+
+/// Root of `x` in a union-find forest (`root[i]` is `i`'s parent), halving
+/// the path on the way.
+pub(crate) fn find(root: &mut [u32], mut x: u32) -> u32 {
+    while root[x as usize] != x {
+        root[x as usize] = root[root[x as usize] as usize];
+        x = root[x as usize];
+    }
+    x
 }
 
 #[cfg(test)]
