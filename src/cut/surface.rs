@@ -346,3 +346,37 @@ impl Graph {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cut::{extend_labels, repair_checkerboards};
+    use crate::shapes::box_mesh;
+    use crate::voxel::{voxelize, VoxelParams};
+    use glam::DVec3;
+
+    #[test]
+    fn an_island_inside_the_element_joins_the_cluster_around_it() {
+        // A 1 m cube at 0.1 m voxels, split at x = 0.5 into clusters 0 and 1.
+        let element = box_mesh(DVec3::ZERO, DVec3::ONE);
+        let voxels = voxelize(&element, None, &VoxelParams { voxel_size: 0.1, ..Default::default() }).unwrap();
+        let labels: Vec<i32> = voxels.coords.iter().map(|c| i32::from(c.x >= 5)).collect();
+        let distance: Vec<f32> = voxels.coords.iter().map(|c| (c.x - if c.x >= 5 { 7 } else { 2 }).abs() as f32).collect();
+        let mut cells = extend_labels(&voxels, &labels, &distance, 2);
+        repair_checkerboards(&mut cells).unwrap();
+        let mut refined = RefinedLabels::refined(&cells, 4).unwrap();
+        // A fine cell of cluster 1 in the middle of a refined voxel of
+        // cluster 0's side, away from the interface: an island.
+        let voxel = IVec3::new(4, 5, 5);
+        assert!(refined.is_refined(voxel), "the voxel next to the interface is refined");
+        let island = voxel * 4 + IVec3::new(0, 1, 1);
+        assert_eq!(refined.fine_label(island), 0);
+        refined.set_fine(island, 1);
+        let changed = conform_to_surface(&mut refined, &cells, &element, &voxels.frame).unwrap();
+        assert!(changed >= 1);
+        assert_eq!(refined.fine_label(island), 0, "the island went back to the cluster around it");
+        // The interface itself stays: fine cells either side keep their cluster.
+        assert_eq!(refined.fine_label(IVec3::new(5, 5, 5) * 4 + IVec3::new(1, 1, 1)), 1);
+        assert_eq!(refined.fine_label(IVec3::new(4, 5, 5) * 4 + IVec3::new(2, 1, 1)), 0);
+    }
+}
