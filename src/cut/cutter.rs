@@ -10,7 +10,7 @@
 //! on, so no rectangle has a T-junction and every cutter is watertight.
 
 use super::labels::NONE;
-use super::refine::RefinedLabels;
+use super::refine::{fine_index, RefinedLabels};
 use crate::grid::GridFrame;
 use crate::mesh::{split_sheets, Mesh};
 use glam::{DVec3, IVec3};
@@ -45,11 +45,6 @@ fn point(axis: usize, plane: i32, u: i32, v: i32) -> IVec3 {
     p[ua] = u;
     p[va] = v;
     IVec3::from_array(p)
-}
-
-/// Index of local fine cell `q` in a refined cell's block.
-fn block_index(q: [i32; 3], r: i32) -> usize {
-    ((q[0] * r + q[1]) * r + q[2]) as usize
 }
 
 /// Faces of the lattice between different labels, as (key, u, v): those
@@ -108,8 +103,8 @@ fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &m
                     local[va] = t;
                     let mut across = local;
                     across[axis] = r - 1 - local[axis];
-                    let a = here.map_or(own, |b| b[block_index(local, r)]);
-                    let b = there.map_or(other, |b| b[block_index(across, r)]);
+                    let a = here.map_or(own, |b| b[fine_index(IVec3::from_array(local), r)]);
+                    let b = there.map_or(other, |b| b[fine_index(IVec3::from_array(across), r)]);
                     if a != b {
                         let f = c * r + IVec3::from_array(local);
                         let (plane, back, front) = if positive { (f[axis] + 1, a, b) } else { (f[axis], b, a) };
@@ -128,7 +123,7 @@ fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &m
                         local[va] = t;
                         let mut next = local;
                         next[axis] = i + 1;
-                        let (a, b) = (block[block_index(local, r)], block[block_index(next, r)]);
+                        let (a, b) = (block[fine_index(IVec3::from_array(local), r)], block[fine_index(IVec3::from_array(next), r)]);
                         if a != b {
                             let f = c * r + IVec3::from_array(local);
                             fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));

@@ -57,8 +57,9 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules>
 /// survive STL files and slicers. Each merged group moves to one position
 /// shared by all modules (an element vertex where the group has one), so
 /// interfaces still coincide; vertices of different modules only rounding
-/// apart ([`same_point`]) stay where they are. A module whose merge would not be a closed
-/// 2-manifold (its surface really touches itself there) stays as it was.
+/// apart ([`same_point`]) stay where they are. A module whose merge would
+/// not be a closed 2-manifold (its surface really touches itself there)
+/// stays as it was.
 /// Returns the modules and how many vertices were merged away.
 fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Solid>, usize)> {
     let key = |p: &DVec3| p.as_vec3().to_array().map(f32::to_bits);

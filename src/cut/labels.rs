@@ -229,7 +229,8 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
 /// Each fix lowers one cell's label: a cell with a higher label (or none)
 /// joins X; otherwise one of X's cells joins the lowest other label. Labels
 /// only ever decrease, so the repair ends. Each pass finds the bad blocks
-/// in parallel and fixes them in scan order, so it is deterministic. Returns how many cells changed.
+/// in parallel and fixes them in scan order, so it is deterministic.
+/// Returns how many cells changed.
 ///
 /// The repair moves single cells between neighbouring clusters, so a
 /// cluster can lose its connectivity where it touched itself only across

@@ -21,6 +21,12 @@ use rayon::prelude::*;
 
 const NO_BLOCK: u32 = u32::MAX;
 
+/// Index of fine cell `q` (local coordinates, each in `0..r`) in its
+/// coarse cell's block of `r³` labels: x-major, then y, then z.
+pub(crate) fn fine_index(q: IVec3, r: i32) -> usize {
+    ((q.x * r + q.y) * r + q.z) as usize
+}
+
 /// Labels on a two-level lattice: coarse cells, some split into `r³` fine
 /// cells. Fine cell `f` lies in coarse cell `f.div_euclid(r)`.
 pub struct RefinedLabels {
@@ -131,7 +137,7 @@ impl RefinedLabels {
                             for k in 0..r {
                                 // The fine cell of the source nearest to this one.
                                 let f = (c * r + IVec3::new(i, j, k)).clamp(s * r, s * r + (r - 1)) - s * r;
-                                fine.push(from[((f.x * r + f.y) * r + f.z) as usize]);
+                                fine.push(from[fine_index(f, r)]);
                             }
                         }
                     }
@@ -180,12 +186,6 @@ impl RefinedLabels {
         self.blocks.iter().map(|(c, _)| *c).collect()
     }
 
-    /// The block of coarse cell `c`, if refined.
-    pub(crate) fn block_index(&self, c: IVec3) -> Option<usize> {
-        let at = self.coarse.at(c)?;
-        (self.block_of[at] != NO_BLOCK).then_some(self.block_of[at] as usize)
-    }
-
     /// Min corner and size of the dense box of coarse cells.
     pub(crate) fn dense_box(&self) -> (IVec3, IVec3) {
         (self.coarse.lo, self.coarse.dims)
@@ -198,15 +198,6 @@ impl RefinedLabels {
         self.coarse.label[at] = l;
     }
 
-    /// Gives fine cell `f` of a refined cell a label.
-    pub(crate) fn set_fine(&mut self, f: IVec3, l: i32) {
-        let r = self.refine;
-        let c = f.div_euclid(IVec3::splat(r));
-        let b = self.block_index(c).expect("a fine cell of a refined cell");
-        let q = f - c * r;
-        self.blocks[b].1[((q.x * r + q.y) * r + q.z) as usize] = l;
-    }
-
     /// Label of fine cell `f`.
     pub fn fine_label(&self, f: IVec3) -> i32 {
         let r = self.refine;
@@ -216,7 +207,7 @@ impl RefinedLabels {
             NO_BLOCK => self.coarse.label[at],
             b => {
                 let l = f - c * r;
-                self.blocks[b as usize].1[((l.x * r + l.y) * r + l.z) as usize]
+                self.blocks[b as usize].1[fine_index(l, r)]
             }
         }
     }
@@ -289,7 +280,7 @@ impl LabelStore for RefinedLabels {
             self.blocks.push((c, vec![self.coarse.label[at]; (r * r * r) as usize]));
         }
         let q = f - c * r;
-        self.blocks[self.block_of[at] as usize].1[((q.x * r + q.y) * r + q.z) as usize] = l;
+        self.blocks[self.block_of[at] as usize].1[fine_index(q, r)] = l;
         Ok(())
     }
 }

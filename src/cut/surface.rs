@@ -17,8 +17,8 @@
 //! centre outside has taken the label most of its face neighbours have,
 //! layer by layer outward from the inside cells; then repaired.
 
-use super::labels::{repair_manifold, LabelledCells, NONE};
-use super::refine::RefinedLabels;
+use super::labels::{repair_manifold, LabelStore, LabelledCells, NONE};
+use super::refine::{fine_index, RefinedLabels};
 use crate::bvh::TriangleBvh;
 use crate::error::Result;
 use crate::grid::GridFrame;
@@ -44,27 +44,22 @@ pub(crate) fn conform_to_surface(labels: &mut RefinedLabels, cells: &LabelledCel
     graph.label_outside();
     let changes: Vec<(IVec3, i32)> =
         (0..graph.inside.len()).filter(|&id| graph.label[id] != before[id]).map(|id| (graph.fine_cell(id), graph.label[id])).collect();
-    let mut voxel_changes = 0;
-    for k in 0..graph.voxels.len() {
+    let r = labels.refine;
+    let mut boxes: Vec<(IVec3, IVec3)> = Vec::with_capacity(changes.len());
+    for (k, &c) in graph.voxels.iter().enumerate() {
         let id = graph.inside.len() + k;
         if graph.label[id] != before[id] {
-            labels.set_coarse(graph.voxels[k], graph.label[id]);
-            voxel_changes += 1;
+            labels.set_coarse(c, graph.label[id]);
+            boxes.push((c * r - IVec3::ONE, c * r + IVec3::splat(r)));
         }
     }
+    let voxel_changes = boxes.len();
     if changes.is_empty() && voxel_changes == 0 {
         return Ok(0);
     }
-    let r = labels.refine;
-    let mut boxes: Vec<(IVec3, IVec3)> = changes.iter().map(|&(f, _)| (f - IVec3::ONE, f + IVec3::ONE)).collect();
-    for k in 0..graph.voxels.len() {
-        let id = graph.inside.len() + k;
-        if graph.label[id] != before[id] {
-            boxes.push((graph.voxels[k] * r - IVec3::ONE, graph.voxels[k] * r + IVec3::splat(r)));
-        }
-    }
     for &(f, l) in &changes {
-        labels.set_fine(f, l);
+        labels.set_label(f, l)?;
+        boxes.push((f - IVec3::ONE, f + IVec3::ONE));
     }
     Ok(changes.len() + voxel_changes + repair_manifold(labels, |_| boxes)?)
 }
@@ -191,7 +186,7 @@ impl Graph {
             return Some(first);
         }
         let l = f - c * r;
-        Some(first + ((l.x * r + l.y) * r + l.z) as usize)
+        Some(first + fine_index(l, r))
     }
 
     /// The node across face `k` (of [`FACES`]) of fine node `id`.
@@ -233,7 +228,7 @@ impl Graph {
                     q[axis] = if e[axis] > 0 { 0 } else { r - 1 };
                     q[ua] = s;
                     q[va] = t;
-                    out.push(first as usize + ((q[0] * r + q[1]) * r + q[2]) as usize);
+                    out.push(first as usize + fine_index(IVec3::from_array(q), r));
                 }
             }
         }
@@ -371,7 +366,7 @@ mod tests {
         assert!(refined.is_refined(voxel), "the voxel next to the interface is refined");
         let island = voxel * 4 + IVec3::new(0, 1, 1);
         assert_eq!(refined.fine_label(island), 0);
-        refined.set_fine(island, 1);
+        refined.set_label(island, 1).unwrap();
         let changed = conform_to_surface(&mut refined, &cells, &element, &voxels.frame).unwrap();
         assert!(changed >= 1);
         assert_eq!(refined.fine_label(island), 0, "the island went back to the cluster around it");
