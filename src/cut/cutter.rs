@@ -178,35 +178,50 @@ fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> 
     rects.concat()
 }
 
-/// A lattice line: its direction and the two other coordinates.
-type LineKey = (usize, i32, i32);
-
 /// Every rectangle corner on every lattice line through it, sorted by line
-/// and then by the coordinate along the line.
+/// and then by the coordinate along the line, each packed into one
+/// `u64` so the sort is of plain integers.
 struct Lines {
-    keys: Vec<LineKey>,
-    along: Vec<i32>,
+    points: Vec<u64>,
+}
+
+/// Bits per packed coordinate (two for the direction, three coordinates:
+/// 62 bits): fine lattice coordinates lie within ±2^19, which
+/// [`RefinedLabels::refined`] checks.
+pub(crate) const COORD_BITS: u32 = 20;
+const COORD_OFFSET: i64 = 1 << (COORD_BITS - 1);
+
+/// Point `p` on the lattice line through it along axis `d`: direction,
+/// the other two coordinates, then the coordinate along the line.
+fn line_point(p: IVec3, d: usize) -> u64 {
+    let field = |x: i32| {
+        let x = x as i64 + COORD_OFFSET;
+        assert!((0..1 << COORD_BITS).contains(&x), "fine lattice coordinate {x} out of range");
+        x as u64
+    };
+    (((d as u64) << COORD_BITS | field(p[(d + 1) % 3])) << COORD_BITS | field(p[(d + 2) % 3])) << COORD_BITS | field(p[d])
 }
 
 impl Lines {
     fn new(rects: &[Rect]) -> Lines {
-        let mut points: Vec<(LineKey, i32)> = rects.par_iter().flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| (line_key(p, d), p[d])))).collect();
+        let mut points: Vec<u64> = rects.par_iter().flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| line_point(p, d)))).collect();
         points.par_sort_unstable();
         points.dedup();
-        let (keys, along) = points.into_iter().unzip();
-        Lines { keys, along }
+        Lines { points }
     }
 
-    /// Sorted coordinates of the points on a line.
-    fn on(&self, key: LineKey) -> &[i32] {
-        let start = self.keys.partition_point(|&k| k < key);
-        let end = start + self.keys[start..].partition_point(|&k| k == key);
-        &self.along[start..end]
+    /// Coordinates strictly between `lo` and `hi` of the points on the
+    /// line through `p` along axis `d`, ascending.
+    fn between(&self, p: IVec3, d: usize, lo: i32, hi: i32) -> impl DoubleEndedIterator<Item = i32> + '_ {
+        let mut a = p;
+        a[d] = lo;
+        let mut b = p;
+        b[d] = hi;
+        let start = self.points.partition_point(|&x| x <= line_point(a, d));
+        let end = self.points.partition_point(|&x| x < line_point(b, d));
+        let mask = (1u64 << COORD_BITS) - 1;
+        self.points[start..end.max(start)].iter().map(move |&x| ((x & mask) as i64 - COORD_OFFSET) as i32)
     }
-}
-
-fn line_key(p: IVec3, d: usize) -> LineKey {
-    (d, p[(d + 1) % 3], p[(d + 2) % 3])
 }
 
 fn corners(r: &Rect) -> [IVec3; 4] {
@@ -227,12 +242,9 @@ fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
     // Points strictly inside the edge from corner a to corner b along d.
     let inside = |a: IVec3, b: IVec3, d: usize| -> Vec<IVec3> {
         let (lo, hi) = (a[d].min(b[d]), a[d].max(b[d]));
-        let on = lines.on(line_key(a, d));
-        let start = on.partition_point(|&x| x <= lo);
-        let end = on.partition_point(|&x| x < hi);
-        let mut pts: Vec<IVec3> = on[start..end]
-            .iter()
-            .map(|&x| {
+        let mut pts: Vec<IVec3> = lines
+            .between(a, d, lo, hi)
+            .map(|x| {
                 let mut p = a;
                 p[d] = x;
                 p

@@ -116,6 +116,16 @@ pub(crate) trait LabelStore {
     fn label(&self, c: IVec3) -> i32;
     /// Gives a cell a label.
     fn set_label(&mut self, c: IVec3, l: i32) -> Result<()>;
+    /// Labels of the cells `lo..=hi`, x-major, then y, then z.
+    fn labels_in(&self, lo: IVec3, hi: IVec3) -> Vec<i32> {
+        let mut out = Vec::with_capacity(((hi - lo + 1).element_product()) as usize);
+        for x in lo.x..=hi.x {
+            for y in lo.y..=hi.y {
+                out.extend((lo.z..=hi.z).map(|z| self.label(IVec3::new(x, y, z))));
+            }
+        }
+        out
+    }
 }
 
 /// Dense labels over the bounding box of some cells (plus a margin), with
@@ -288,14 +298,7 @@ fn checkerboard(l: &[i32; 8], square: [usize; 4], p: usize, r: usize) -> bool {
 fn bad_blocks<S: LabelStore>(store: &S, lo: IVec3, hi: IVec3) -> Vec<IVec3> {
     let d = hi - lo + 1;
     let at = |q: IVec3| ((q.x * d.y + q.y) * d.z + q.z) as usize;
-    let mut labels = Vec::with_capacity((d.x * d.y * d.z) as usize);
-    for x in 0..d.x {
-        for y in 0..d.y {
-            for z in 0..d.z {
-                labels.push(store.label(lo + IVec3::new(x, y, z)));
-            }
-        }
-    }
+    let labels = store.labels_in(lo, hi);
     let mut bad = Vec::new();
     for x in 0..d.x - 1 {
         for y in 0..d.y - 1 {

@@ -117,7 +117,8 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
     Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: refined.refined_cells() })
 }
 
-/// Passes that conform the fine labels to the element (see `surface`).
+/// Passes that conform the fine labels to the element (see `surface`):
+/// the repair after the first can leave a few new islands.
 const CONFORM_PASSES: usize = 2;
 
 /// The cutters [`cut_element`] intersects the element with first, before
@@ -132,10 +133,7 @@ fn cut_labels(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &
     repair_checkerboards(&mut cells)?;
     let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
     let mut refined = RefinedLabels::refined(&cells, refine)?;
-    // Twice: the repair after the first pass can leave a few new islands.
-    for _ in 0..CONFORM_PASSES {
-        surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame)?;
-    }
+    surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame, CONFORM_PASSES)?;
     Ok(refined)
 }
 

@@ -9,14 +9,18 @@
 //! (one step of a fast-marching update); a band cell outside the material
 //! instead continues the fine labels of the voxel its label came from.
 //! Coarse cells away from interfaces stay whole, so memory grows with
-//! interface area, not element volume.
+//! interface area, not element volume. So do band cells with no material
+//! voxel among their 26 neighbours: an element thicker than a voxel does
+//! not reach them, so their labels only have to tile space (refining them
+//! cost a sixth of all fine cells). Where a thinner feature does reach one,
+//! the piece it cuts off is handed on like any other (see `fragments`).
 //!
 //! The fine labels are then repaired like the coarse ones, so every
 //! cluster's boundary on the mixed lattice is a 2-manifold.
 
 use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE, NO_SOURCE};
 use crate::error::{Error, Result};
-use glam::{IVec3, Vec3};
+use glam::IVec3;
 use rayon::prelude::*;
 
 const NO_BLOCK: u32 = u32::MAX;
@@ -53,6 +57,10 @@ impl RefinedLabels {
             return Ok(out);
         }
         let r = refine as i32;
+        let reach = (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * r as i64;
+        if reach >= 1 << (super::cutter::COORD_BITS - 1) {
+            return Err(Error::Clustering { element: "fine labels".into(), reason: format!("{reach} fine cells along an axis is beyond the cutters' lattice; use a larger voxel size or a smaller refine") });
+        }
         out.refine = r;
         let coarse = &out.coarse;
         let mut distance = vec![f32::INFINITY; coarse.label.len()];
@@ -63,7 +71,11 @@ impl RefinedLabels {
         let neighbourhood = |c: IVec3| {
             (-1..=1).flat_map(move |dx| (-1..=1).flat_map(move |dy| (-1..=1).map(move |dz| c + IVec3::new(dx, dy, dz))))
         };
-        let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE).collect();
+        // A band cell with no material voxel among its 26 neighbours stays
+        // whole (see the module doc).
+        let is_voxel = |q: IVec3| coarse.slot(q).is_some_and(|i| cells.source[i] == i as u32);
+        let near_material = |c: IVec3| coarse.slot(c).is_some_and(|i| cells.source[i] == i as u32 || cells.source[i] == NO_SOURCE) || neighbourhood(c).any(is_voxel);
+        let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && near_material(c)).collect();
         candidates.sort_unstable_by_key(|c| c.to_array());
         let mut split: Vec<IVec3> = candidates
             .into_par_iter()
@@ -79,38 +91,39 @@ impl RefinedLabels {
         let mut is_split = vec![false; coarse.label.len()];
         split.iter().for_each(|&c| is_split[coarse.at(c).expect("cell inside its box")] = true);
         let split_source = |c: IVec3| source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("cell inside its box")]);
-        let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("cell inside its box")] && split_source(c)).collect();
+        let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("cell inside its box")] && split_source(c) && near_material(c)).collect();
         split.extend(extra);
         split.sort_unstable_by_key(|c| c.to_array());
+        // Per neighbour offset (of `neighbourhood`) and fine cell, the
+        // distance from the fine cell's centre to the neighbour's.
+        let r3 = (r * r * r) as usize;
+        let local = |i: usize| IVec3::new(i as i32 / (r * r), i as i32 / r % r, i as i32 % r);
+        let reach: Vec<f32> = neighbourhood(IVec3::ZERO).flat_map(|o| (0..r3).map(move |i| ((local(i).as_vec3() + 0.5) / r as f32 - 0.5).distance(o.as_vec3()))).collect();
         let by_distance = |c: IVec3| -> Vec<i32> {
-            let mut near: Vec<(i32, Vec3, f32)> = neighbourhood(c)
-                .filter_map(|q| {
+            let mut near: Vec<(i32, usize, f32)> = neighbourhood(c)
+                .enumerate()
+                .filter_map(|(o, q)| {
                     let l = label(q);
                     let d = distance[coarse.at(q)?];
-                    (l != NONE && d.is_finite()).then_some((l, q.as_vec3(), d))
+                    (l != NONE && d.is_finite()).then_some((l, o * r3, d))
                 })
                 .collect();
             // Nearest sources first: a cell whose own distance exceeds the
             // best sum so far cannot win or tie.
             near.sort_unstable_by(|a, b| a.2.total_cmp(&b.2));
-            let mut fine = Vec::with_capacity((r * r * r) as usize);
-            for i in 0..r {
-                for j in 0..r {
-                    for k in 0..r {
-                        let x = c.as_vec3() + (Vec3::new(i as f32, j as f32, k as f32) + 0.5) / r as f32 - 0.5;
-                        let mut best: Option<(f32, i32)> = None;
-                        for &(l, q, d) in &near {
-                            if best.is_some_and(|b| d > b.0) {
-                                break;
-                            }
-                            let sum = (d + x.distance(q), l);
-                            if best.is_none_or(|b| sum.0.total_cmp(&b.0).then(sum.1.cmp(&b.1)).is_lt()) {
-                                best = Some(sum);
-                            }
-                        }
-                        fine.push(best.map_or(label(c), |(_, l)| l));
+            let mut fine = Vec::with_capacity(r3);
+            for i in 0..r3 {
+                let mut best: Option<(f32, i32)> = None;
+                for &(l, o, d) in &near {
+                    if best.is_some_and(|b| d > b.0) {
+                        break;
+                    }
+                    let sum = (d + reach[o + i], l);
+                    if best.is_none_or(|b| sum.0.total_cmp(&b.0).then(sum.1.cmp(&b.1)).is_lt()) {
+                        best = Some(sum);
                     }
                 }
+                fine.push(best.map_or(label(c), |(_, l)| l));
             }
             fine
         };
@@ -152,8 +165,10 @@ impl RefinedLabels {
             out.block_of[at] = out.blocks.len() as u32;
             out.blocks.push((c, fine));
         }
+        // One box per run of blocks along z (they are sorted).
         repair_manifold(&mut out, |s: &RefinedLabels| {
-            s.blocks.iter().map(|(c, _)| (*c * r - IVec3::ONE, *c * r + IVec3::splat(r))).collect()
+            let runs = s.blocks.chunk_by(|(a, _), (b, _)| a.x == b.x && a.y == b.y && a.z + 1 == b.z);
+            runs.map(|run| (run[0].0 * r - IVec3::ONE, run[run.len() - 1].0 * r + IVec3::splat(r))).collect()
         })?;
         Ok(out)
     }
@@ -266,6 +281,33 @@ impl RefinedLabels {
 impl LabelStore for RefinedLabels {
     fn label(&self, f: IVec3) -> i32 {
         self.fine_label(f)
+    }
+    fn labels_in(&self, lo: IVec3, hi: IVec3) -> Vec<i32> {
+        // Along z, one lookup per coarse cell rather than per fine cell.
+        let r = self.refine;
+        let mut out = Vec::with_capacity(((hi - lo + 1).element_product()) as usize);
+        for x in lo.x..=hi.x {
+            for y in lo.y..=hi.y {
+                let mut z = lo.z;
+                while z <= hi.z {
+                    let f = IVec3::new(x, y, z);
+                    let c = f.div_euclid(IVec3::splat(r));
+                    let end = (c.z * r + r - 1).min(hi.z);
+                    match self.coarse.at(c) {
+                        None => out.extend(std::iter::repeat_n(NONE, (end - z + 1) as usize)),
+                        Some(at) => match self.block_of[at] {
+                            NO_BLOCK => out.extend(std::iter::repeat_n(self.coarse.label[at], (end - z + 1) as usize)),
+                            b => {
+                                let start = fine_index(f - c * r, r);
+                                out.extend_from_slice(&self.blocks[b as usize].1[start..=start + (end - z) as usize]);
+                            }
+                        },
+                    }
+                    z = end + 1;
+                }
+            }
+        }
+        out
     }
     fn set_label(&mut self, f: IVec3, l: i32) -> Result<()> {
         let r = self.refine;
