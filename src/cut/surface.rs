@@ -367,17 +367,38 @@ impl Graph {
                 g => offsets_ref[id / r3] + g,
             }
         };
-        // Groups joined across block faces and through unrefined voxels.
-        let boundary: Vec<(usize, usize)> = (0..r3).flat_map(|i| [0, 2, 4].into_iter().filter(move |&k| this.within[i][k] == 0).map(move |k| (i, k))).collect();
+        // Groups joined across block faces and through unrefined voxels;
+        // cells along a face mostly repeat the pair before them.
         let link = move |a: usize, b: usize| {
             let (ga, gb) = (group_of(a), group_of(b));
             (gb != NO_NODE && ga != gb && this.label[a] == this.label[b]).then(|| (ga.min(gb), ga.max(gb)))
         };
+        let push = |out: &mut Vec<(u32, u32)>, p: (u32, u32)| {
+            if out.last() != Some(&p) {
+                out.push(p);
+            }
+        };
+        let face_cells: Vec<Vec<usize>> = [0, 2, 4].iter().map(|&k| (0..r3).filter(|&i| this.within[i][k] == 0).collect()).collect();
         let mut pairs: Vec<(u32, u32)> = (0..this.blocks.len())
             .into_par_iter()
             .flat_map_iter(|b| {
-                let base = b * r3;
-                let mut out: Vec<(u32, u32)> = boundary.iter().filter(|&&(i, _)| local_ref[b].0[i] != NO_NODE).filter_map(|&(i, k)| link(base + i, this.step(base + i, k)?)).collect();
+                let (base, own) = (b * r3, &local_ref[b].0);
+                let mut out = Vec::new();
+                for (f, k) in [0, 2, 4].into_iter().enumerate() {
+                    let n = this.across[b][k];
+                    if n == NO_NODE {
+                        continue;
+                    }
+                    for &i in &face_cells[f] {
+                        if own[i] == NO_NODE {
+                            continue;
+                        }
+                        let j = if n as usize >= fine { n as usize } else { n as usize + this.wrap[i][k] as usize };
+                        if let Some(p) = link(base + i, j) {
+                            push(&mut out, p);
+                        }
+                    }
+                }
                 out.sort_unstable();
                 out.dedup();
                 out
@@ -386,7 +407,9 @@ impl Graph {
         pairs.par_extend((fine..this.label.len()).into_par_iter().filter(|&id| voxel_ref[id - fine] != NO_NODE).flat_map_iter(|id| {
             let mut near = Vec::new();
             this.neighbours(id, true, &mut near);
-            near.into_iter().filter_map(move |j| link(id, j))
+            let mut out = Vec::new();
+            near.into_iter().filter_map(|j| link(id, j)).for_each(|p| push(&mut out, p));
+            out
         }));
         let mut parent: Vec<u32> = (0..size.len() as u32).collect();
         for (a, b) in pairs {
