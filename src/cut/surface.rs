@@ -40,6 +40,9 @@ use std::collections::BTreeMap;
 const FACES: [IVec3; 6] = [IVec3::X, IVec3::NEG_X, IVec3::Y, IVec3::NEG_Y, IVec3::Z, IVec3::NEG_Z];
 const UP: [IVec3; 3] = [IVec3::X, IVec3::Y, IVec3::Z];
 const NO_NODE: u32 = u32::MAX;
+/// Of one block: a group number per cell ([`NO_NODE`] where not in one)
+/// and each group's size and label.
+type BlockGroups = (Vec<u32>, Vec<(u64, i32)>);
 /// Layer of an outside node no inside node reaches.
 const UNREACHED: u32 = u32::MAX;
 /// Fine cells below which a group next to a repaired cell is an island.
@@ -306,7 +309,7 @@ impl Graph {
         // Per block, a group number per eligible cell (in order of first
         // cell, so group order follows node order), each group's size and
         // label.
-        let local: Vec<(Vec<u32>, Vec<(u64, i32)>)> = (0..this.blocks.len())
+        let local: Vec<BlockGroups> = (0..this.blocks.len())
             .into_par_iter()
             .map(|b| {
                 let base = b * r3;
