@@ -175,7 +175,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
     let element = model.element(&args.element)?;
     let params = BaselineParams { modules: args.modules, seed: args.seed, voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels }, cut: args.cut.params()? };
-    let clustered = random_line_modules(element.mesh(), element.name(), &params)?;
+    let clustered = random_line_modules(element.mesh(), element.name(), &params).with_context(|| format!("{}: element {}", args.mesh.display(), element.name()))?;
     let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
     let deflection = args.deflection.field(&clustered.voxels, element.name())?;
     if let Some(f) = &deflection {

@@ -186,7 +186,7 @@ struct Lines {
 }
 
 /// Bits per packed coordinate (two for the direction, three coordinates:
-/// 62 bits): fine lattice coordinates lie within ±2^19, which
+/// 62 bits): lattice coordinates lie within ±2^19, which
 /// [`RefinedLabels::refined`] checks.
 pub(crate) const COORD_BITS: u32 = 20;
 const COORD_OFFSET: i64 = 1 << (COORD_BITS - 1);
@@ -212,7 +212,7 @@ impl Lines {
 
     /// Coordinates strictly between `lo` and `hi` of the points on the
     /// line through `p` along axis `d`, ascending.
-    fn between(&self, p: IVec3, d: usize, lo: i32, hi: i32) -> impl DoubleEndedIterator<Item = i32> + '_ {
+    fn between(&self, p: IVec3, d: usize, lo: i32, hi: i32) -> impl Iterator<Item = i32> + '_ {
         let mut a = p;
         a[d] = lo;
         let mut b = p;
@@ -220,7 +220,7 @@ impl Lines {
         let start = self.points.partition_point(|&x| x <= line_point(a, d));
         let end = self.points.partition_point(|&x| x < line_point(b, d));
         let mask = (1u64 << COORD_BITS) - 1;
-        self.points[start..end.max(start)].iter().map(move |&x| ((x & mask) as i64 - COORD_OFFSET) as i32)
+        self.points[start..end].iter().map(move |&x| ((x & mask) as i64 - COORD_OFFSET) as i32)
     }
 }
 

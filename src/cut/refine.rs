@@ -53,14 +53,15 @@ impl RefinedLabels {
     /// times and relabelled by distance, then repaired.
     pub fn refined(cells: &LabelledCells, refine: u32) -> Result<Self> {
         let mut out = Self::uniform(cells);
+        // Cutters pack lattice coordinates into fixed-width fields.
+        let extent = (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * refine.max(1) as i64;
+        if extent >= 1 << (super::cutter::COORD_BITS - 1) {
+            return Err(Error::Clustering { element: "fine labels".into(), reason: format!("{extent} lattice cells along an axis is beyond the cutters' lattice; use a larger voxel size or a smaller refine") });
+        }
         if refine <= 1 {
             return Ok(out);
         }
         let r = refine as i32;
-        let reach = (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * r as i64;
-        if reach >= 1 << (super::cutter::COORD_BITS - 1) {
-            return Err(Error::Clustering { element: "fine labels".into(), reason: format!("{reach} fine cells along an axis is beyond the cutters' lattice; use a larger voxel size or a smaller refine") });
-        }
         out.refine = r;
         let coarse = &out.coarse;
         let mut distance = vec![f32::INFINITY; coarse.label.len()];
@@ -74,7 +75,8 @@ impl RefinedLabels {
         // A band cell with no material voxel among its 26 neighbours stays
         // whole (see the module doc).
         let is_voxel = |q: IVec3| coarse.slot(q).is_some_and(|i| cells.source[i] == i as u32);
-        let near_material = |c: IVec3| coarse.slot(c).is_some_and(|i| cells.source[i] == i as u32 || cells.source[i] == NO_SOURCE) || neighbourhood(c).any(is_voxel);
+        let added = |q: IVec3| coarse.slot(q).is_some_and(|i| cells.source[i] == NO_SOURCE);
+        let near_material = |c: IVec3| added(c) || neighbourhood(c).any(is_voxel);
         let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && near_material(c)).collect();
         candidates.sort_unstable_by_key(|c| c.to_array());
         let mut split: Vec<IVec3> = candidates
@@ -98,7 +100,7 @@ impl RefinedLabels {
         // distance from the fine cell's centre to the neighbour's.
         let r3 = (r * r * r) as usize;
         let local = |i: usize| IVec3::new(i as i32 / (r * r), i as i32 / r % r, i as i32 % r);
-        let reach: Vec<f32> = neighbourhood(IVec3::ZERO).flat_map(|o| (0..r3).map(move |i| ((local(i).as_vec3() + 0.5) / r as f32 - 0.5).distance(o.as_vec3()))).collect();
+        let centre_distance: Vec<f32> = neighbourhood(IVec3::ZERO).flat_map(|o| (0..r3).map(move |i| ((local(i).as_vec3() + 0.5) / r as f32 - 0.5).distance(o.as_vec3()))).collect();
         let by_distance = |c: IVec3| -> Vec<i32> {
             let mut near: Vec<(i32, usize, f32)> = neighbourhood(c)
                 .enumerate()
@@ -118,7 +120,7 @@ impl RefinedLabels {
                     if best.is_some_and(|b| d > b.0) {
                         break;
                     }
-                    let sum = (d + reach[o + i], l);
+                    let sum = (d + centre_distance[o + i], l);
                     if best.is_none_or(|b| sum.0.total_cmp(&b.0).then(sum.1.cmp(&b.1)).is_lt()) {
                         best = Some(sum);
                     }
