@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 const MIN_OPENVDB_MAJOR: u32 = 10;
 const MANIFOLD_RS_DIR: &str = "manifold-rs-0.7.0";
-const BRIDGES: [&str; 2] = ["src/ffi/vdb.rs", "src/ffi/manifold.rs"];
+const BRIDGES: [&str; 2] = ["src/foundation/ffi/vdb.rs", "src/foundation/ffi/manifold.rs"];
 const CPP_FILES: [&str; 3] = ["cpp/vdb_bridge.cc", "cpp/vdb_tools.cc", "cpp/manifold_bridge.cc"];
 const CPP_HEADERS: [&str; 2] = ["cpp/vdb_bridge.h", "cpp/manifold_bridge.h"];
 const FIX_IT: &str = "run scripts/setup (or: apt-get install cmake ninja-build libopenvdb-dev libboost-dev)";

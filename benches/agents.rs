@@ -10,13 +10,13 @@
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use swarmcast::agents::{auto_modules, modularize, AgentParams};
-use swarmcast::voxel::{voxelize, VoxelParams};
+use swarmcast::stages::agents::{auto_modules, modularize, AgentParams};
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn agent_step(c: &mut Criterion) {
-    let model = swarmcast::mesh::io::load_model(std::path::Path::new("fixtures/sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(std::path::Path::new("fixtures/sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let element = model.elements.iter().find(|e| e.name() == "combinatorial_wall_curved_01").unwrap();
-    let mbb = swarmcast::classify::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
+    let mbb = swarmcast::foundation::mbb::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
     let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.025, ..Default::default() }).unwrap();
     println!("agents bench: {} voxels, 24 agents", v.coords.len());
     let mut g = c.benchmark_group("agents");

@@ -11,10 +11,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 use std::path::Path;
-use swarmcast::classify::{classify_model, minimum_bounding_box, shipped_model, FeatureParams, MbbParams};
-use swarmcast::mesh::io::{load_model, write_stl, Unit};
-use swarmcast::mesh::{HygieneParams, Mesh};
-use swarmcast::shapes::star_body;
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+use swarmcast::stages::classify::{classify_model, shipped_model, FeatureParams};
+use swarmcast::foundation::mesh::io::{load_model, write_stl, Unit};
+use swarmcast::foundation::mesh::{HygieneParams, Mesh};
+use swarmcast::foundation::shapes::star_body;
 
 /// A lumpy closed body with about `2 · lat · lon` triangles.
 fn blob(lat: usize, lon: usize) -> Mesh {

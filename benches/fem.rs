@@ -13,11 +13,11 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 use std::time::Duration;
-use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::fem::{self, FemParams, Material};
-use swarmcast::mesh::io::{load_model, Unit};
-use swarmcast::mesh::HygieneParams;
-use swarmcast::voxel::{voxelize, VoxelParams};
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+use swarmcast::stages::fem::{self, FemParams, Material};
+use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn benches(c: &mut Criterion) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));

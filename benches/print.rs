@@ -15,9 +15,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
-use swarmcast::print::{fast_estimate, orient, print_module, PrintParams, SupportModel};
-use swarmcast::voxel::{voxelize, VoxelParams};
-use swarmcast::shapes::star_body;
+use swarmcast::stages::print::{fast_estimate, orient, print_module, PrintParams, SupportModel};
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
+use swarmcast::foundation::shapes::star_body;
 
 fn benches(c: &mut Criterion) {
     let body = star_body(125, 201, |theta, phi| DVec3::splat(0.4 * (1.0 + 0.25 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.15 * (5.0 * theta).cos())));

@@ -21,14 +21,14 @@ use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Duration;
-use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use swarmcast::cut::{cut_element, first_cutters, CutParams, Interface};
-use swarmcast::grid::mesh_to_level_set;
-use swarmcast::mesh::io::{load_model, Unit};
-use swarmcast::mesh::HygieneParams;
-use swarmcast::solid::Solid;
-use swarmcast::voxel::{voxelize, VoxelParams};
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+use swarmcast::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use swarmcast::stages::cut::{cut_element, first_cutters, CutParams, Interface};
+use swarmcast::foundation::grid::mesh_to_level_set;
+use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::foundation::solid::Solid;
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 /// Runs `f` `iters` times and returns the process CPU time it took.
 fn cpu<T>(iters: u64, mut f: impl FnMut() -> T) -> Duration {

@@ -2,7 +2,7 @@
 
 #include <stdexcept>
 
-#include "swarmcast/src/ffi/manifold.rs.h"
+#include "swarmcast/src/foundation/ffi/manifold.rs.h"
 
 namespace swarmcast {
 

@@ -1,6 +1,6 @@
 // Translation layer between swarmcast (Rust) and Manifold 3.0.
 // No geometry logic lives here: each function forwards to one Manifold call,
-// copying flat slices in and out. See src/ffi/manifold.rs for the Rust side.
+// copying flat slices in and out. See src/foundation/ffi/manifold.rs for the Rust side.
 #pragma once
 
 #include <cstdint>

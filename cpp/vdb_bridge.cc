@@ -5,7 +5,7 @@
 
 #include <openvdb/io/File.h>
 
-#include "swarmcast/src/ffi/vdb.rs.h"
+#include "swarmcast/src/foundation/ffi/vdb.rs.h"
 
 namespace swarmcast {
 

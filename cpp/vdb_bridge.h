@@ -1,7 +1,7 @@
 // Translation layer between swarmcast (Rust) and OpenVDB 10.
 // Bulk calls only: every function takes or returns slices of many voxels, so a
 // hot loop never crosses the language boundary once per voxel. No geometry
-// logic lives here. See src/ffi/vdb.rs for the Rust side.
+// logic lives here. See src/foundation/ffi/vdb.rs for the Rust side.
 //
 // Index-to-world transforms cross as 12 doubles, a row-major 3x4 matrix
 // [A | t] with world = A * ijk + t (A = rotation * voxel size).

@@ -2,19 +2,19 @@
 //! and what a default run does on the fixture elements.
 
 use glam::{DVec3, IVec3};
-use swarmcast::agents::{auto_modules, modularize, modularize_from, AgentParams, Limits, Steering};
-use swarmcast::voxel::{voxelize, VoxelParams, Voxelization};
+use swarmcast::stages::agents::{auto_modules, modularize, modularize_from, AgentParams, Limits, Steering};
+use swarmcast::stages::voxel::{voxelize, VoxelParams, Voxelization};
 
 fn fixture_voxels(name: &str, voxel: f64) -> Voxelization {
-    let model = swarmcast::mesh::io::load_model(&crate::common::fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(&crate::common::fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-    let mbb = swarmcast::classify::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
+    let mbb = swarmcast::foundation::mbb::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
     voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: voxel, ..Default::default() }).unwrap()
 }
 
 /// A 3 × 0.3 × 0.3 m bar of 60 × 6 × 6 voxels of 0.05 m.
 fn bar() -> Voxelization {
-    let mesh = swarmcast::shapes::box_mesh(DVec3::ZERO, DVec3::new(3.0, 0.3, 0.3));
+    let mesh = swarmcast::foundation::shapes::box_mesh(DVec3::ZERO, DVec3::new(3.0, 0.3, 0.3));
     let v = voxelize(&mesh, None, &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
     assert_eq!(v.coords.len(), 60 * 36);
     v
@@ -103,9 +103,9 @@ fn default_runs_on_the_fixture_elements() {
         }
         assert!(run.converged && last.violations == 0, "{name}: {:?} with {} violations", run.stop_reason, last.violations);
         assert!(run.settled_step + params.rest_steps == run.steps.len());
-        let graph = swarmcast::cluster::VoxelGraph::new(&v.coords, v.dims);
+        let graph = swarmcast::stages::cluster::VoxelGraph::new(&v.coords, v.dims);
         let mut labels = run.labels.clone();
-        assert_eq!(swarmcast::cluster::make_face_connected(&graph, &mut labels), 0, "{name}: a cluster is not face-connected");
+        assert_eq!(swarmcast::stages::cluster::make_face_connected(&graph, &mut labels), 0, "{name}: a cluster is not face-connected");
         assert!(labels.iter().all(|&l| l >= 0 && (l as usize) < params.modules));
     }
 }
@@ -116,9 +116,9 @@ fn default_runs_on_the_fixture_elements() {
 /// meshes; the baseline's are compared on the same figures.
 #[test]
 fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
-    use swarmcast::agents::{evaluate, exact_figures, modularize_element, voxelize_element};
-    use swarmcast::cut::{random_line_modules, report::measure, BaselineParams, Clustered, CutParams};
-    let model = swarmcast::mesh::io::load_model(&crate::common::fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    use swarmcast::stages::agents::{evaluate, exact_figures, modularize_element, voxelize_element};
+    use swarmcast::stages::cut::{random_line_modules, report::measure, BaselineParams, Clustered, CutParams};
+    let model = swarmcast::foundation::mesh::io::load_model(&crate::common::fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let dir = crate::common::scratch("agent_modules");
     let mut files = Vec::new();
     let (mut agent_violations, mut baseline_violations, mut agent_path, mut baseline_path) = (0, 0, 0.0, 0.0);
@@ -133,7 +133,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
         let baseline = random_line_modules(element.mesh(), name, &BaselineParams { modules: params.modules, seed: 1, voxel, cut: CutParams::default() }).unwrap();
         let figures = |c: &Clustered| {
             let exact = exact_figures(c, params.density_kg_m3, &params.limits).unwrap();
-            let graph = swarmcast::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims);
+            let graph = swarmcast::stages::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims);
             let path: f64 = evaluate(&graph, &c.voxels.frame, &c.labels, params.modules, None, params.density_kg_m3, &params.printer).iter().map(|m| m.print_path_m).sum();
             (exact.iter().filter(|e| !e.within_limits).count(), path, exact)
         };
@@ -155,7 +155,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
         for (i, s) in done.clustered.modules.solids.iter().enumerate() {
             let path = dir.path(&format!("{name}_{i}.obj"));
             let mesh = s.to_mesh().unwrap();
-            swarmcast::mesh::io::write_obj(&path, &[swarmcast::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
+            swarmcast::foundation::mesh::io::write_obj(&path, &[swarmcast::foundation::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
             files.push(path);
         }
         (agent_violations, baseline_violations, agent_path, baseline_path) = (agent_violations + av, baseline_violations + bv, agent_path + ap, baseline_path + bp);

@@ -2,10 +2,10 @@
 
 use crate::common::*;
 use glam::DVec3;
-use swarmcast::bvh::{Containment, TriangleBvh};
-use swarmcast::mesh::Mesh;
-use swarmcast::shapes::cylinder;
-use swarmcast::solid::Solid;
+use swarmcast::foundation::bvh::{Containment, TriangleBvh};
+use swarmcast::foundation::mesh::Mesh;
+use swarmcast::foundation::shapes::cylinder;
+use swarmcast::foundation::solid::Solid;
 
 /// An L-shaped block made of two subdivided boxes (many coplanar,
 /// axis-aligned triangles, vertices on a 0.25 lattice).

@@ -6,11 +6,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::process::Command;
-use swarmcast::classify::{classify_model, element_features, minimum_bounding_box, principal_axes_box, shipped_model, Class, FeatureParams, Features, MbbParams};
-use swarmcast::mesh::io::{load_model, Unit};
-use swarmcast::mesh::{HygieneParams, Mesh};
-use swarmcast::shapes::families::random_rotation;
-use swarmcast::shapes::{box_mesh, cylinder, prism, thickened_patch};
+use swarmcast::foundation::mbb::{minimum_bounding_box, principal_axes_box, MbbParams};
+use swarmcast::stages::classify::{classify_model, element_features, shipped_model, Class, FeatureParams, Features};
+use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::{HygieneParams, Mesh};
+use swarmcast::foundation::shapes::families::random_rotation;
+use swarmcast::foundation::shapes::{box_mesh, cylinder, prism, thickened_patch};
 
 fn features(mesh: &Mesh) -> Features {
     let e = element("shape", mesh.clone());
@@ -129,7 +130,7 @@ fn minimum_box_beats_brute_force_pca_and_aabb_and_is_rotation_invariant() {
         let ours = minimum_bounding_box(&points, &MbbParams::default()).unwrap();
         let brute = brute_force_box_volume(&points, &mut rng);
         assert!(ours.volume() <= brute * 1.001, "trial {trial}: ours {} vs brute force {brute}", ours.volume());
-        let aabb = swarmcast::mesh::Aabb::around(points.iter().copied()).unwrap().size();
+        let aabb = swarmcast::foundation::mesh::Aabb::around(points.iter().copied()).unwrap().size();
         assert!(ours.volume() <= aabb.x * aabb.y * aabb.z * (1.0 + 1e-12));
         assert!(ours.volume() <= principal_axes_box(&points).unwrap().volume() * (1.0 + 1e-12));
         // Every point is inside the box.
@@ -201,7 +202,7 @@ fn naive_bayes_matches_scikit_learn() {
     let model = shipped_model();
     let dir = scratch("sklearn");
     let data = dir.path("samples.json");
-    let inputs: Vec<(usize, [f64; 3])> = model.samples.iter().map(|s| (s.class as usize, swarmcast::classify::model_input(&s.features))).collect();
+    let inputs: Vec<(usize, [f64; 3])> = model.samples.iter().map(|s| (s.class as usize, swarmcast::stages::classify::model_input(&s.features))).collect();
     std::fs::write(&data, serde_json::to_string(&inputs).unwrap()).unwrap();
     let script = r#"
 import json, sys

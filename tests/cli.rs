@@ -21,7 +21,7 @@ fn info_json_lists_every_sample_element() {
     assert!(out.status.success(), "{}", stderr(&out));
     let json: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
     let elements = json["elements"].as_array().unwrap();
-    assert_eq!(elements.len(), swarmcast::shapes::SAMPLE_ELEMENTS.len());
+    assert_eq!(elements.len(), swarmcast::foundation::shapes::SAMPLE_ELEMENTS.len());
     for e in elements {
         for key in ["name", "triangles", "volume_m3", "surface_area_m2", "bbox_min", "bbox_max", "closed", "repairs"] {
             assert!(e.get(key).is_some(), "missing {key}");
@@ -38,7 +38,7 @@ fn info_json_lists_every_sample_element() {
 fn info_reports_repairs_and_units() {
     let dir = scratch("cli_units");
     let stl = dir.path("cube_mm.stl");
-    swarmcast::mesh::io::write_stl(&stl, &swarmcast::shapes::box_mesh(glam::DVec3::ZERO, glam::DVec3::splat(1000.0))).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(&stl, &swarmcast::foundation::shapes::box_mesh(glam::DVec3::ZERO, glam::DVec3::splat(1000.0))).unwrap();
     let out = swarmcast(&["info", stl.to_str().unwrap(), "--unit", "mm", "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let json: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
@@ -67,7 +67,7 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).contains("/nonexistent/model.obj"));
     // Every bad fixture fails cleanly, none panics.
-    for f in swarmcast::shapes::bad_fixtures() {
+    for f in swarmcast::foundation::shapes::bad_fixtures() {
         let out = swarmcast(&["info", fixture(&format!("bad/{}", f.file_name)).to_str().unwrap()]);
         assert_eq!(out.status.code(), Some(1), "{}", f.file_name);
         assert!(stderr(&out).contains(f.expected_message), "{}: {}", f.file_name, stderr(&out));
@@ -93,7 +93,7 @@ fn fixtures_regenerate_byte_identically() {
     let fresh = std::fs::read(dir.path("sample_model.obj")).unwrap();
     let committed = std::fs::read(fixture("sample_model.obj")).unwrap();
     assert!(fresh == committed, "fixtures/sample_model.obj differs from its generator: run `swarmcast fixtures`");
-    for f in swarmcast::shapes::bad_fixtures() {
+    for f in swarmcast::foundation::shapes::bad_fixtures() {
         assert_eq!(std::fs::read(dir.path(&format!("bad/{}", f.file_name))).unwrap(), std::fs::read(fixture(&format!("bad/{}", f.file_name))).unwrap());
     }
 }

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use std::path::{Path, PathBuf};
-use swarmcast::mesh::{Mesh, HygieneParams, prepare_element, Element};
+use swarmcast::foundation::mesh::{Mesh, HygieneParams, prepare_element, Element};
 
 /// The repository root.
 pub fn root() -> PathBuf {

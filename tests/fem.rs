@@ -3,9 +3,9 @@
 
 use crate::common::{fixture, scratch};
 use glam::DVec3;
-use swarmcast::fem::{self, Axis, Components, FemParams, Load, Material, Region, Support};
-use swarmcast::shapes::box_mesh;
-use swarmcast::voxel::{voxelize, VoxelParams, Voxelization};
+use swarmcast::stages::fem::{self, Axis, Components, FemParams, Load, Material, Region, Support};
+use swarmcast::foundation::shapes::box_mesh;
+use swarmcast::stages::voxel::{voxelize, VoxelParams, Voxelization};
 
 fn beam(length: f64, width: f64, depth: f64, voxel: f64) -> Voxelization {
     let mesh = box_mesh(DVec3::ZERO, DVec3::new(length, width, depth));
@@ -165,9 +165,9 @@ fn agrees_with_scikit_fem_on_a_beam_and_a_fixture_element() {
 
     // A fixture column standing on the ground, voxels in its own (rotated)
     // frame, with a point load on top besides its weight.
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let element = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
-    let mbb = swarmcast::classify::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
+    let mbb = swarmcast::foundation::mbb::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
     let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
     let top = element.mesh().bounds().unwrap();
     let centre = top.center();
@@ -216,7 +216,7 @@ fn analyse_command_writes_grids_surface_and_summary_byte_identically() {
     }
     // The coloured surface carries the deflection per vertex; importing it
     // back gives a field of the same size.
-    let ply = swarmcast::mesh::io::read_ply_points(&a.join("deflection.ply")).unwrap();
+    let ply = swarmcast::foundation::mesh::io::read_ply_points(&a.join("deflection.ply")).unwrap();
     let names: Vec<&str> = ply.scalars.iter().map(|s| s.name.as_str()).collect();
     assert!(names.contains(&"deflection") && names.contains(&"red"), "{names:?}");
     let surface_max = ply.scalars.iter().find(|s| s.name == "deflection").unwrap().values.iter().copied().fold(0.0, f64::max);

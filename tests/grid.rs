@@ -3,7 +3,7 @@
 use crate::common::*;
 use glam::{DMat3, DVec3, IVec3};
 use std::process::Command;
-use swarmcast::grid::{read_vdb, write_vdb, ClusterGrid, FieldGrid, GridFrame, GridRef, MaskGrid};
+use swarmcast::foundation::grid::{read_vdb, write_vdb, ClusterGrid, FieldGrid, GridFrame, GridRef, MaskGrid};
 
 fn tilted_frame() -> GridFrame {
     let rotation = DMat3::from_rotation_z(0.4) * DMat3::from_rotation_x(-0.2);
@@ -119,10 +119,10 @@ fn reading_a_bad_vdb_is_an_error() {
 
 #[test]
 fn openvdb_interior_mask_agrees_with_our_voxelization() {
-    use swarmcast::classify::{minimum_bounding_box, MbbParams};
-    use swarmcast::grid::mesh_to_level_set;
-    use swarmcast::voxel::{voxelize, VoxelParams};
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+    use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+    use swarmcast::foundation::grid::mesh_to_level_set;
+    use swarmcast::stages::voxel::{voxelize, VoxelParams};
+    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let e = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
     let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
     let ours = voxelize(e.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.02, ..Default::default() }).unwrap();
@@ -137,7 +137,7 @@ fn openvdb_interior_mask_agrees_with_our_voxelization() {
 
 #[test]
 fn smoothed_level_set_of_voxels_meshes_closed_and_outward() {
-    use swarmcast::grid::TopologyLevelSet;
+    use swarmcast::foundation::grid::TopologyLevelSet;
     let frame = GridFrame { voxel_size: 0.1, origin: DVec3::new(3.0, -2.0, 1.0), rotation: DMat3::from_rotation_z(0.3) };
     let cells: Vec<IVec3> = (0..10).flat_map(|x| (0..6).flat_map(move |y| (0..4).map(move |z| IVec3::new(x, y, z)))).collect();
     let mut mask = MaskGrid::new_mask(&frame).unwrap();

@@ -2,10 +2,10 @@
 
 use crate::common::*;
 use glam::DVec3;
-use swarmcast::error::{Error, MeshDefect};
-use swarmcast::mesh::io::{load_model, read_raw, Unit};
-use swarmcast::mesh::{prepare_element, HygieneParams, Mesh};
-use swarmcast::shapes::{bad_fixtures, box_mesh};
+use swarmcast::foundation::error::{Error, MeshDefect};
+use swarmcast::foundation::mesh::io::{load_model, read_raw, Unit};
+use swarmcast::foundation::mesh::{prepare_element, HygieneParams, Mesh};
+use swarmcast::foundation::shapes::{bad_fixtures, box_mesh};
 
 #[test]
 fn every_bad_fixture_fails_with_its_message() {
@@ -66,7 +66,7 @@ fn several_defective_elements_are_all_named() {
 fn stl_corners_are_welded_and_reported() {
     let dir = scratch("weld");
     let path = dir.path("cube.stl");
-    swarmcast::mesh::io::write_stl(&path, &box_mesh(DVec3::ZERO, DVec3::splat(2.0))).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(&path, &box_mesh(DVec3::ZERO, DVec3::splat(2.0))).unwrap();
     let model = load_model(&path, Unit::M, &HygieneParams::default()).unwrap();
     let e = &model.elements[0];
     assert_eq!(e.mesh().positions.len(), 8);
@@ -130,7 +130,7 @@ fn degenerate_triangles_and_unused_vertices_are_dropped() {
 fn every_sample_element_is_closed_with_its_kind_in_its_name() {
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
     let names: Vec<&str> = model.elements.iter().map(|e| e.name()).collect();
-    assert_eq!(names, swarmcast::shapes::SAMPLE_ELEMENTS);
+    assert_eq!(names, swarmcast::foundation::shapes::SAMPLE_ELEMENTS);
     for kind in ["standard_", "combinatorial_", "custom_"] {
         assert!(names.iter().filter(|n| n.starts_with(kind)).count() >= 3, "{kind}");
     }

@@ -2,9 +2,9 @@
 
 use crate::common::*;
 use glam::DVec3;
-use swarmcast::mesh::io::{read_raw, write_obj, write_ply, write_stl, ObjGroup, Unit};
-use swarmcast::mesh::{Mesh, VertexScalar};
-use swarmcast::shapes::{box_mesh, cylinder};
+use swarmcast::foundation::mesh::io::{read_raw, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::foundation::mesh::{Mesh, VertexScalar};
+use swarmcast::foundation::shapes::{box_mesh, cylinder};
 
 #[test]
 fn obj_keeps_element_names_and_full_precision() {

@@ -4,10 +4,10 @@ use crate::common::*;
 use glam::DVec3;
 use std::path::PathBuf;
 use std::process::Command;
-use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
-use swarmcast::mesh::HygieneParams;
-use swarmcast::shapes::{box_mesh, cylinder};
-use swarmcast::solid::Solid;
+use swarmcast::foundation::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::foundation::shapes::{box_mesh, cylinder};
+use swarmcast::foundation::solid::Solid;
 
 pub struct Verdict {
     pub file: String,

@@ -186,8 +186,8 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
 #[test]
 fn run_reports_a_defective_element_and_finishes_the_others() {
     use glam::DVec3;
-    use swarmcast::mesh::io::{write_obj, ObjGroup};
-    use swarmcast::shapes::box_mesh;
+    use swarmcast::foundation::mesh::io::{write_obj, ObjGroup};
+    use swarmcast::foundation::shapes::box_mesh;
     let dir = scratch("pipeline_bad_element");
     let beam = box_mesh(DVec3::ZERO, DVec3::new(4.0, 0.3, 0.5));
     let column = box_mesh(DVec3::new(5.0, 0.0, 0.0), DVec3::new(5.4, 0.4, 3.0));
@@ -225,11 +225,11 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     let r = swarmcast(&["config", "--print-defaults"], "2");
     assert!(r.status.success(), "{}", text(&r));
     let printed = String::from_utf8(r.stdout).unwrap();
-    let parsed: swarmcast::pipeline::Config = toml::from_str(&printed).unwrap();
-    assert_eq!(parsed, swarmcast::pipeline::Config::default());
+    let parsed: swarmcast::app::pipeline::Config = toml::from_str(&printed).unwrap();
+    assert_eq!(parsed, swarmcast::app::pipeline::Config::default());
     // A partial table keeps the pipeline's defaults for the keys it leaves out.
-    let partial = swarmcast::pipeline::Config::from_toml("[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n").unwrap();
-    let defaults = swarmcast::pipeline::Config::default();
+    let partial = swarmcast::app::pipeline::Config::from_toml("[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n").unwrap();
+    let defaults = swarmcast::app::pipeline::Config::default();
     assert_eq!(partial.print.shell.wall_thickness_m, 0.004);
     assert_eq!((partial.print.shell.voxel_fraction, partial.print.shell.adaptivity), (defaults.print.shell.voxel_fraction, defaults.print.shell.adaptivity));
     assert_eq!(partial.deflection.analysis.supports, defaults.deflection.analysis.supports);
@@ -255,7 +255,7 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
 /// names the file, and the modules carry its means.
 #[test]
 fn run_takes_an_imported_deflection_for_a_named_element() {
-    use swarmcast::mesh::io::{load_model, write_obj, ObjGroup, Unit};
+    use swarmcast::foundation::mesh::io::{load_model, write_obj, ObjGroup, Unit};
     let dir = scratch("pipeline_imported");
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
     let column = model.element("custom_column_twisted_01").unwrap();

@@ -3,10 +3,10 @@
 
 use crate::common::fixture;
 use glam::{DVec2, DVec3};
-use swarmcast::mesh::Mesh;
-use swarmcast::print::{box_face_directions, orient, PrintParams, SupportModel};
-use swarmcast::shapes::{box_mesh, cylinder};
-use swarmcast::solid::Solid;
+use swarmcast::foundation::mesh::Mesh;
+use swarmcast::stages::print::{box_face_directions, orient, PrintParams, SupportModel};
+use swarmcast::foundation::shapes::{box_mesh, cylinder};
+use swarmcast::foundation::solid::Solid;
 
 fn union(parts: &[Mesh]) -> Mesh {
     let mut s = Solid::from_mesh(&parts[0], "part").unwrap();
@@ -24,11 +24,11 @@ const DOWN: DVec3 = DVec3::NEG_Z;
 
 /// The fixture model's element `name` cut into 4 modules (random lines,
 /// voxel interfaces).
-fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::cut::Clustered {
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-    let model = swarmcast::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::mesh::io::Unit::M, &Default::default()).unwrap();
+fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::Clustered {
+    use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
     let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-    let baseline = BaselineParams { modules: 4, seed, voxel: swarmcast::voxel::VoxelParams { voxel_size: voxel, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
+    let baseline = BaselineParams { modules: 4, seed, voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: voxel, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
     random_line_modules(element.mesh(), element.name(), &baseline).unwrap()
 }
 
@@ -41,7 +41,7 @@ fn on_bed(mesh: &Mesh) -> (Mesh, f64) {
 
 /// PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines, 0.2 mm layers, 2 perimeters.
 fn slicer_params() -> PrintParams {
-    let printer = swarmcast::print::PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
+    let printer = swarmcast::stages::print::PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
     PrintParams { printer, ..Default::default() }
 }
 
@@ -147,7 +147,7 @@ fn the_search_finds_the_obvious_orientation() {
 fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
     let params = PrintParams::default();
     let mut count = 0;
-    for name in swarmcast::shapes::SAMPLE_ELEMENTS.iter().filter(|e| !e.starts_with("standard")) {
+    for name in swarmcast::foundation::shapes::SAMPLE_ELEMENTS.iter().filter(|e| !e.starts_with("standard")) {
         for (i, solid) in fixture_modules(name, 1, 0.05).modules.solids.iter().enumerate() {
             let mesh = solid.to_mesh().unwrap();
             let found = orient(&mesh, &params).unwrap().support;
@@ -167,7 +167,7 @@ fn print_command_orients_modules_and_reports_them() {
     // The bracket at a fifth of its size, 3 mm walls.
     let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.01, 0.07, 0.12)), box_mesh(DVec3::new(0.01, 0.0, 0.11), DVec3::new(0.09, 0.07, 0.12))]);
     let input = dir.path("bracket.stl");
-    swarmcast::mesh::io::write_stl(&input, &bracket).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(&input, &bracket).unwrap();
     let run = |files: &[&std::path::Path], out: &std::path::Path| {
         std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast")).arg("print").args(files).arg("--out").arg(out).output().unwrap()
     };
@@ -182,7 +182,7 @@ fn print_command_orients_modules_and_reports_them() {
     assert!(m["print_path_m"].as_f64().unwrap() > 0.0 && m["print_time_h"].as_f64().unwrap() > 0.0);
     // The oriented files (millimetres): the formwork on the plate, the
     // module inside it one wall up, moved by the reported transform.
-    let read = |key: &str| swarmcast::mesh::io::read_raw(&out.join(m[key].as_str().unwrap()), swarmcast::mesh::io::Unit::Mm).unwrap().remove(0).mesh;
+    let read = |key: &str| swarmcast::foundation::mesh::io::read_raw(&out.join(m[key].as_str().unwrap()), swarmcast::foundation::mesh::io::Unit::Mm).unwrap().remove(0).mesh;
     let (module, shell) = (read("oriented_mesh"), read("shell_mesh"));
     let (mb, sb) = (module.bounds().unwrap(), shell.bounds().unwrap());
     assert!(sb.min.z.abs() < 1e-6 && (mb.min.z - 0.003).abs() < 2e-4, "module {mb:?}, shell {sb:?}");
@@ -197,7 +197,7 @@ fn print_command_orients_modules_and_reports_them() {
     let mut open = bracket.clone();
     open.triangles.pop();
     let bad = dir.path("open.stl");
-    swarmcast::mesh::io::write_stl(&bad, &open).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(&bad, &open).unwrap();
     let r = run(&[&input, &bad], &dir.path("out2"));
     let stderr = String::from_utf8_lossy(&r.stderr);
     assert_eq!(r.status.code(), Some(1));
@@ -206,7 +206,7 @@ fn print_command_orients_modules_and_reports_them() {
     // Two modules of the same file name from different folders: both kept.
     std::fs::create_dir_all(dir.path("other")).unwrap();
     let twin = dir.path("other/bracket.stl");
-    swarmcast::mesh::io::write_stl(&twin, &box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.04, 0.03))).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(&twin, &box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.04, 0.03))).unwrap();
     let r = run(&[&input, &twin], &dir.path("out3"));
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("out3/report.json")).unwrap()).unwrap();
@@ -220,7 +220,7 @@ fn print_command_orients_modules_and_reports_them() {
 /// G-code's `;TYPE:` (perimeters, support, other): the G1 moves that
 /// extrude, with the settings of `printer`, automatic supports (parts may
 /// stand on an edge), no infill, no solid layers.
-fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterParams, overhang_angle_deg: f64, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
+fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::stages::print::PrinterParams, overhang_angle_deg: f64, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
     let gcode = stl.with_extension("gcode");
     let mm = |m: f64| format!("{}", m * 1000.0);
     let out = std::process::Command::new("prusa-slicer")
@@ -297,7 +297,7 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::print::PrinterP
 
 #[test]
 fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
-    use swarmcast::print::print_module;
+    use swarmcast::stages::print::print_module;
     let dir = crate::common::scratch("shells");
     let params = slicer_params();
     let printer = params.printer;
@@ -312,7 +312,7 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
             assert_eq!(printed.shell.surface_count(), 1, "{name} module {i}: the formwork is closed or in pieces");
             let shell = printed.shell.clone();
             let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
-            swarmcast::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
+            swarmcast::foundation::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
             let height = shell.bounds().unwrap().max.z * 1000.0;
             let paths = prusa_slicer_path(&stl, &printer, params.overhang_angle_deg, height);
             let slicer_walls = paths.get("perimeters").copied().unwrap_or(0.0);
@@ -349,7 +349,7 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
 
 #[test]
 fn fast_estimate_error_against_the_exact_print_model() {
-    use swarmcast::print::{fast_estimate, print_module};
+    use swarmcast::stages::print::{fast_estimate, print_module};
     let params = slicer_params();
     let printer = params.printer;
     let mut errors = Vec::new();
@@ -360,7 +360,7 @@ fn fast_estimate_error_against_the_exact_print_model() {
             let (small, scale) = on_bed(&solid.to_mesh().unwrap());
             let exact = print_module(&small, &params).unwrap();
             let voxels: Vec<glam::IVec3> = c.voxels.coords.iter().zip(&c.labels).filter(|(_, &l)| l == i as i32).map(|(v, _)| *v).collect();
-            let frame = swarmcast::grid::GridFrame { voxel_size: c.voxels.frame.voxel_size * scale, ..c.voxels.frame };
+            let frame = swarmcast::foundation::grid::GridFrame { voxel_size: c.voxels.frame.voxel_size * scale, ..c.voxels.frame };
             let fast = fast_estimate(&voxels, &frame, &printer).unwrap();
             let (e_wall, e_total) = (fast.wall_path_m / exact.path.wall_path_m - 1.0, fast.print_path_m / exact.path.print_path_m - 1.0);
             eprintln!(

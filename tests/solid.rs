@@ -4,11 +4,11 @@
 use crate::common::*;
 use glam::{DAffine3, DVec2, DVec3};
 use std::f64::consts::TAU;
-use swarmcast::error::{Error, ManifoldStatus};
-use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
-use swarmcast::mesh::{HygieneParams, Mesh};
-use swarmcast::shapes::{box_mesh, cylinder};
-use swarmcast::solid::{BooleanOp, Solid};
+use swarmcast::foundation::error::{Error, ManifoldStatus};
+use swarmcast::foundation::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::foundation::mesh::{HygieneParams, Mesh};
+use swarmcast::foundation::shapes::{box_mesh, cylinder};
+use swarmcast::foundation::solid::{BooleanOp, Solid};
 
 const SEGMENTS: usize = 48;
 
@@ -120,7 +120,7 @@ fn union_of_face_touching_boxes_is_one_piece() {
 
 #[test]
 fn a_void_belongs_to_the_piece_around_it() {
-    use swarmcast::shapes::box_mesh;
+    use swarmcast::foundation::shapes::box_mesh;
     let outer = Solid::from_mesh(&box_mesh(DVec3::ZERO, DVec3::splat(1.0)), "outer").unwrap();
     let hole = Solid::from_mesh(&box_mesh(DVec3::splat(0.4), DVec3::splat(0.6)), "hole").unwrap();
     let far = Solid::from_mesh(&box_mesh(DVec3::splat(2.0), DVec3::splat(2.5)), "far").unwrap();

@@ -5,14 +5,14 @@ use glam::{DQuat, DVec3, IVec3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
-use swarmcast::bvh::{Containment, TriangleBvh};
-use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::cluster::{geodesic_clusters, shortest_path, VoxelGraph};
-use swarmcast::error::Error;
-use swarmcast::mesh::io::{load_model, Unit};
-use swarmcast::mesh::HygieneParams;
-use swarmcast::shapes::{box_mesh, cylinder};
-use swarmcast::voxel::{voxelize, VoxelParams};
+use swarmcast::foundation::bvh::{Containment, TriangleBvh};
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+use swarmcast::stages::cluster::{geodesic_clusters, shortest_path, VoxelGraph};
+use swarmcast::foundation::error::Error;
+use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::foundation::shapes::{box_mesh, cylinder};
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn params(h: f64) -> VoxelParams {
     VoxelParams { voxel_size: h, ..Default::default() }
@@ -98,7 +98,7 @@ fn connected(graph: &VoxelGraph, labels: &[i32], label: i32) -> bool {
 #[test]
 fn clusters_are_connected_nearest_through_material_and_deterministic() {
     // A U-shaped element: straight-line nearness and through-material nearness differ.
-    let solid = |min: DVec3, max: DVec3| swarmcast::solid::Solid::from_mesh(&box_mesh(min, max), "arm").unwrap();
+    let solid = |min: DVec3, max: DVec3| swarmcast::foundation::solid::Solid::from_mesh(&box_mesh(min, max), "arm").unwrap();
     let u = solid(DVec3::ZERO, DVec3::new(0.3, 2.0, 0.3))
         .union(&solid(DVec3::new(1.7, 0.0, 0.0), DVec3::new(2.0, 2.0, 0.3)), "U")
         .unwrap()
@@ -121,7 +121,7 @@ fn clusters_are_connected_nearest_through_material_and_deterministic() {
     }
     // And it is a shortest one (A* against Dijkstra's distance from its start).
     let cost: u32 = path.windows(2).map(|w| graph.neighbours(w[0]).find(|&(n, _)| n == w[1]).unwrap().1).sum();
-    assert_eq!(cost, swarmcast::cluster::distances_from(&graph, tip_a)[base as usize]);
+    assert_eq!(cost, swarmcast::stages::cluster::distances_from(&graph, tip_a)[base as usize]);
     let sources = vec![path.clone(), vec![tip_b]];
     let c = geodesic_clusters(&graph, &sources).unwrap();
     assert!(c.labels.iter().all(|&l| l == 0 || l == 1));
@@ -171,9 +171,9 @@ fn random_clusters(graph: &VoxelGraph, k: usize, seed: u64) -> Vec<i32> {
 /// Cuts the fixture's custom elements (K = 4, 8, 16) with `interface` and
 /// checks the exact partition, one piece per module, and that every module
 /// vertex not on an interface lies on the designer's surface.
-fn partition_is_exact(interface: swarmcast::cut::Interface) {
-    use swarmcast::cut::report::measure;
-    use swarmcast::cut::{random_line_modules, BaselineParams, CutParams};
+fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
+    use swarmcast::stages::cut::report::measure;
+    use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams};
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
     for (name, k) in [("custom_column_twisted_01", 4), ("custom_node_branching_01", 8), ("custom_shell_01", 16)] {
         let e = model.elements.iter().find(|e| e.name() == name).unwrap();
@@ -203,8 +203,8 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
         for (i, s) in clustered.modules.solids.iter().enumerate() {
             let mesh = s.to_mesh().unwrap();
             let (obj, stl) = (dir.path(&format!("module_{i}.obj")), dir.path(&format!("module_{i}.stl")));
-            swarmcast::mesh::io::write_obj(&obj, &[swarmcast::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
-            swarmcast::mesh::io::write_stl(&stl, &mesh).unwrap();
+            swarmcast::foundation::mesh::io::write_obj(&obj, &[swarmcast::foundation::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
+            swarmcast::foundation::mesh::io::write_stl(&stl, &mesh).unwrap();
             files.extend([obj, stl]);
         }
         for v in crate::meshlab::meshlab(&files) {
@@ -233,17 +233,17 @@ fn partition_is_exact(interface: swarmcast::cut::Interface) {
 
 #[test]
 fn voxel_interfaces_partition_custom_elements_exactly() {
-    partition_is_exact(swarmcast::cut::Interface::Voxel);
+    partition_is_exact(swarmcast::stages::cut::Interface::Voxel);
 }
 
 #[test]
 fn fine_interfaces_partition_custom_elements_exactly() {
-    partition_is_exact(swarmcast::cut::Interface::Fine);
+    partition_is_exact(swarmcast::stages::cut::Interface::Fine);
 }
 
 #[test]
 fn smooth_interfaces_partition_custom_elements_exactly() {
-    partition_is_exact(swarmcast::cut::Interface::Smooth);
+    partition_is_exact(swarmcast::stages::cut::Interface::Smooth);
 }
 
 #[test]
@@ -304,7 +304,7 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     for rel in ["report.json", "modules.ply", "grids.vdb", "modules/module_0.obj", "modules/module_5.stl"] {
         assert_eq!(std::fs::read(a.join(rel)).unwrap(), std::fs::read(b.join(rel)).unwrap(), "{rel} differs");
     }
-    let grids = swarmcast::grid::read_vdb(&a.join("grids.vdb")).unwrap();
+    let grids = swarmcast::foundation::grid::read_vdb(&a.join("grids.vdb")).unwrap();
     assert_eq!(grids.names(), ["cluster_id", "occupancy"]);
     assert_eq!(grids.cluster("cluster_id").unwrap().active_count(), report["voxels"].as_u64().unwrap() as usize);
     // A wrong element name lists the right ones and writes nothing.
@@ -319,7 +319,7 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
 
 #[test]
 fn cutters_are_closed_manifolds_of_exactly_their_cells() {
-    use swarmcast::cut::{cutters, extend_labels, repair_checkerboards, RefinedLabels};
+    use swarmcast::stages::cut::{cutters, extend_labels, repair_checkerboards, RefinedLabels};
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
     let e = model.elements.iter().find(|e| e.name() == "custom_node_branching_01").unwrap();
     let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
@@ -337,7 +337,7 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     let mut faces = 0;
     for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "cutter {i}");
-        let solid = swarmcast::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("cutter {i}: {err}"));
+        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("cutter {i}: {err}"));
         let n = cells.labels.iter().filter(|&&l| l == i as i32).count();
         assert_close(solid.volume(), n as f64 * h3, 1e-9, "cutter volume");
         faces += c.triangles.len();
@@ -351,7 +351,7 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     assert!(fine.refined_cells() > 0);
     for (i, c) in cutters(&fine, k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "fine cutter {i}");
-        let solid = swarmcast::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));
+        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));
         assert_close(solid.volume(), fine.cluster_volume(i as i32) * h3, 1e-9, "fine cutter volume");
     }
 }

@@ -7,13 +7,13 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::classify::{minimum_bounding_box, MbbParams};
-use swarmcast::fem::{self, field, import, FemParams, Load, Support, VoxelField};
-use swarmcast::grid::{write_vdb, GridRef};
-use swarmcast::mesh::io::{load_model, write_ply, Unit};
-use swarmcast::mesh::{HygieneParams, VertexScalar};
-use swarmcast::output::{write_atomically, OutputDir};
-use swarmcast::voxel::{voxelize, VoxelParams};
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
+use swarmcast::stages::fem::{self, field, import, FemParams, Load, Support, VoxelField};
+use swarmcast::foundation::grid::{write_vdb, GridRef};
+use swarmcast::foundation::mesh::io::{load_model, write_ply, Unit};
+use swarmcast::foundation::mesh::{HygieneParams, VertexScalar};
+use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 #[derive(Args)]
 pub(crate) struct AnalyseArgs {
@@ -85,7 +85,7 @@ struct Summary<'a> {
     multigrid_levels: Option<usize>,
     voxels: usize,
     voxel_size_m: f64,
-    voxel_frame: swarmcast::grid::GridFrame,
+    voxel_frame: swarmcast::foundation::grid::GridFrame,
     /// Total applied load, N (world axes), self-weight included.
     total_load_n: Option<[f64; 3]>,
     params: Option<&'a FemParams>,
@@ -187,7 +187,7 @@ pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-fn write_grids(path: &Path, voxels: &swarmcast::voxel::Voxelization, field: &VoxelField) -> Result<()> {
+fn write_grids(path: &Path, voxels: &swarmcast::stages::voxel::Voxelization, field: &VoxelField) -> Result<()> {
     let occupancy = voxels.to_mask_grid()?;
     let deflection = VoxelField::grid(voxels, &field.deflection)?;
     let mapped = VoxelField::grid(voxels, &field.mapped)?;

@@ -5,12 +5,12 @@ use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::classify::plot::{class_colour, write_feature_plot};
-use swarmcast::classify::{classify_model, shipped_model, Class, ElementClass, FeatureParams, ModelFile, CLASS_NAMES};
-use swarmcast::mesh::io::{load_model, write_mtl, write_obj, ObjGroup, Unit};
-use swarmcast::mesh::HygieneParams;
+use swarmcast::stages::classify::plot::{class_colour, write_feature_plot};
+use swarmcast::stages::classify::{classify_model, shipped_model, Class, ElementClass, FeatureParams, ModelFile, CLASS_NAMES};
+use swarmcast::foundation::mesh::io::{load_model, write_mtl, write_obj, ObjGroup, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
 use plotters::style::RGBColor;
-use swarmcast::output::{write_atomically, OutputDir};
+use swarmcast::foundation::output::{write_atomically, OutputDir};
 
 #[derive(Args)]
 pub(crate) struct ClassifyArgs {

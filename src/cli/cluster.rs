@@ -5,14 +5,14 @@ use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-use swarmcast::fem::{self, import, FemParams, Load, Support, VoxelField};
-use swarmcast::grid::{write_vdb, ClusterGrid, GridRef};
-use swarmcast::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
-use swarmcast::mesh::{HygieneParams, Mesh};
-use swarmcast::output::{write_atomically, OutputDir};
-use swarmcast::voxel::VoxelParams;
+use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
+use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+use swarmcast::stages::fem::{self, import, FemParams, Load, Support, VoxelField};
+use swarmcast::foundation::grid::{write_vdb, ClusterGrid, GridRef};
+use swarmcast::foundation::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
+use swarmcast::foundation::mesh::{HygieneParams, Mesh};
+use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::voxel::VoxelParams;
 
 #[derive(Args)]
 pub(crate) struct ClusterArgs {
@@ -98,7 +98,7 @@ pub(crate) struct DeflectionArgs {
 
 impl DeflectionArgs {
     /// The field on `voxels`, if asked for.
-    pub(crate) fn field(&self, voxels: &swarmcast::voxel::Voxelization, element: &str) -> Result<Option<VoxelField>> {
+    pub(crate) fn field(&self, voxels: &swarmcast::stages::voxel::Voxelization, element: &str) -> Result<Option<VoxelField>> {
         Ok(if let Some(path) = &self.deflection {
             let points = import::read_points(path, self.deflection_property.as_deref())?;
             Some(import::voxel_values(voxels, &points, path, element)?)
@@ -122,7 +122,7 @@ enum InterfaceArg {
 struct Report<'a> {
     element: &'a ElementReport,
     params: BaselineParams,
-    voxel_frame: swarmcast::grid::GridFrame,
+    voxel_frame: swarmcast::foundation::grid::GridFrame,
     voxels: usize,
     cutter_triangles: usize,
     refined_cells: usize,
@@ -132,7 +132,7 @@ struct Report<'a> {
 /// The kernel's outputs into `dir`: the modules (see [`write_modules`])
 /// and `grids.vdb` (occupancy, cluster ids and, with a field, the
 /// deflection grids).
-pub(crate) fn write_kernel_outputs(dir: &Path, clustered: &swarmcast::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
+pub(crate) fn write_kernel_outputs(dir: &Path, clustered: &swarmcast::stages::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
     let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<_>>()?;
     write_modules(dir, &meshes)?;
     let occupancy = clustered.voxels.to_mask_grid()?;
@@ -163,7 +163,7 @@ pub(crate) fn write_modules(dir: &Path, meshes: &[Mesh]) -> Result<()> {
         write_obj(&modules.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
         write_stl(&modules.join(format!("{name}.stl")), mesh)?;
         combined.append(mesh);
-        colours.extend(std::iter::repeat_n(swarmcast::agents::module_colour(id), mesh.positions.len()));
+        colours.extend(std::iter::repeat_n(swarmcast::stages::agents::module_colour(id), mesh.positions.len()));
     }
     write_ply(&dir.join("modules.ply"), &combined, Some(&colours))?;
     Ok(())
@@ -179,7 +179,7 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
     let deflection = args.deflection.field(&clustered.voxels, element.name())?;
     if let Some(f) = &deflection {
-        swarmcast::cut::report::add_deflection_means(&mut modules, &clustered, &f.mapped);
+        swarmcast::stages::cut::report::add_deflection_means(&mut modules, &clustered, &f.mapped);
     }
 
     let out = OutputDir::create(&args.out)?;

@@ -1,13 +1,13 @@
 //! `swarmcast fixtures`: regenerates `fixtures/` from the generators in
-//! `swarmcast::shapes`.
+//! `swarmcast::foundation::shapes`.
 
 use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::mesh::io::{write_obj, ObjGroup};
-use swarmcast::output::write_atomically;
-use swarmcast::shapes::{bad_fixtures, sample_model};
+use swarmcast::foundation::mesh::io::{write_obj, ObjGroup};
+use swarmcast::foundation::output::write_atomically;
+use swarmcast::foundation::shapes::{bad_fixtures, sample_model};
 
 #[derive(Args)]
 pub(crate) struct FixturesArgs {

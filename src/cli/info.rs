@@ -5,9 +5,9 @@ use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::mesh::io::{read_raw, RawElement, Unit};
-use swarmcast::error::MeshDefect;
-use swarmcast::mesh::{prepare_element, HygieneParams, Repairs};
+use swarmcast::foundation::mesh::io::{read_raw, RawElement, Unit};
+use swarmcast::foundation::error::MeshDefect;
+use swarmcast::foundation::mesh::{prepare_element, HygieneParams, Repairs};
 
 #[derive(Args)]
 pub(crate) struct InfoArgs {

@@ -7,13 +7,13 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
-use swarmcast::cluster::VoxelGraph;
-use swarmcast::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::mesh::io::{load_model, Unit};
-use swarmcast::mesh::HygieneParams;
-use swarmcast::output::{write_atomically, OutputDir};
-use swarmcast::voxel::VoxelParams;
+use swarmcast::stages::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
+use swarmcast::stages::cluster::VoxelGraph;
+use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
+use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::voxel::VoxelParams;
 
 #[derive(Args)]
 pub(crate) struct ModularizeArgs {
@@ -106,7 +106,7 @@ struct RunReport {
 struct Report<'a> {
     element: &'a ElementReport,
     params: AgentParams,
-    voxel_frame: swarmcast::grid::GridFrame,
+    voxel_frame: swarmcast::foundation::grid::GridFrame,
     voxels: usize,
     run: RunReport,
     all_within_limits: bool,
@@ -163,7 +163,7 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let clustered = &done.clustered;
     let (mut kernel, element_report) = measure(element.name(), element.mesh().signed_volume(), clustered)?;
     if let Some(f) = &deflection {
-        swarmcast::cut::report::add_deflection_means(&mut kernel, clustered, &f.mapped);
+        swarmcast::stages::cut::report::add_deflection_means(&mut kernel, clustered, &f.mapped);
     }
     let exact = exact_figures(clustered, params.density_kg_m3, &limits)?;
     let graph = VoxelGraph::new(&clustered.voxels.coords, clustered.voxels.dims);

@@ -6,10 +6,10 @@ use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::mesh::io::{read_raw, write_stl, Unit};
-use swarmcast::mesh::{prepare_element, HygieneParams};
-use swarmcast::output::{write_atomically, OutputDir};
-use swarmcast::print::{print_module, PrintParams, PrinterParams, ShellParams};
+use swarmcast::foundation::mesh::io::{read_raw, write_stl, Unit};
+use swarmcast::foundation::mesh::{prepare_element, HygieneParams};
+use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::print::{print_module, PrintParams, PrinterParams, ShellParams};
 
 #[derive(Args)]
 pub(crate) struct PrintArgs {
@@ -97,8 +97,8 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
         let p = print_module(element.mesh(), &params).with_context(|| format!("{}: formwork", path.display()))?;
         let o = &p.orientation;
         let (module_name, shell_name) = (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"));
-        write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
-        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
+        write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
+        write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
         let (s, path_) = (p.support, p.path);
         let euler = o.euler_zyx_deg();
         println!(

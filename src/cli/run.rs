@@ -17,14 +17,14 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
-use swarmcast::agents::{convergence_plot, module_colour};
-use swarmcast::classify::plot::class_colour;
-use swarmcast::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
-use swarmcast::mesh::io::{read_raw_bytes, write_mtl, write_obj, write_stl, Format, ObjGroup, Unit};
-use swarmcast::mesh::{prepare_element, Element, HygieneParams, Mesh, Model};
-use swarmcast::output::{write_atomically, OutputDir};
-use swarmcast::pipeline::render::{exploded, render_png, Drawable, View};
-use swarmcast::pipeline::{printed_element, standard_element, Config, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes};
+use swarmcast::stages::agents::{convergence_plot, module_colour};
+use swarmcast::stages::classify::plot::class_colour;
+use swarmcast::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
+use swarmcast::foundation::mesh::io::{read_raw_bytes, write_mtl, write_obj, write_stl, Format, ObjGroup, Unit};
+use swarmcast::foundation::mesh::{prepare_element, Element, HygieneParams, Mesh, Model};
+use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::foundation::render::{exploded, render_png, Drawable, View};
+use swarmcast::app::pipeline::{printed_element, standard_element, Config, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes};
 
 /// Options shared by `run` and `demo`.
 #[derive(Args)]
@@ -288,8 +288,8 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
             for (id, p) in e.printed.iter().enumerate() {
                 if let Ok(p) = p {
                     // Millimetres, as slicers expect.
-                    write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
-                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::print::PRINT_FILE_SCALE))?;
+                    write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
+                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
                 }
             }
             let row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
@@ -305,10 +305,10 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
 struct ElementDetail<'a> {
     #[serde(flatten)]
     row: &'a ElementRow,
-    agents: &'a swarmcast::agents::AgentParams,
-    variants: &'a [swarmcast::agents::VariantMetrics],
+    agents: &'a swarmcast::stages::agents::AgentParams,
+    variants: &'a [swarmcast::stages::agents::VariantMetrics],
     best: usize,
-    steps_of_best: &'a [swarmcast::agents::StepMetrics],
+    steps_of_best: &'a [swarmcast::stages::agents::StepMetrics],
 }
 
 fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
@@ -342,7 +342,7 @@ fn write_classification(out: &OutputDir, source: &Path, classifier: &ModelFile, 
     let legend: Vec<(String, [u8; 3])> = [Class::Standard, Class::Combinatorial, Class::Custom].iter().map(|&c| (format!("{} ({})", c.name(), classes.iter().filter(|(_, k)| k.class == c).count()), colour(c))).collect();
     render_png(&out.path("classified_model.png"), &items, &View::default(), &format!("{}: classified", source.display()), &legend)?;
     let owned: Vec<ElementClass> = elements.into_iter().cloned().collect();
-    swarmcast::classify::plot::write_feature_plot(&out.path("feature_space.png"), &classifier.model, &classifier.samples, &owned)?;
+    swarmcast::stages::classify::plot::write_feature_plot(&out.path("feature_space.png"), &classifier.model, &classifier.samples, &owned)?;
     Ok(())
 }
 

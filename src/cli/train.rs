@@ -5,10 +5,10 @@ use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::classify::training::{cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams};
-use swarmcast::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
-use swarmcast::output::write_atomically;
-use swarmcast::shapes::families::ParamRange;
+use swarmcast::stages::classify::training::{cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams};
+use swarmcast::stages::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
+use swarmcast::foundation::output::write_atomically;
+use swarmcast::foundation::shapes::families::ParamRange;
 
 #[derive(Args)]
 pub(crate) struct TrainArgs {
@@ -46,7 +46,7 @@ pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
     let features = FeatureParams::default();
     let params = TrainingSetParams { seed: args.seed, per_class: args.per_class, range: ParamRange::Training };
     let samples = training_set(&params, &features)?;
-    let nb = swarmcast::classify::bayes::NbParams::default();
+    let nb = swarmcast::stages::classify::bayes::NbParams::default();
     let cv = cross_validate(&samples, args.folds, args.seed, &nb);
     print_evaluation(&format!("{}-fold cross-validation on {} elements (seed {})", args.folds, samples.len(), args.seed), &cv);
     let model = fit(&samples, &nb);

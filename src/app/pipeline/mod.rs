@@ -1,0 +1,204 @@
+//! The whole pipeline on one element, stage after stage, as
+//! `swarmcast run` drives it for every element of a model.
+//!
+//! **Input → output:** a classified element and a [`Config`] →
+//! - standard: [`divide_standard`] by planes within the limits →
+//!   [`StandardElement`];
+//! - combinatorial or custom: voxelize (own frame) → deflection (built in,
+//!   imported or none) → agent variants → the best cut exactly (fine
+//!   interfaces by default) → per module its exact figures and the print
+//!   model (orientation, supports, opened formwork, print path) →
+//!   [`PrintedElement`].
+//!
+//! Both give a [`ModuleRow`] per module for the report ([`ElementRow`],
+//! the paper's Figure 6c table), whose totals are sums of the rows.
+//!
+//! Invariants: modules are the kernel's (closed, one piece, an exact
+//! partition); a module whose print model fails keeps its row with the
+//! error and the element still finishes; nothing here depends on the
+//! thread count (variants and modules run in parallel, results in order).
+
+mod config;
+mod modules;
+mod report;
+mod standard;
+
+pub use config::{Auto, ClassifyConfig, Config, DeflectionConfig, DeflectionSource, ImportedField, ModularizeConfig, ModuleCount};
+pub use modules::{ElementRow, ModuleFigures, ModuleRow, PartitionRow, PrintRow, RunRow, Totals};
+pub use report::{ElementFailure, InputFile, ModelReport};
+pub use standard::{divide_standard, piece_figures, Division};
+
+use crate::stages::agents::{auto_modules, cut_run, run_variants, voxelize_element, AgentParams, Run, VariantMetrics};
+use crate::foundation::mbb::OrientedBox;
+use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ElementReport, ModuleReport};
+use crate::stages::cut::Clustered;
+use crate::foundation::error::Result;
+use crate::stages::fem::{self, import, VoxelField};
+use crate::foundation::mesh::Mesh;
+use crate::stages::print::{print_module, PrintedModule};
+use crate::foundation::solid::Solid;
+use rayon::prelude::*;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+/// Wall time of each stage of one element (not in any report: they would
+/// make outputs differ from run to run).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct StageTimes {
+    /// Plane division (standard elements).
+    pub divide: Duration,
+    /// Voxelization.
+    pub voxelize: Duration,
+    /// Deflection field.
+    pub deflection: Duration,
+    /// Agent variants.
+    pub agents: Duration,
+    /// Exact cut of the best variant.
+    pub cut: Duration,
+    /// Module figures and the partition check.
+    pub measure: Duration,
+    /// Print model of every module.
+    pub print: Duration,
+}
+
+/// A standard element divided by planes.
+pub struct StandardElement {
+    /// The division.
+    pub division: Division,
+    /// Per piece its kernel measures (voxels 0).
+    pub kernel: Vec<ModuleReport>,
+    /// The partition check.
+    pub partition: ElementReport,
+    /// Per piece its figures.
+    pub figures: Vec<ModuleFigures>,
+    /// Stage times.
+    pub times: StageTimes,
+}
+
+/// A printed-formwork element modularized by agents, cut and printed.
+pub struct PrintedElement {
+    /// Exact modules and their voxels.
+    pub clustered: Clustered,
+    /// The deflection field on the voxels, if any, and where it came from.
+    pub deflection: Option<(VoxelField, String)>,
+    /// The parameters the agents ran with (module count resolved).
+    pub agents: AgentParams,
+    /// The best variant's run.
+    pub run: Run,
+    /// Every variant's figures.
+    pub variants: Vec<VariantMetrics>,
+    /// Index of the best variant.
+    pub best: usize,
+    /// Per module its kernel measures.
+    pub kernel: Vec<ModuleReport>,
+    /// The partition check.
+    pub partition: ElementReport,
+    /// Per module its figures from the exact mesh.
+    pub figures: Vec<ModuleFigures>,
+    /// Per module its print model, or why it failed.
+    pub printed: Vec<std::result::Result<PrintedModule, String>>,
+    /// Stage times.
+    pub times: StageTimes,
+}
+
+/// Called with an element's name and each stage as it starts.
+pub type StageObserver<'a> = &'a (dyn Fn(&str, &str) + Sync);
+
+/// What the caller sees of an element while it runs.
+#[derive(Clone, Copy, Default)]
+pub struct Ctx<'a> {
+    /// Told of every stage.
+    pub on_stage: Option<StageObserver<'a>>,
+}
+
+impl Ctx<'_> {
+    fn stage(&self, element: &str, stage: &str) {
+        if let Some(f) = self.on_stage {
+            f(element, stage);
+        }
+    }
+}
+
+fn timed<T>(slot: &mut Duration, f: impl FnOnce() -> T) -> T {
+    let start = Instant::now();
+    let out = f();
+    *slot = start.elapsed();
+    out
+}
+
+/// Divides a standard element (`mbb` from its classification).
+pub fn standard_element(mesh: &Mesh, mbb: &OrientedBox, config: &Config, ctx: &Ctx, name: &str) -> Result<StandardElement> {
+    let mut times = StageTimes::default();
+    ctx.stage(name, "dividing by planes");
+    let (limits, density) = (&config.agents.limits, config.agents.density_kg_m3);
+    let division = timed(&mut times.divide, || divide_standard(mesh, mbb, limits, density, name))?;
+    let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
+        let (kernel, partition) = measure_solids(name, mesh.signed_volume(), &division.pieces, &[], 0, 0)?;
+        let figures = division.pieces.iter().map(|p| piece_figures(p, density, limits)).collect::<Result<Vec<_>>>()?;
+        Ok((kernel, partition, figures))
+    })?;
+    Ok(StandardElement { division, kernel, partition, figures, times })
+}
+
+/// Modularizes, cuts and prints a combinatorial or custom element.
+/// `config_dir` resolves relative paths of imported deflection results.
+pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ctx, name: &str) -> Result<PrintedElement> {
+    let mut times = StageTimes::default();
+    ctx.stage(name, "voxelizing");
+    let voxels = timed(&mut times.voxelize, || voxelize_element(mesh, &config.voxel))?;
+    ctx.stage(name, "deflection");
+    let deflection = timed(&mut times.deflection, || deflection_field(&voxels, config, config_dir, name))?;
+    let mut agents = AgentParams { seed: config.seed, ..config.agents };
+    agents.modules = match config.modularize.modules {
+        ModuleCount::Count(k) => k,
+        ModuleCount::Word(Auto::Auto) => auto_modules(&voxels, &agents.limits, agents.density_kg_m3),
+    };
+    let mapped = deflection.as_ref().map(|(f, _)| f.mapped.as_slice());
+    ctx.stage(name, "agents");
+    let (mut runs, variants, best) = timed(&mut times.agents, || run_variants(&voxels, mapped, &agents, config.modularize.variants, name))?;
+    let run = runs.swap_remove(best);
+    ctx.stage(name, "cutting");
+    let clustered = timed(&mut times.cut, || cut_run(mesh, voxels, &run, agents.modules, &config.cut, name))?;
+    let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
+        let (mut kernel, partition) = measure(name, mesh.signed_volume(), &clustered)?;
+        if let Some((f, _)) = &deflection {
+            add_deflection_means(&mut kernel, &clustered, &f.mapped);
+        }
+        let figures = clustered.modules.solids.iter().map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits)).collect::<Result<Vec<_>>>()?;
+        Ok((kernel, partition, figures))
+    })?;
+    ctx.stage(name, "printing formwork");
+    let printed = timed(&mut times.print, || print_all(&clustered.modules.solids, config, name))?;
+    Ok(PrintedElement { clustered, deflection, agents, run, variants, best, kernel, partition, figures, printed, times })
+}
+
+/// The print model of every module, in parallel; a failure stays with its module.
+fn print_all(solids: &[Solid], config: &Config, name: &str) -> Result<Vec<std::result::Result<PrintedModule, String>>> {
+    // As meshes: a Manifold solid stays on the thread that made it.
+    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<Mesh>>>()?;
+    Ok(meshes
+        .par_iter()
+        .enumerate()
+        .map(|(id, m)| {
+            // A panic (a bug) stays with its module's row too.
+            match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| print_module(m, &config.print))) {
+                Ok(Ok(p)) => Ok(p),
+                Ok(Err(e)) => Err(format!("{name} module {id}: print model: {e}")),
+                Err(_) => Err(format!("{name} module {id}: print model: internal error (please report)")),
+            }
+        })
+        .collect())
+}
+
+/// The element's deflection field: imported for this element, else built in or none.
+fn deflection_field(voxels: &crate::stages::voxel::Voxelization, config: &Config, config_dir: &Path, name: &str) -> Result<Option<(VoxelField, String)>> {
+    if let Some(imported) = config.deflection.imported.get(name) {
+        let file = config_dir.join(&imported.file);
+        let points = import::read_points(&file, imported.property.as_deref())?;
+        return Ok(Some((import::voxel_values(voxels, &points, &file, name)?, file.display().to_string())));
+    }
+    Ok(match config.deflection.source {
+        DeflectionSource::Builtin => Some((fem::analyse(voxels, &config.deflection.analysis, name)?.2, "built-in".into())),
+        DeflectionSource::None => None,
+    })
+}

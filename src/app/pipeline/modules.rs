@@ -1,0 +1,295 @@
+//! The module table (the paper's Figure 6c): one row per module, totals
+//! per element and per model, always sums of the rows they stand for.
+
+use super::{PrintedElement, StandardElement};
+use crate::stages::agents::{Limits, StopReason};
+use crate::stages::classify::{Class, ClassProbabilities};
+use crate::stages::cut::report::{ElementReport, ModuleReport};
+use crate::stages::print::PrintedModule;
+use glam::DVec3;
+use serde::Serialize;
+
+/// A module's figures from its exact mesh.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModuleFigures {
+    /// Volume, m³.
+    pub volume_m3: f64,
+    /// Volume × density, kg.
+    pub mass_kg: f64,
+    /// Sides of its minimum bounding box, longest first, m.
+    pub dimensions_m: [f64; 3],
+    /// Mass and longest side within the limits.
+    pub within_limits: bool,
+}
+
+impl ModuleFigures {
+    /// From a volume and the box sides.
+    pub fn new(volume_m3: f64, density_kg_m3: f64, extents: DVec3, limits: &Limits) -> ModuleFigures {
+        let mut sides = extents.to_array();
+        sides.sort_by(|a, b| b.total_cmp(a));
+        let mass_kg = volume_m3 * density_kg_m3;
+        // A bay of exactly the largest dimension measures it to rounding.
+        let slack = 1.0 + 1e-9;
+        let within_limits = mass_kg <= limits.max_mass_kg * slack && mass_kg * slack >= limits.min_mass_kg && sides[0] <= limits.max_dimension_m * slack;
+        ModuleFigures { volume_m3, mass_kg, dimensions_m: sides, within_limits }
+    }
+}
+
+/// The print model's figures of one module's formwork.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PrintRow {
+    /// Rotations about x, then y, then z that put the module in print orientation, degrees.
+    pub euler_xyz_deg: [f64; 3],
+    /// Module → print coordinates, rows.
+    pub rotation: [[f64; 3]; 3],
+    /// Applied after the rotation: puts the formwork on the plate, m.
+    pub translation: [f64; 3],
+    /// Formwork faces steeper than the overhang limit, m².
+    pub overhang_area_m2: f64,
+    /// Support under them, m³.
+    pub support_volume_m3: f64,
+    /// Formwork height on the plate, m.
+    pub print_height_m: f64,
+    /// Formwork shell volume, m³.
+    pub shell_volume_m3: f64,
+    /// Layers.
+    pub layers: usize,
+    /// Walls' extrusion path, m.
+    pub wall_path_m: f64,
+    /// Support's extrusion path, m.
+    pub support_path_m: f64,
+    /// Whole extrusion path, m.
+    pub print_path_m: f64,
+    /// Print time at the printer's speed, h.
+    pub print_time_h: f64,
+    /// Filament, kg.
+    pub material_kg: f64,
+}
+
+impl From<&PrintedModule> for PrintRow {
+    fn from(p: &PrintedModule) -> PrintRow {
+        let (o, s, path) = (&p.orientation, &p.support, &p.path);
+        PrintRow {
+            euler_xyz_deg: o.euler_zyx_deg(),
+            rotation: o.rotation_rows(),
+            translation: o.translation.to_array(),
+            overhang_area_m2: s.overhang_area_m2,
+            support_volume_m3: s.support_volume_m3,
+            print_height_m: s.height_m,
+            shell_volume_m3: p.shell_volume_m3,
+            layers: path.layers,
+            wall_path_m: path.wall_path_m,
+            support_path_m: path.support_path_m,
+            print_path_m: path.print_path_m,
+            print_time_h: path.print_time_h,
+            material_kg: path.material_kg,
+        }
+    }
+}
+
+/// One module of the table.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModuleRow {
+    /// Id within its element (file `module_<id>`).
+    pub id: usize,
+    /// Exact figures.
+    #[serde(flatten)]
+    pub figures: ModuleFigures,
+    /// Surface area, m².
+    pub surface_area_m2: f64,
+    /// Bounding box in the model, m.
+    pub bbox_min: [f64; 3],
+    /// See `bbox_min`.
+    pub bbox_max: [f64; 3],
+    /// Neighbouring modules and the interface area shared with each.
+    pub neighbours: Vec<crate::stages::cut::report::Neighbour>,
+    /// Mean mapped deflection (−1 least … 1 largest of the element) of its voxels.
+    pub deflection_mean: Option<f64>,
+    /// The same over its voxels on an interface.
+    pub interface_deflection_mean: Option<f64>,
+    /// Its formwork's print model (printed-formwork elements).
+    pub print: Option<PrintRow>,
+    /// Why the print model failed, if it did.
+    pub print_error: Option<String>,
+}
+
+impl ModuleRow {
+    fn new(kernel: &ModuleReport, figures: ModuleFigures) -> ModuleRow {
+        ModuleRow {
+            id: kernel.id,
+            figures,
+            surface_area_m2: kernel.surface_area_m2,
+            bbox_min: kernel.bbox_min,
+            bbox_max: kernel.bbox_max,
+            neighbours: kernel.neighbours.clone(),
+            deflection_mean: kernel.deflection_mean,
+            interface_deflection_mean: kernel.interface_deflection_mean,
+            print: None,
+            print_error: None,
+        }
+    }
+}
+
+/// Sums over modules.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Totals {
+    /// Modules.
+    pub modules: usize,
+    /// Modules outside their limits.
+    pub outside_limits: usize,
+    /// Modules whose print model failed.
+    pub print_failures: usize,
+    /// Σ volume, m³.
+    pub volume_m3: f64,
+    /// Σ mass, kg.
+    pub mass_kg: f64,
+    /// Σ overhang area of the formwork, m².
+    pub overhang_area_m2: f64,
+    /// Σ support volume, m³.
+    pub support_volume_m3: f64,
+    /// Σ print path, m.
+    pub print_path_m: f64,
+    /// Σ print time, h.
+    pub print_time_h: f64,
+    /// Σ filament, kg.
+    pub material_kg: f64,
+}
+
+impl Totals {
+    /// The sums over `rows`, in order.
+    pub fn of<'a>(rows: impl IntoIterator<Item = &'a ModuleRow>) -> Totals {
+        let mut t = Totals::default();
+        for r in rows {
+            t.modules += 1;
+            t.outside_limits += usize::from(!r.figures.within_limits);
+            t.print_failures += usize::from(r.print_error.is_some());
+            t.volume_m3 += r.figures.volume_m3;
+            t.mass_kg += r.figures.mass_kg;
+            if let Some(p) = &r.print {
+                t.overhang_area_m2 += p.overhang_area_m2;
+                t.support_volume_m3 += p.support_volume_m3;
+                t.print_path_m += p.print_path_m;
+                t.print_time_h += p.print_time_h;
+                t.material_kg += p.material_kg;
+            }
+        }
+        t
+    }
+}
+
+/// The partition check of an element.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PartitionRow {
+    /// Element volume, m³.
+    pub volume_m3: f64,
+    /// Σ module volumes, m³.
+    pub modules_volume_sum_m3: f64,
+    /// |Σ − volume| / volume.
+    pub relative_difference: f64,
+    /// Largest intersection of two modules, m³.
+    pub max_overlap_m3: f64,
+}
+
+impl From<&ElementReport> for PartitionRow {
+    fn from(e: &ElementReport) -> PartitionRow {
+        PartitionRow {
+            volume_m3: e.volume_m3,
+            modules_volume_sum_m3: e.modules_volume_sum_m3,
+            relative_difference: (e.modules_volume_sum_m3 - e.volume_m3).abs() / e.volume_m3.abs().max(f64::MIN_POSITIVE),
+            max_overlap_m3: e.max_overlap_m3,
+        }
+    }
+}
+
+/// How the agents ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunRow {
+    /// Voxels of the element.
+    pub voxels: usize,
+    /// Where the deflection came from (`built-in`, a file, or absent).
+    pub deflection_source: Option<String>,
+    /// Variants run.
+    pub variants: usize,
+    /// Seed of the best one.
+    pub seed: u64,
+    /// It reached an equilibrium.
+    pub converged: bool,
+    /// Why it stopped.
+    pub stop_reason: StopReason,
+    /// Steps run.
+    pub steps: usize,
+    /// The step from which it was at rest.
+    pub settled_step: usize,
+}
+
+/// One element of the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ElementRow {
+    /// Element name.
+    pub name: String,
+    /// Production class.
+    pub class: Class,
+    /// Class probabilities.
+    pub probabilities: ClassProbabilities,
+    /// `plane division` (standard) or `agents` (printed formwork).
+    pub method: &'static str,
+    /// Its folder under `elements/`.
+    pub folder: String,
+    /// Bays along its box axes (plane division).
+    pub bays: Option<[usize; 3]>,
+    /// The agents' run (printed formwork).
+    pub run: Option<RunRow>,
+    /// The partition check.
+    pub partition: PartitionRow,
+    /// The modules.
+    pub modules: Vec<ModuleRow>,
+    /// Their sums.
+    pub totals: Totals,
+}
+
+impl ElementRow {
+    /// The row of a divided standard element.
+    pub fn standard(name: &str, class: Class, probabilities: ClassProbabilities, folder: String, e: &StandardElement) -> ElementRow {
+        let modules: Vec<ModuleRow> = e.kernel.iter().zip(&e.figures).map(|(k, &f)| ModuleRow::new(k, f)).collect();
+        let totals = Totals::of(&modules);
+        ElementRow { name: name.into(), class, probabilities, method: "plane division", folder, bays: Some(e.division.bays), run: None, partition: (&e.partition).into(), modules, totals }
+    }
+
+    /// The row of a modularized, printed element.
+    pub fn printed(name: &str, class: Class, probabilities: ClassProbabilities, folder: String, e: &PrintedElement) -> ElementRow {
+        let modules: Vec<ModuleRow> = e
+            .kernel
+            .iter()
+            .zip(&e.figures)
+            .zip(&e.printed)
+            .map(|((k, &f), p)| {
+                let mut row = ModuleRow::new(k, f);
+                match p {
+                    Ok(p) => row.print = Some(p.into()),
+                    Err(error) => row.print_error = Some(error.clone()),
+                }
+                row
+            })
+            .collect();
+        let totals = Totals::of(&modules);
+        let run = RunRow {
+            voxels: e.clustered.voxels.coords.len(),
+            deflection_source: e.deflection.as_ref().map(|(_, s)| s.clone()),
+            variants: e.variants.len(),
+            seed: e.variants[e.best].seed,
+            converged: e.run.converged,
+            stop_reason: e.run.stop_reason,
+            steps: e.run.steps.len(),
+            settled_step: e.run.settled_step,
+        };
+        ElementRow { name: name.into(), class, probabilities, method: "agents", folder, bays: None, run: Some(run), partition: (&e.partition).into(), modules, totals }
+    }
+
+    /// An exact partition, every module within its limits, every print
+    /// model done and, for agents, a run that came to rest.
+    pub fn all_good(&self) -> bool {
+        let p = &self.partition;
+        let exact = p.relative_difference <= 1e-6 && p.max_overlap_m3 <= 1e-9 * p.volume_m3.abs();
+        exact && self.totals.outside_limits == 0 && self.totals.print_failures == 0 && self.run.as_ref().is_none_or(|r| r.converged)
+    }
+}

@@ -1,0 +1,175 @@
+//! The model's report: what ran (version, config, seed, input hash), every
+//! element's row and module table, the failures, and the model's totals;
+//! as JSON and as Markdown for people.
+
+use super::{Config, ElementRow, Totals};
+use crate::stages::classify::Class;
+use serde::Serialize;
+use std::fmt::Write;
+
+/// The input file.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct InputFile {
+    /// As given.
+    pub file: String,
+    /// SHA-256 of its bytes, hex.
+    pub sha256: String,
+    /// Its size, bytes.
+    pub bytes: usize,
+    /// Its length unit.
+    pub unit: String,
+}
+
+/// An element that did not finish, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ElementFailure {
+    /// Element name.
+    pub name: String,
+    /// The stage it failed at.
+    pub stage: String,
+    /// The error, naming the file, the element and the defect.
+    pub error: String,
+}
+
+/// The whole model's report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelReport {
+    /// swarmcast's version.
+    pub swarmcast_version: String,
+    /// The input.
+    pub input: InputFile,
+    /// The classifier (`shipped` or its file).
+    pub classifier: String,
+    /// The configuration the run used (file and options merged).
+    pub config: Config,
+    /// Every finished element, in model order.
+    pub elements: Vec<ElementRow>,
+    /// Elements that failed.
+    pub failed: Vec<ElementFailure>,
+    /// Sums over every module of every finished element.
+    pub totals: Totals,
+    /// Sums over the modules of printed-formwork elements.
+    pub printed_totals: Totals,
+}
+
+impl ModelReport {
+    /// Assembles the report; the totals are the rows' sums.
+    pub fn new(input: InputFile, classifier: String, config: Config, elements: Vec<ElementRow>, failed: Vec<ElementFailure>) -> ModelReport {
+        let totals = Totals::of(elements.iter().flat_map(|e| &e.modules));
+        let printed_totals = Totals::of(elements.iter().filter(|e| e.class != Class::Standard).flat_map(|e| &e.modules));
+        ModelReport { swarmcast_version: env!("CARGO_PKG_VERSION").into(), input, classifier, config, elements, failed, totals, printed_totals }
+    }
+
+    /// The report for people: classification, one module table per
+    /// element (the paper's Figure 6c), totals, failures.
+    pub fn markdown(&self) -> String {
+        let mut s = String::new();
+        let i = &self.input;
+        let _ = writeln!(s, "# swarmcast report: {}\n", i.file);
+        let _ = writeln!(s, "swarmcast {} · seed {} · input SHA-256 `{}` ({} bytes, unit {}) · classifier {}\n", self.swarmcast_version, self.config.seed, i.sha256, i.bytes, i.unit, self.classifier);
+        let t = &self.totals;
+        let _ = writeln!(
+            s,
+            "**{} elements** finished ({} failed), **{} modules**, {:.3} m³, {:.0} kg; {} modules outside their limits. Printed formwork: {} modules, print path {:.0} m, {:.1} h, {:.1} kg filament.\n",
+            self.elements.len(),
+            self.failed.len(),
+            t.modules,
+            t.volume_m3,
+            t.mass_kg,
+            t.outside_limits,
+            self.printed_totals.modules,
+            self.printed_totals.print_path_m,
+            self.printed_totals.print_time_h,
+            self.printed_totals.material_kg
+        );
+        let _ = writeln!(s, "![classified model](classified_model.png)\n");
+        let _ = writeln!(s, "## Classification\n\n| element | class | P(standard) | P(combinatorial) | P(custom) | method | modules |\n|---|---|---:|---:|---:|---|---:|");
+        for e in &self.elements {
+            let p = e.probabilities;
+            let _ = writeln!(s, "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} |", e.name, e.class.name(), p.standard, p.combinatorial, p.custom, e.method, e.modules.len());
+        }
+        for f in &self.failed {
+            let _ = writeln!(s, "| {} | failed at {} | | | | | |", f.name, f.stage);
+        }
+        for e in &self.elements {
+            element_section(&mut s, e);
+        }
+        let _ = writeln!(s, "## Totals\n\n| | modules | outside limits | volume m³ | mass kg | overhang m² | support m³ | print path m | print time h | filament kg |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        for (name, t) in [("printed formwork", &self.printed_totals), ("whole model", &self.totals)] {
+            let _ = writeln!(
+                s,
+                "| {name} | {} | {} | {:.4} | {:.0} | {:.3} | {:.4} | {:.0} | {:.1} | {:.2} |",
+                t.modules, t.outside_limits, t.volume_m3, t.mass_kg, t.overhang_area_m2, t.support_volume_m3, t.print_path_m, t.print_time_h, t.material_kg
+            );
+        }
+        if !self.failed.is_empty() {
+            let _ = writeln!(s, "\n## Failed elements\n");
+            for f in &self.failed {
+                let _ = writeln!(s, "- **{}** (at {}): {}", f.name, f.stage, f.error);
+            }
+        }
+        s
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("–".into(), |v| format!("{v:.digits$}"))
+}
+
+fn element_section(s: &mut String, e: &ElementRow) {
+    let _ = writeln!(s, "\n## {} ({})\n", e.name, e.class.name());
+    let p = &e.partition;
+    let how = match (&e.run, e.bays) {
+        (Some(r), _) => {
+            let rest = if r.converged { format!("came to rest at step {}", r.settled_step) } else { format!("stopped at the step limit ({} steps)", r.steps) };
+            let field = r.deflection_source.as_deref().unwrap_or("none");
+            format!("Agents: {} voxels, best of {} variants (seed {}), {rest}; deflection: {field}.", r.voxels, r.variants, r.seed)
+        }
+        (None, Some(b)) => format!("Divided by planes into {} × {} × {} bays along its box axes.", b[0], b[1], b[2]),
+        (None, None) => String::new(),
+    };
+    let _ = writeln!(s, "{how} Modules' volumes sum to {:.6} m³ of {:.6} m³ (relative difference {:.1e}); largest overlap {:.1e} m³. Files: `{}/`.\n", p.modules_volume_sum_m3, p.volume_m3, p.relative_difference, p.max_overlap_m3, e.folder);
+    let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
+    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | overhang m² | support m³ | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---|");
+    for m in &e.modules {
+        let f = &m.figures;
+        let d = f.dimensions_m;
+        let (orientation, overhang, support, path, time) = match &m.print {
+            Some(p) => {
+                let a = p.euler_xyz_deg;
+                (format!("{:.0} / {:.0} / {:.0}", a[0], a[1], a[2]), format!("{:.3}", p.overhang_area_m2), format!("{:.4}", p.support_volume_m3), format!("{:.0}", p.print_path_m), format!("{:.1}", p.print_time_h))
+            }
+            None if m.print_error.is_some() => ("failed".into(), "–".into(), "–".into(), "–".into(), "–".into()),
+            None => ("–".into(), "–".into(), "–".into(), "–".into(), "–".into()),
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {orientation} | {overhang} | {support} | {path} | {time} | {} |",
+            m.id,
+            f.volume_m3,
+            f.mass_kg,
+            d[0],
+            d[1],
+            d[2],
+            opt(m.deflection_mean, 2),
+            if f.within_limits { "ok" } else { "**outside**" }
+        );
+    }
+    let t = &e.totals;
+    let printed = e.run.is_some();
+    let dash = |v: String| if printed { v } else { "–".into() };
+    let _ = writeln!(
+        s,
+        "| **total** | {:.4} | {:.0} | | | | {} | {} | {} | {} | {} outside |",
+        t.volume_m3,
+        t.mass_kg,
+        dash(format!("{:.3}", t.overhang_area_m2)),
+        dash(format!("{:.4}", t.support_volume_m3)),
+        dash(format!("{:.0}", t.print_path_m)),
+        dash(format!("{:.1}", t.print_time_h)),
+        t.outside_limits
+    );
+    for m in e.modules.iter().filter(|m| m.print_error.is_some()) {
+        let _ = writeln!(s, "\nModule {}: {}", m.id, m.print_error.as_deref().unwrap_or_default());
+    }
+}

@@ -1,0 +1,22 @@
+//! Foundations: the types and engines every stage builds on.
+//!
+//! **Contents:** [`mesh`] (the one interchange mesh type, its readers and
+//! hygiene), [`predicates`] (exact orientation tests), [`bvh`] (ray and
+//! containment queries), [`solid`] (Manifold), [`grid`] (OpenVDB),
+//! [`mbb`] (the minimum bounding box), [`shapes`] (parametric meshes),
+//! [`render`] (pictures and plot set-up), [`output`] (atomic writing),
+//! [`error`] (the one error type); `ffi` holds the cxx bridges.
+//!
+//! Invariant: nothing here imports a stage or the application.
+
+pub mod bvh;
+pub mod error;
+pub(crate) mod ffi;
+pub mod grid;
+pub mod mbb;
+pub mod mesh;
+pub mod output;
+pub(crate) mod predicates;
+pub mod render;
+pub mod shapes;
+pub mod solid;

@@ -1,0 +1,365 @@
+//! Agent-based modularization: agent pairs negotiate the cut.
+//!
+//! **Input → output:** an element's voxels (with an optional deflection
+//! field) and [`AgentParams`] → a [`Run`]: a cluster id per voxel, one
+//! connected cluster per agent pair, plus the agents' trajectories, the
+//! per-step [`StepMetrics`] and why the run stopped. The kernel then cuts
+//! the clusters exactly ([`crate::stages::cut::cut_element`]).
+//!
+//! Model (the paper's section 3.3): K modules, 2K agents at seeded random
+//! voxels; each agent is paired with its nearest unpaired agent through the
+//! material; a pair's connecting graph is its shortest voxel path; voxels
+//! cluster by through-material distance to the connecting graphs. Every
+//! step each pair's module is evaluated ([`evaluate`]: mass, dimension,
+//! deflection, fast print path) and every agent steers ([`steer`]):
+//! Reynolds separation and cohesion among agents of different pairs; a pull
+//! toward its partner that grows with its module's excess over the size
+//! limits and a push away as it falls below the minimum mass; a memory of
+//! the position where its module scored best (print path, interface
+//! deflection), keeping its heading while the score improves and steering
+//! back when it worsens. Locomotion clamps the speed and keeps every agent
+//! on a material voxel.
+//!
+//! Stops at a dynamic equilibrium (every module within its limits and no
+//! agent moving more than the rest speed for the rest steps) or at the step
+//! limit, and says which. Invariants: each cluster is one face-connected
+//! region; the same seed and parameters give the same run at any thread
+//! count (agents are updated in index order, sums in fixed order).
+
+mod cut;
+mod evaluate;
+mod plot;
+mod steer;
+mod variants;
+
+pub use cut::{cut_run, exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
+pub use evaluate::{evaluate, ModuleState};
+pub use plot::{convergence_plot, module_colour, snapshot_png};
+pub use steer::Steering;
+pub use variants::{run_variants, VariantMetrics};
+
+use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use crate::foundation::error::{Error, Result};
+use crate::stages::print::PrinterParams;
+use crate::stages::voxel::Voxelization;
+use glam::DVec3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The constraints every module must meet.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Longest side of a module, m (a large-format printer's build volume).
+    pub max_dimension_m: f64,
+    /// Heaviest module, kg (a mobile crane's load at reach).
+    pub max_mass_kg: f64,
+    /// Lightest module, kg.
+    pub min_mass_kg: f64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_dimension_m: 1.5, max_mass_kg: 2000.0, min_mass_kg: 100.0 }
+    }
+}
+
+/// Settings of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AgentParams {
+    /// Modules (agent pairs). Not read from or written to a config file:
+    /// it is chosen per element.
+    #[serde(skip)]
+    pub modules: usize,
+    /// Seed of the start positions.
+    pub seed: u64,
+    /// The constraints.
+    pub limits: Limits,
+    /// The agents aim this fraction inside the limits (the cut modules'
+    /// exact figures differ a little from the voxels').
+    pub limit_margin: f64,
+    /// Concrete density, kg/m³.
+    pub density_kg_m3: f64,
+    /// Steering weights.
+    pub steering: Steering,
+    /// Most steps.
+    pub max_steps: usize,
+    /// An agent moving less than this (voxels per step) is at rest.
+    pub rest_speed_voxels: f64,
+    /// Steps in a row at rest, all constraints met, to stop.
+    pub rest_steps: usize,
+    /// The printer of the fast print estimate.
+    pub printer: PrinterParams,
+    /// Keep the clusters of every this many steps, the start and the end
+    /// in [`Run::snapshots`] (0: none).
+    pub snapshot_every: usize,
+}
+
+impl Default for AgentParams {
+    fn default() -> Self {
+        AgentParams {
+            modules: 4,
+            seed: 1,
+            limits: Limits::default(),
+            limit_margin: 0.03,
+            density_kg_m3: 2400.0,
+            steering: Steering::default(),
+            max_steps: 300,
+            rest_speed_voxels: 0.05,
+            rest_steps: 5,
+            printer: PrinterParams::default(),
+            snapshot_every: 0,
+        }
+    }
+}
+
+impl AgentParams {
+    /// The limits the agents steer by: `limit_margin` inside the real ones.
+    pub fn steering_limits(&self) -> Limits {
+        let m = self.limit_margin;
+        Limits { max_dimension_m: self.limits.max_dimension_m * (1.0 - m), max_mass_kg: self.limits.max_mass_kg * (1.0 - m), min_mass_kg: self.limits.min_mass_kg * (1.0 + m) }
+    }
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Every module within its limits and every agent at rest.
+    Equilibrium,
+    /// The step limit came first.
+    StepLimit,
+}
+
+/// What one step looked like.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepMetrics {
+    /// Step number, from 0.
+    pub step: usize,
+    /// Modules outside their limits.
+    pub violations: usize,
+    /// Σ fast print path, m.
+    pub total_print_path_m: f64,
+    /// Largest and mean interface deflection (mapped) over the modules.
+    pub max_interface_deflection: Option<f64>,
+    /// See `max_interface_deflection`.
+    pub mean_interface_deflection: Option<f64>,
+    /// Largest and mean agent movement this step, voxels.
+    pub max_movement_voxels: f64,
+    /// See `max_movement_voxels`.
+    pub mean_movement_voxels: f64,
+}
+
+/// A finished run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Run {
+    /// Cluster id per voxel (face-connected clusters, ids 0 … modules − 1).
+    #[serde(skip)]
+    pub labels: Vec<i32>,
+    /// Through-material distance of each voxel to its cluster's path, voxels.
+    #[serde(skip)]
+    pub distance: Vec<f32>,
+    /// The modules' final states.
+    pub modules: Vec<ModuleState>,
+    /// Agent pairs (indices into `positions`).
+    pub pairs: Vec<[usize; 2]>,
+    /// Agent positions (voxel index coordinates) at the start and after
+    /// every step.
+    #[serde(skip)]
+    pub trajectory: Vec<Vec<DVec3>>,
+    /// (steps done, cluster id per voxel) every `snapshot_every` steps,
+    /// with the start and the end.
+    #[serde(skip)]
+    pub snapshots: Vec<(usize, Vec<i32>)>,
+    /// Per-step metrics.
+    pub steps: Vec<StepMetrics>,
+    /// Whether it ended at an equilibrium.
+    pub converged: bool,
+    /// The step at which it settled (the first of the rest steps), or the
+    /// last step.
+    pub settled_step: usize,
+    /// Why it stopped.
+    pub stop_reason: StopReason,
+}
+
+/// Everything one step computes from the agents' positions.
+struct Snapshot {
+    labels: Vec<i32>,
+    /// Chamfer distance (10 per voxel step) to the cluster's path.
+    distance: Vec<u32>,
+    states: Vec<ModuleState>,
+}
+
+/// The agents' voxels, the clusters of their pairs' paths and the modules.
+fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at: &[u32], pairs: &[[usize; 2]], params: &AgentParams, element: &str) -> Result<Snapshot> {
+    let paths: Vec<Option<Vec<u32>>> = pairs.par_iter().map(|&[a, b]| shortest_path(graph, at[a], at[b])).collect();
+    let mut used = vec![false; graph.len()];
+    let mut sources = Vec::with_capacity(pairs.len());
+    for path in paths {
+        let path = path.ok_or_else(|| Error::Clustering { element: element.into(), reason: "two agents of a pair are not connected through the material".into() })?;
+        // A voxel claimed by an earlier pair's path stays that pair's. A pair
+        // whose whole path is claimed keeps its first voxel as a nominal
+        // source (the clustering wants one), but the earlier pair wins it:
+        // the cluster is empty this step, which counts as undersized and
+        // pushes the pair's agents apart.
+        let mut fresh: Vec<u32> = path.iter().copied().filter(|&v| !used[v as usize]).collect();
+        if fresh.is_empty() {
+            fresh.push(path[0]);
+        }
+        fresh.iter().for_each(|&v| used[v as usize] = true);
+        sources.push(fresh);
+    }
+    let clustering = geodesic_clusters(graph, &sources)?;
+    let labels = clustering.labels;
+    if labels.iter().any(|&l| l < 0) {
+        return Err(Error::Clustering { element: element.into(), reason: "some voxels are not connected to any agent through the material (the element has separate parts at this voxel size)".into() });
+    }
+    let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
+    Ok(Snapshot { labels, distance: clustering.distance, states })
+}
+
+/// Seeded start voxels, distinct.
+fn seeded_starts(graph: &VoxelGraph, params: &AgentParams, element: &str) -> Result<Vec<u32>> {
+    let n = 2 * params.modules;
+    if graph.len() < 4 * n {
+        return Err(Error::Clustering { element: element.into(), reason: format!("{} voxels are too few for {} modules; use a smaller --voxel or fewer --modules", graph.len(), params.modules) });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let mut at: Vec<u32> = Vec::with_capacity(n);
+    while at.len() < n {
+        let v = rng.random_range(0..graph.len() as u32);
+        if !at.contains(&v) {
+            at.push(v);
+        }
+    }
+    Ok(at)
+}
+
+/// The pairing: each agent in turn takes its nearest unpaired agent by
+/// through-material distance.
+fn pair_up(graph: &VoxelGraph, at: &[u32]) -> Vec<[usize; 2]> {
+    let n = at.len();
+    let mut paired = vec![false; n];
+    let mut pairs = Vec::with_capacity(n / 2);
+    for a in 0..n {
+        if paired[a] {
+            continue;
+        }
+        paired[a] = true;
+        let distances = crate::stages::cluster::distances_from(graph, at[a]);
+        let b = (0..n).filter(|&b| !paired[b]).min_by_key(|&b| (distances[at[b] as usize], b)).expect("an even number of agents");
+        paired[b] = true;
+        pairs.push([a, b]);
+    }
+    pairs
+}
+
+/// Runs the agents on `voxels` (one connected element) with the mapped
+/// deflection `field` (one value per voxel), if any, from seeded random
+/// start voxels.
+pub fn modularize(voxels: &Voxelization, field: Option<&[f32]>, params: &AgentParams, element: &str) -> Result<Run> {
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    if params.modules == 0 {
+        return Err(Error::Clustering { element: element.into(), reason: "at least one module is needed".into() });
+    }
+    let at = seeded_starts(&graph, params, element)?;
+    run(&graph, voxels, field, at, params, element)
+}
+
+/// As [`modularize`], from the given start voxels (voxel index coordinates,
+/// two per module, each on material).
+pub fn modularize_from(voxels: &Voxelization, field: Option<&[f32]>, starts: &[glam::IVec3], params: &AgentParams, element: &str) -> Result<Run> {
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    if starts.is_empty() || starts.len() % 2 != 0 {
+        return Err(Error::Clustering { element: element.into(), reason: format!("{} start positions: two per module are needed", starts.len()) });
+    }
+    let at = starts.iter().map(|&c| graph.id(c).ok_or_else(|| Error::Clustering { element: element.into(), reason: format!("start voxel {c} is not material") })).collect::<Result<Vec<u32>>>()?;
+    run(&graph, voxels, field, at, &AgentParams { modules: starts.len() / 2, ..*params }, element)
+}
+
+fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at: Vec<u32>, params: &AgentParams, element: &str) -> Result<Run> {
+    if field.is_some_and(|f| f.len() != voxels.coords.len()) {
+        return Err(Error::Clustering { element: element.into(), reason: "the deflection field does not have one value per voxel".into() });
+    }
+    let pairs = pair_up(graph, &at);
+    let mut positions: Vec<DVec3> = at.iter().map(|&v| graph.coord(v).as_dvec3()).collect();
+    let mut agents = steer::Agents::new(positions.len());
+    let limits = params.steering_limits();
+    let mut trajectory = vec![positions.clone()];
+    let mut steps = Vec::new();
+    let mut at_rest = 0;
+    let mut snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
+    let mut snapshots = Vec::new();
+    if params.snapshot_every > 0 {
+        snapshots.push((0, snap.labels.clone()));
+    }
+    let mut stop = StopReason::StepLimit;
+    for step in 0..params.max_steps {
+        let before = at.clone();
+        let moved = agents.step(graph, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
+        // The clusters and their figures depend on the agents' voxels alone:
+        // when no agent changed voxel (sub-voxel moves near rest), they stand.
+        if at != before {
+            snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
+        }
+        trajectory.push(positions.clone());
+        if params.snapshot_every > 0 && (step + 1) % params.snapshot_every == 0 {
+            snapshots.push((step + 1, snap.labels.clone()));
+        }
+        let violations = snap.states.iter().filter(|s| !s.within(&limits)).count();
+        let interface: Vec<f64> = snap.states.iter().filter_map(|s| s.interface_deflection_mean).collect();
+        let max_move = moved.iter().copied().fold(0.0, f64::max);
+        steps.push(StepMetrics {
+            step,
+            violations,
+            total_print_path_m: snap.states.iter().map(|s| s.print_path_m).sum(),
+            max_interface_deflection: interface.iter().copied().reduce(f64::max),
+            mean_interface_deflection: (!interface.is_empty()).then(|| interface.iter().sum::<f64>() / interface.len() as f64),
+            max_movement_voxels: max_move,
+            mean_movement_voxels: moved.iter().sum::<f64>() / moved.len() as f64,
+        });
+        at_rest = if violations == 0 && max_move <= params.rest_speed_voxels { at_rest + 1 } else { 0 };
+        if at_rest >= params.rest_steps {
+            stop = StopReason::Equilibrium;
+            break;
+        }
+    }
+    let settled_step = match stop {
+        StopReason::Equilibrium => steps.len() - params.rest_steps,
+        StopReason::StepLimit => steps.len(),
+    };
+    // Clusters grown along 26-neighbour steps are connected, but a module
+    // cut from one joined only at an edge or corner falls apart: the final
+    // clusters are made face-connected (the steps skip this; it moves a few
+    // voxels at most).
+    let mut labels = snap.labels;
+    let mut states = snap.states;
+    if make_face_connected(graph, &mut labels) > 0 {
+        states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
+    }
+    if params.snapshot_every > 0 && snapshots.last().is_none_or(|s| s.0 != steps.len()) {
+        snapshots.push((steps.len(), labels.clone()));
+    }
+    let distance = snap.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    Ok(Run { labels, distance, modules: states, pairs, trajectory, snapshots, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
+}
+
+/// A module count for `voxels` under `limits`: enough modules that an even
+/// split of the element's box along each side stays within 70 % of the
+/// largest dimension, and of its mass within 75 % of the largest mass, but
+/// none under twice the smallest mass.
+pub fn auto_modules(voxels: &Voxelization, limits: &Limits, density_kg_m3: f64) -> usize {
+    let h = voxels.frame.voxel_size;
+    let lo = voxels.coords.iter().fold(glam::IVec3::MAX, |a, &c| a.min(c));
+    let hi = voxels.coords.iter().fold(glam::IVec3::MIN, |a, &c| a.max(c));
+    let extents = (hi - lo + 1).as_dvec3() * h;
+    let by_size: f64 = extents.to_array().iter().map(|e| (e / (0.7 * limits.max_dimension_m)).ceil().max(1.0)).product();
+    let mass = voxels.volume() * density_kg_m3;
+    let by_mass = (mass / (0.75 * limits.max_mass_kg)).ceil();
+    // But not so many that an even split falls under 1.5 × the minimum mass.
+    let most = if limits.min_mass_kg > 0.0 { (mass / (2.0 * limits.min_mass_kg)).floor().max(1.0) } else { f64::INFINITY };
+    by_size.max(by_mass).min(most).max(1.0) as usize
+}

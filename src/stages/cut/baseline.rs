@@ -1,0 +1,89 @@
+//! The random-line baseline (the paper's Figure 4): K seeded random paths
+//! inside the element as cluster sources, then voxel clustering, cutters and
+//! exact extraction.
+
+use super::{cut_element, CutParams, Modules};
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
+use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use crate::foundation::error::{Error, Result};
+use crate::foundation::mesh::Mesh;
+use crate::stages::voxel::{voxelize, VoxelParams, Voxelization};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Settings of a baseline clustering.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct BaselineParams {
+    /// Number of modules.
+    pub modules: usize,
+    /// RNG seed for the random lines.
+    pub seed: u64,
+    /// Voxelization.
+    pub voxel: VoxelParams,
+    /// Cutting.
+    pub cut: CutParams,
+}
+
+/// An element cut into modules.
+pub struct Clustered {
+    /// The voxels, in the element's MBB frame.
+    pub voxels: Voxelization,
+    /// Cluster id per voxel (after the cutter repair).
+    pub labels: Vec<i32>,
+    /// The modules, one per cluster.
+    pub modules: Modules,
+    /// Triangles of all cutters together.
+    pub cutter_triangles: usize,
+    /// Cells split into fine cells near interfaces.
+    pub refined_cells: usize,
+}
+
+/// Cuts `element` along clusters grown from `modules` random paths: each
+/// path is the shortest voxel path between two seeded random voxels of the
+/// element, so it stays inside the material.
+pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) -> Result<Clustered> {
+    let mbb = minimum_bounding_box(&element.positions, &MbbParams::default())?;
+    let voxels = voxelize(element, Some(&mbb), &params.voxel)?;
+    if voxels.coords.len() < params.modules.max(1) * 2 {
+        return Err(Error::Clustering {
+            element: name.to_string(),
+            reason: format!("{} voxels at {} m are too few for {} modules; use a smaller --voxel", voxels.coords.len(), params.voxel.voxel_size, params.modules),
+        });
+    }
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let mut sources: Vec<Vec<u32>> = Vec::with_capacity(params.modules);
+    let mut used = vec![false; graph.len()];
+    let mut attempts = 0;
+    while sources.len() < params.modules {
+        attempts += 1;
+        if attempts > 1000 * params.modules {
+            return Err(Error::Clustering { element: name.to_string(), reason: format!("could not place {} distinct source paths; use fewer --modules or a smaller --voxel", params.modules) });
+        }
+        let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
+        // Pieces of an element that are not connected through voxels cannot
+        // share a path; a path must bring at least one new voxel, or its
+        // cluster would be empty.
+        if let Some(path) = shortest_path(&graph, a, b) {
+            let fresh: Vec<u32> = path.into_iter().filter(|&v| !used[v as usize]).collect();
+            if !fresh.is_empty() {
+                fresh.iter().for_each(|&v| used[v as usize] = true);
+                sources.push(fresh);
+            }
+        }
+    }
+    let clustering = geodesic_clusters(&graph, &sources)?;
+    let mut labels = clustering.labels;
+    let unreached = labels.iter().filter(|&&l| l < 0).count();
+    if unreached > 0 {
+        return Err(Error::Clustering {
+            element: name.to_string(),
+            reason: format!("{unreached} voxels are not connected to the sources through the material (the element has separate parts at {} m); use a smaller --voxel", params.voxel.voxel_size),
+        });
+    }
+    make_face_connected(&graph, &mut labels);
+    let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    let cut = cut_element(element, &voxels, &labels, &distance, params.modules, &params.cut, name)?;
+    Ok(Clustered { voxels, labels: cut.labels, modules: cut.modules, cutter_triangles: cut.cutter_triangles, refined_cells: cut.refined_cells })
+}

@@ -1,0 +1,383 @@
+//! Cutter meshes from labelled cells: every lattice face between two
+//! labels, coplanar faces merged into rectangles, rectangles shared by the
+//! two clusters they separate.
+//!
+//! Faces between the same two labels in one lattice plane are merged
+//! greedily into maximal rectangles. Each rectangle is triangulated once
+//! and used by both of its clusters (reversed for one), so neighbouring
+//! cutters meet on identical triangles; every lattice point any rectangle
+//! has as a corner is inserted into the edges of the rectangles it lies
+//! on, so no rectangle has a T-junction and every cutter is watertight.
+
+use super::labels::NONE;
+use super::refine::{fine_index, RefinedLabels};
+use crate::foundation::grid::GridFrame;
+use crate::foundation::mesh::{split_sheets, Mesh};
+use glam::{DVec3, IVec3};
+use rayon::prelude::*;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+
+/// An axis-aligned rectangle of the fine lattice between two labels:
+/// `back` on its −axis side, `front` on its +axis side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Rect {
+    axis: usize,
+    plane: i32,
+    lo: [i32; 2],
+    hi: [i32; 2],
+    back: i32,
+    front: i32,
+}
+
+/// Key of a group of coplanar faces between the same labels.
+type FaceKey = (usize, i32, i32, i32);
+/// A unit lattice face: its group and its (u, v) position in the plane.
+type Face = (FaceKey, i32, i32);
+
+fn axes(axis: usize) -> (usize, usize) {
+    ((axis + 1) % 3, (axis + 2) % 3)
+}
+
+fn point(axis: usize, plane: i32, u: i32, v: i32) -> IVec3 {
+    let (ua, va) = axes(axis);
+    let mut p = [0; 3];
+    p[axis] = plane;
+    p[ua] = u;
+    p[va] = v;
+    IVec3::from_array(p)
+}
+
+/// Faces of the lattice between different labels, as (key, u, v): those
+/// between two unrefined coarse cells in coarse units, the others in fine
+/// units.
+fn faces(labels: &RefinedLabels) -> (Vec<Face>, Vec<Face>) {
+    let cells = labels.cells();
+    // In chunks of cells: one pair of face lists per cell would cost more
+    // in allocations than the faces themselves.
+    let per_chunk: Vec<(Vec<_>, Vec<_>)> = cells
+        .par_chunks(256)
+        .map(|chunk| {
+            let (mut coarse, mut fine) = (Vec::new(), Vec::new());
+            for &c in chunk {
+                cell_faces(labels, c, &mut coarse, &mut fine);
+            }
+            (coarse, fine)
+        })
+        .collect();
+    let (coarse, fine): (Vec<_>, Vec<_>) = per_chunk.into_iter().unzip();
+    (coarse.concat(), fine.concat())
+}
+
+/// Appends the faces cell `c` emits: toward each +axis neighbour, and
+/// toward a −axis neighbour that is not a cell (which emits nothing), plus
+/// the faces inside a refined cell.
+fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &mut Vec<Face>) {
+    let r = labels.refine;
+    let present = |c: IVec3| labels.coarse_label(c) != NONE || labels.is_refined(c);
+    let refined = labels.is_refined(c);
+    for axis in 0..3 {
+        let (ua, va) = axes(axis);
+        let e = IVec3::from_array(std::array::from_fn(|k| (k == axis) as i32));
+        for positive in [true, false] {
+            let n = if positive { c + e } else { c - e };
+            if !positive && present(n) {
+                continue; // n emits this face as its +axis face
+            }
+            if !refined && !labels.is_refined(n) {
+                let (a, b) = (labels.coarse_label(c), labels.coarse_label(n));
+                if a != b {
+                    let (plane, back, front) = if positive { (c[axis] + 1, a, b) } else { (c[axis], b, a) };
+                    coarse.push(((axis, plane, back, front), c[ua], c[va]));
+                }
+                continue;
+            }
+            // Fine labels on both sides: from the blocks where refined,
+            // else the coarse cell's label.
+            let (here, there) = (labels.fine_block(c), labels.fine_block(n));
+            let (own, other) = (labels.coarse_label(c), labels.coarse_label(n));
+            for s in 0..r {
+                for t in 0..r {
+                    let mut local = [0; 3];
+                    local[axis] = if positive { r - 1 } else { 0 };
+                    local[ua] = s;
+                    local[va] = t;
+                    let mut across = local;
+                    across[axis] = r - 1 - local[axis];
+                    let a = here.map_or(own, |b| b[fine_index(IVec3::from_array(local), r)]);
+                    let b = there.map_or(other, |b| b[fine_index(IVec3::from_array(across), r)]);
+                    if a != b {
+                        let f = c * r + IVec3::from_array(local);
+                        let (plane, back, front) = if positive { (f[axis] + 1, a, b) } else { (f[axis], b, a) };
+                        fine.push(((axis, plane, back, front), f[ua], f[va]));
+                    }
+                }
+            }
+        }
+        if let Some(block) = labels.fine_block(c) {
+            for i in 0..r - 1 {
+                for s in 0..r {
+                    for t in 0..r {
+                        let mut local = [0; 3];
+                        local[axis] = i;
+                        local[ua] = s;
+                        local[va] = t;
+                        let mut next = local;
+                        next[axis] = i + 1;
+                        let (a, b) = (block[fine_index(IVec3::from_array(local), r)], block[fine_index(IVec3::from_array(next), r)]);
+                        if a != b {
+                            let f = c * r + IVec3::from_array(local);
+                            fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Greedy maximal rectangles over unit squares grouped by key, scaled by
+/// `scale` into fine lattice units; faces between two clusters stay unit
+/// squares unless `merge_interfaces`.
+fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> {
+    faces.par_sort_unstable_by_key(|&(k, u, v)| (k, v, u));
+    let groups: Vec<&[Face]> = faces.chunk_by(|a, b| a.0 == b.0).collect();
+    let rects: Vec<Vec<Rect>> = groups
+        .par_iter()
+        .map(|group| {
+            let (axis, plane, back, front) = group[0].0;
+            let interface = back >= 0 && back != NONE && front >= 0 && front != NONE;
+            if interface && !merge_interfaces {
+                let s = scale;
+                return group.iter().map(|&(_, u, v)| Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + 1) * s, (v + 1) * s], back, front }).collect();
+            }
+            let mut left: HashSet<(i32, i32)> = group.iter().map(|&(_, u, v)| (u, v)).collect();
+            let mut out = Vec::new();
+            for &(_, u, v) in group.iter() {
+                if !left.contains(&(u, v)) {
+                    continue;
+                }
+                let mut w = 1;
+                while left.contains(&(u + w, v)) {
+                    w += 1;
+                }
+                let mut h = 1;
+                while (0..w).all(|i| left.contains(&(u + i, v + h))) {
+                    h += 1;
+                }
+                for j in 0..h {
+                    for i in 0..w {
+                        left.remove(&(u + i, v + j));
+                    }
+                }
+                let s = scale;
+                out.push(Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + w) * s, (v + h) * s], back, front });
+            }
+            out
+        })
+        .collect();
+    rects.concat()
+}
+
+/// Every rectangle corner on every lattice line through it, sorted by line
+/// and then by the coordinate along the line, each packed into one
+/// `u64` so the sort is of plain integers.
+struct Lines {
+    points: Vec<u64>,
+}
+
+/// Bits per packed coordinate (two for the direction, three coordinates:
+/// 62 bits): lattice coordinates lie within ±2^19, which
+/// [`RefinedLabels::refined`] checks.
+pub(crate) const COORD_BITS: u32 = 20;
+const COORD_OFFSET: i64 = 1 << (COORD_BITS - 1);
+
+/// Point `p` on the lattice line through it along axis `d`: direction,
+/// the other two coordinates, then the coordinate along the line.
+fn line_point(p: IVec3, d: usize) -> u64 {
+    let field = |x: i32| {
+        let x = x as i64 + COORD_OFFSET;
+        assert!((0..1 << COORD_BITS).contains(&x), "fine lattice coordinate {x} out of range");
+        x as u64
+    };
+    (((d as u64) << COORD_BITS | field(p[(d + 1) % 3])) << COORD_BITS | field(p[(d + 2) % 3])) << COORD_BITS | field(p[d])
+}
+
+impl Lines {
+    fn new(rects: &[Rect]) -> Lines {
+        let mut points: Vec<u64> = rects.par_iter().flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| line_point(p, d)))).collect();
+        points.par_sort_unstable();
+        points.dedup();
+        Lines { points }
+    }
+
+    /// Coordinates strictly between `lo` and `hi` of the points on the
+    /// line through `p` along axis `d`, ascending.
+    fn between(&self, p: IVec3, d: usize, lo: i32, hi: i32) -> impl Iterator<Item = i32> + '_ {
+        let mut a = p;
+        a[d] = lo;
+        let mut b = p;
+        b[d] = hi;
+        let start = self.points.partition_point(|&x| x <= line_point(a, d));
+        let end = self.points.partition_point(|&x| x < line_point(b, d));
+        let mask = (1u64 << COORD_BITS) - 1;
+        self.points[start..end].iter().map(move |&x| ((x & mask) as i64 - COORD_OFFSET) as i32)
+    }
+}
+
+fn corners(r: &Rect) -> [IVec3; 4] {
+    [
+        point(r.axis, r.plane, r.lo[0], r.lo[1]),
+        point(r.axis, r.plane, r.hi[0], r.lo[1]),
+        point(r.axis, r.plane, r.hi[0], r.hi[1]),
+        point(r.axis, r.plane, r.lo[0], r.hi[1]),
+    ]
+}
+
+/// Triangles of a rectangle (doubled lattice coordinates, so centres are
+/// lattice points too), counter-clockwise seen from +axis: a fan from a
+/// corner whose two edges have no inserted points, else from the centre.
+fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
+    let c = corners(rect);
+    let (ua, va) = axes(rect.axis);
+    // Points strictly inside the edge from corner a to corner b along d.
+    let inside = |a: IVec3, b: IVec3, d: usize| -> Vec<IVec3> {
+        let (lo, hi) = (a[d].min(b[d]), a[d].max(b[d]));
+        let mut pts: Vec<IVec3> = lines
+            .between(a, d, lo, hi)
+            .map(|x| {
+                let mut p = a;
+                p[d] = x;
+                p
+            })
+            .collect();
+        if a[d] > b[d] {
+            pts.reverse();
+        }
+        pts
+    };
+    let edges = [inside(c[0], c[1], ua), inside(c[1], c[2], va), inside(c[2], c[3], ua), inside(c[3], c[0], va)];
+    let mut ring = Vec::new();
+    for k in 0..4 {
+        ring.push(c[k] * 2);
+        ring.extend(edges[k].iter().map(|p| *p * 2));
+    }
+    let starts = [0, 1 + edges[0].len(), 2 + edges[0].len() + edges[1].len(), 3 + edges[0].len() + edges[1].len() + edges[2].len()];
+    let free = |k: usize| edges[k].is_empty() && edges[(k + 3) % 4].is_empty();
+    let n = ring.len();
+    match (0..4).find(|&k| free(k)) {
+        Some(k) => {
+            let s = starts[k];
+            (1..n - 1).map(|i| [ring[s], ring[(s + i) % n], ring[(s + i + 1) % n]]).collect()
+        }
+        None => {
+            let centre = c[0] + c[2];
+            (0..n).map(|i| [centre, ring[i], ring[(i + 1) % n]]).collect()
+        }
+    }
+}
+
+/// Index-space positions of the interface vertices after `steps` rounds of
+/// Laplacian smoothing (each vertex halfway to the mean of its neighbours).
+/// Only vertices inside an interface between two clusters move; vertices on
+/// lines where three or more cells meet and on the band's outer boundary
+/// stay, so every cutter still meets its neighbours on identical triangles.
+fn smoothed(rects: &[Rect], triangles: &[Vec<[IVec3; 3]>], r: i32, steps: u32) -> HashMap<IVec3, DVec3> {
+    let scale = 1.0 / (2 * r) as f64;
+    let mut index: HashMap<IVec3, u32> = HashMap::default();
+    let mut keys: Vec<IVec3> = Vec::new();
+    let mut sheet: Vec<Option<(i32, i32)>> = Vec::new();
+    let mut fixed: Vec<bool> = Vec::new();
+    let mut edges: Vec<(u32, u32)> = Vec::new();
+    for (rect, tris) in rects.iter().zip(triangles) {
+        let pair = (rect.back.min(rect.front), rect.back.max(rect.front));
+        let outer = pair.0 < 0 || pair.1 == NONE;
+        for t in tris {
+            let ids = t.map(|p| {
+                *index.entry(p).or_insert_with(|| {
+                    keys.push(p);
+                    sheet.push(Some(pair));
+                    fixed.push(false);
+                    keys.len() as u32 - 1
+                })
+            });
+            for &v in &ids {
+                let v = v as usize;
+                if outer || sheet[v] != Some(pair) {
+                    fixed[v] = true;
+                }
+            }
+            for k in 0..3 {
+                let (a, b) = (ids[k], ids[(k + 1) % 3]);
+                edges.push((a.min(b), a.max(b)));
+            }
+        }
+    }
+    edges.sort_unstable();
+    edges.dedup();
+    let mut neighbours: Vec<Vec<u32>> = vec![Vec::new(); keys.len()];
+    for &(a, b) in &edges {
+        neighbours[a as usize].push(b);
+        neighbours[b as usize].push(a);
+    }
+    let mut p: Vec<DVec3> = keys.iter().map(|k| k.as_dvec3() * scale - 0.5).collect();
+    for _ in 0..steps {
+        let next: Vec<DVec3> = (0..p.len())
+            .into_par_iter()
+            .map(|v| {
+                if fixed[v] || neighbours[v].is_empty() {
+                    return p[v];
+                }
+                let mean = neighbours[v].iter().map(|&n| p[n as usize]).sum::<DVec3>() / neighbours[v].len() as f64;
+                p[v] + 0.5 * (mean - p[v])
+            })
+            .collect();
+        p = next;
+    }
+    keys.into_iter().zip(p).enumerate().filter(|(v, _)| !fixed[*v]).map(|(_, kp)| kp).collect()
+}
+
+/// One closed cutter mesh per cluster id `0..clusters` (world
+/// coordinates), interfaces smoothed `smoothing_steps` times (0: on the
+/// lattice).
+pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoothing_steps: u32) -> Vec<Mesh> {
+    let r = labels.refine;
+    let (coarse, fine) = faces(labels);
+    // Smoothing moves interface vertices: unit faces keep the triangles
+    // small and regular, so none folds over.
+    let merge_interfaces = smoothing_steps == 0;
+    let mut rects = merge(coarse, r, merge_interfaces);
+    rects.extend(merge(fine, 1, merge_interfaces));
+    let lines = Lines::new(&rects);
+    let triangles: Vec<Vec<[IVec3; 3]>> = rects.par_iter().map(|rect| triangulate(rect, &lines)).collect();
+    let mut sides: Vec<Vec<(usize, bool)>> = vec![Vec::new(); clusters];
+    for (i, rect) in rects.iter().enumerate() {
+        for (l, reversed) in [(rect.back, false), (rect.front, true)] {
+            if l >= 0 && (l as usize) < clusters {
+                sides[l as usize].push((i, reversed));
+            }
+        }
+    }
+    let scale = 1.0 / (2 * r) as f64;
+    let moved = if smoothing_steps > 0 { smoothed(&rects, &triangles, r, smoothing_steps) } else { HashMap::default() };
+    sides
+        .par_iter()
+        .map(|side| {
+            let mut mesh = Mesh::default();
+            let mut vertex: HashMap<IVec3, u32> = HashMap::default();
+            for &(i, reversed) in side {
+                for t in &triangles[i] {
+                    let idx = t.map(|p| {
+                        *vertex.entry(p).or_insert_with(|| {
+                            let ijk = moved.get(&p).copied().unwrap_or_else(|| p.as_dvec3() * scale - 0.5);
+                            mesh.positions.push(frame.to_world(ijk));
+                            mesh.positions.len() as u32 - 1
+                        })
+                    });
+                    mesh.triangles.push(if reversed { [idx[0], idx[2], idx[1]] } else { idx });
+                }
+            }
+            split_sheets(&mut mesh, None);
+            mesh
+        })
+        .collect()
+}

@@ -1,0 +1,139 @@
+//! Per-module measures and the partition check of an element.
+
+use super::Clustered;
+use crate::foundation::error::Result;
+use crate::foundation::solid::{BooleanOp, Solid};
+use serde::Serialize;
+use std::collections::BTreeSet;
+
+/// A neighbouring module and the area of the interface shared with it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Neighbour {
+    /// The neighbour's id.
+    pub id: usize,
+    /// Shared interface area, m².
+    pub interface_area_m2: f64,
+}
+
+/// Measures of one module.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModuleReport {
+    /// Module id (= cluster id).
+    pub id: usize,
+    /// Material voxels of its cluster.
+    pub voxels: usize,
+    /// Volume, m³.
+    pub volume_m3: f64,
+    /// Surface area, m².
+    pub surface_area_m2: f64,
+    /// Bounding box, world.
+    pub bbox_min: [f64; 3],
+    /// Bounding box, world.
+    pub bbox_max: [f64; 3],
+    /// Connected pieces (1 unless a sliver could not be joined).
+    pub pieces: usize,
+    /// Points where the surface touches itself so closely that single
+    /// precision (STL) merges them: 0 unless a sliver could only be joined
+    /// that way. The OBJ keeps them apart.
+    pub self_contacts: usize,
+    /// Modules it shares an interface with.
+    pub neighbours: Vec<Neighbour>,
+    /// Mean mapped deflection (−1 … 1) of its voxels, when a deflection
+    /// field is present.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub deflection_mean: Option<f64>,
+    /// Mean mapped deflection of its voxels on an interface with another
+    /// module (None without a field or an interface).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interface_deflection_mean: Option<f64>,
+}
+
+/// The partition check of an element.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ElementReport {
+    /// Element name.
+    pub name: String,
+    /// Element volume, m³.
+    pub volume_m3: f64,
+    /// Sum of the module volumes, m³.
+    pub modules_volume_sum_m3: f64,
+    /// Largest intersection volume of two modules, m³.
+    pub max_overlap_m3: f64,
+    /// Pieces that were joined to a neighbouring module.
+    pub reassigned_fragments: usize,
+    /// Vertices merged because single precision cannot tell them apart.
+    pub welded_vertices: usize,
+}
+
+/// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
+/// = twice the shared area) and overlaps, for every pair of modules whose
+/// bounding boxes touch.
+pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result<(Vec<ModuleReport>, ElementReport)> {
+    let m = &clustered.modules;
+    measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)
+}
+
+/// [`measure`] for any modules of an element: `labels` are their voxels'
+/// cluster ids (empty for modules not cut from voxels).
+pub fn measure_solids(name: &str, element_volume: f64, solids: &[Solid], labels: &[i32], reassigned_fragments: usize, welded_vertices: usize) -> Result<(Vec<ModuleReport>, ElementReport)> {
+    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
+    let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
+    let mut adjacent = BTreeSet::new();
+    for i in 0..boxes.len() {
+        for j in i + 1..boxes.len() {
+            let (a, b) = (&boxes[i], &boxes[j]);
+            if (a.min - slack).cmple(b.max).all() && (b.min - slack).cmple(a.max).all() {
+                adjacent.insert((i, j));
+            }
+        }
+    }
+    let mut reports = Vec::with_capacity(solids.len());
+    for (id, s) in solids.iter().enumerate() {
+        let b = &boxes[id];
+        reports.push(ModuleReport {
+            id,
+            voxels: labels.iter().filter(|&&l| l == id as i32).count(),
+            volume_m3: s.volume(),
+            surface_area_m2: s.surface_area(),
+            bbox_min: b.min.to_array(),
+            bbox_max: b.max.to_array(),
+            pieces: s.component_count()?,
+            self_contacts: super::self_contacts(s)?,
+            neighbours: Vec::new(),
+            deflection_mean: None,
+            interface_deflection_mean: None,
+        });
+    }
+    let mut max_overlap: f64 = 0.0;
+    for &(i, j) in &adjacent {
+        let overlap = solids[i].boolean(&solids[j], BooleanOp::Intersection)?.map_or(0.0, |s| s.volume());
+        max_overlap = max_overlap.max(overlap);
+        let union_area = solids[i].boolean(&solids[j], BooleanOp::Union)?.map_or(0.0, |s| s.surface_area());
+        let shared = ((solids[i].surface_area() + solids[j].surface_area() - union_area) / 2.0).max(0.0);
+        if shared > 0.0 {
+            reports[i].neighbours.push(Neighbour { id: j, interface_area_m2: shared });
+            reports[j].neighbours.push(Neighbour { id: i, interface_area_m2: shared });
+        }
+    }
+    reports.iter_mut().for_each(|r| r.neighbours.sort_by_key(|n| n.id));
+    let element = ElementReport {
+        name: name.to_string(),
+        volume_m3: element_volume,
+        modules_volume_sum_m3: solids.iter().map(|s| s.volume()).sum(),
+        max_overlap_m3: max_overlap,
+        reassigned_fragments,
+        welded_vertices,
+    };
+    Ok((reports, element))
+}
+
+/// Sets every module's deflection means from the mapped `field` (one value
+/// per voxel of `clustered`).
+pub fn add_deflection_means(modules: &mut [ModuleReport], clustered: &Clustered, field: &[f32]) {
+    let means = crate::stages::fem::field::cluster_means(&clustered.voxels, &clustered.labels, field, modules.len());
+    for (m, (mean, interface)) in modules.iter_mut().zip(means) {
+        m.deflection_mean = mean;
+        m.interface_deflection_mean = interface;
+    }
+}
