@@ -39,9 +39,8 @@ fn main() {
 
 fn check_openvdb(include: &Path) {
     let version_h = include.join("openvdb/version.h");
-    let text = std::fs::read_to_string(&version_h).unwrap_or_else(|_| {
-        panic!("OpenVDB headers not found at {}: {FIX_IT}", version_h.display())
-    });
+    let text = std::fs::read_to_string(&version_h)
+        .unwrap_or_else(|_| panic!("OpenVDB headers not found at {}: {FIX_IT}", version_h.display()));
     let major = text
         .lines()
         .find_map(|l| l.strip_prefix("#define OPENVDB_LIBRARY_MAJOR_VERSION_NUMBER "))

@@ -14,7 +14,12 @@ use swarmcast::stages::agents::{auto_modules, modularize, AgentParams};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn agent_step(c: &mut Criterion) {
-    let model = swarmcast::foundation::mesh::io::load_model(std::path::Path::new("fixtures/sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(
+        std::path::Path::new("fixtures/sample_model.obj"),
+        swarmcast::foundation::mesh::io::Unit::M,
+        &Default::default(),
+    )
+    .unwrap();
     let element = model.elements.iter().find(|e| e.name() == "combinatorial_wall_curved_01").unwrap();
     let mbb = swarmcast::foundation::mbb::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
     let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.025, ..Default::default() }).unwrap();
@@ -30,7 +35,13 @@ fn agent_step(c: &mut Criterion) {
     let mut params = AgentParams::default();
     params.modules = auto_modules(&v, &params.limits, params.density_kg_m3);
     let run = modularize(&v, None, &params, "wall").unwrap();
-    println!("agents bench: default run, {} voxels, {} modules: {:?} at step {}", v.coords.len(), params.modules, run.stop_reason, run.settled_step);
+    println!(
+        "agents bench: default run, {} voxels, {} modules: {:?} at step {}",
+        v.coords.len(),
+        params.modules,
+        run.stop_reason,
+        run.settled_step
+    );
     g.bench_function("default_run_curved_wall", |b| b.iter(|| modularize(&v, None, &params, "wall").unwrap()));
     g.finish();
 }

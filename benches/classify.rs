@@ -12,10 +12,10 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 use std::path::Path;
 use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::stages::classify::{classify_model, shipped_model, FeatureParams};
 use swarmcast::foundation::mesh::io::{load_model, write_stl, Unit};
 use swarmcast::foundation::mesh::{HygieneParams, Mesh};
 use swarmcast::foundation::shapes::star_body;
+use swarmcast::stages::classify::{classify_model, shipped_model, FeatureParams};
 
 /// A lumpy closed body with about `2 · lat · lon` triangles.
 fn blob(lat: usize, lon: usize) -> Mesh {
@@ -46,10 +46,17 @@ fn benches(c: &mut Criterion) {
         })
         .collect();
     let b = minimum_bounding_box(&mesh.positions, &MbbParams::default()).unwrap();
-    println!("mbb/blob_200k: {} triangles, CPU {:.2} s (min of 3, all threads), box volume {:.6}", mesh.triangles.len(), cpu.iter().cloned().fold(f64::INFINITY, f64::min), b.volume());
+    println!(
+        "mbb/blob_200k: {} triangles, CPU {:.2} s (min of 3, all threads), box volume {:.6}",
+        mesh.triangles.len(),
+        cpu.iter().cloned().fold(f64::INFINITY, f64::min),
+        b.volume()
+    );
     let mut group = c.benchmark_group("mbb");
     group.sample_size(10);
-    group.bench_function("blob_200k", |b| b.iter(|| minimum_bounding_box(&mesh.positions, &MbbParams::default()).unwrap()));
+    group.bench_function("blob_200k", |b| {
+        b.iter(|| minimum_bounding_box(&mesh.positions, &MbbParams::default()).unwrap())
+    });
     group.finish();
 }
 

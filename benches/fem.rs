@@ -14,9 +14,9 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 use std::time::Duration;
 use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::stages::fem::{self, FemParams, Material};
 use swarmcast::foundation::mesh::io::{load_model, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
+use swarmcast::stages::fem::{self, FemParams, Material};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn benches(c: &mut Criterion) {
@@ -30,7 +30,12 @@ fn benches(c: &mut Criterion) {
     let mbb = minimum_bounding_box(&column.mesh().positions, &MbbParams::default()).unwrap();
     let v = voxelize(column.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
     let (p, s, _) = fem::analyse(&v, &params, column.name()).unwrap();
-    println!("fem bench column: {} voxels, {} dofs, {} iterations", v.coords.len(), 3 * p.nodes.len(), s.convergence.iterations);
+    println!(
+        "fem bench column: {} voxels, {} dofs, {} iterations",
+        v.coords.len(),
+        3 * p.nodes.len(),
+        s.convergence.iterations
+    );
     if let Ok(path) = std::env::var("SWARMCAST_BENCH_FEM_PROBLEM") {
         std::fs::write(path, p.reference_json(&Material::default())).unwrap();
     }
@@ -43,8 +48,17 @@ fn benches(c: &mut Criterion) {
         let start = std::time::Instant::now();
         let (_, s, _) = fem::analyse(&v, &params, shell.name()).unwrap();
         let c = s.convergence;
-        println!("fem bench {name}: {} voxels at {h} m, {} iterations, {} levels, residual {:.1e}, {:.2} s", v.coords.len(), c.iterations, c.levels, c.relative_residual, start.elapsed().as_secs_f64());
-        g.bench_function(format!("solve_{name}_voxels"), |b| b.iter(|| fem::analyse(&v, &params, shell.name()).unwrap()));
+        println!(
+            "fem bench {name}: {} voxels at {h} m, {} iterations, {} levels, residual {:.1e}, {:.2} s",
+            v.coords.len(),
+            c.iterations,
+            c.levels,
+            c.relative_residual,
+            start.elapsed().as_secs_f64()
+        );
+        g.bench_function(format!("solve_{name}_voxels"), |b| {
+            b.iter(|| fem::analyse(&v, &params, shell.name()).unwrap())
+        });
     }
     g.finish();
 }

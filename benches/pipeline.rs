@@ -18,11 +18,19 @@ fn main() {
     }
     let out = tempfile::tempdir().unwrap();
     let start = Instant::now();
-    let run = Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(["demo", "--quiet", "--timings", "--out"]).arg(out.path().join("demo")).output().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+        .args(["demo", "--quiet", "--timings", "--out"])
+        .arg(out.path().join("demo"))
+        .output()
+        .unwrap();
     let wall = start.elapsed().as_secs_f64();
     // The stage table goes to stderr (stdout may carry --json).
     let text = String::from_utf8_lossy(&run.stderr);
-    assert!(run.status.code().is_some_and(|c| c == 0 || c == 3), "demo failed: {}{text}", String::from_utf8_lossy(&run.stdout));
+    assert!(
+        run.status.code().is_some_and(|c| c == 0 || c == 3),
+        "demo failed: {}{text}",
+        String::from_utf8_lossy(&run.stdout)
+    );
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split_whitespace().collect();
     let stages = &header[1..header.len() - 1];
@@ -35,5 +43,8 @@ fn main() {
         }
     }
     let named: Vec<String> = stages.iter().zip(&sums).map(|(n, s)| format!("{n} {s:.1} s")).collect();
-    println!("pipeline bench: demo wall time {wall:.1} s (target 120 s); stage sums over elements: {}", named.join(", "));
+    println!(
+        "pipeline bench: demo wall time {wall:.1} s (target 120 s); stage sums over elements: {}",
+        named.join(", ")
+    );
 }

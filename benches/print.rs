@@ -15,12 +15,14 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
+use swarmcast::foundation::shapes::star_body;
 use swarmcast::stages::print::{fast_estimate, orient, print_module, PrintParams, SupportModel};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
-use swarmcast::foundation::shapes::star_body;
 
 fn benches(c: &mut Criterion) {
-    let body = star_body(125, 201, |theta, phi| DVec3::splat(0.4 * (1.0 + 0.25 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.15 * (5.0 * theta).cos())));
+    let body = star_body(125, 201, |theta, phi| {
+        DVec3::splat(0.4 * (1.0 + 0.25 * (3.0 * phi).sin() * (2.0 * theta).sin() + 0.15 * (5.0 * theta).cos()))
+    });
     println!("print bench: {} triangles", body.triangles.len());
     let params = PrintParams::default();
     let o = orient(&body, &params).unwrap();
@@ -32,11 +34,23 @@ fn benches(c: &mut Criterion) {
     g.bench_function("support_50k_triangles", |b| b.iter(|| model.estimate(o.down, 45.0, 0.01)));
     let small = body.map_positions(|p| p * 0.25);
     let printed = print_module(&small, &params).unwrap();
-    println!("print bench: 0.2 m body: shell {:.1} cm³, {} layers, path {:.1} m, support {:.1} cm³", printed.shell_volume_m3 * 1e6, printed.path.layers, printed.path.print_path_m, printed.support.support_volume_m3 * 1e6);
+    println!(
+        "print bench: 0.2 m body: shell {:.1} cm³, {} layers, path {:.1} m, support {:.1} cm³",
+        printed.shell_volume_m3 * 1e6,
+        printed.path.layers,
+        printed.path.print_path_m,
+        printed.support.support_volume_m3 * 1e6
+    );
     g.bench_function("print_module_0.2m", |b| b.iter(|| print_module(&small, &params).unwrap()));
     let v = voxelize(&body, None, &VoxelParams { voxel_size: 0.01, ..Default::default() }).unwrap();
-    println!("print bench: fast estimate on {} voxels: {:?}", v.coords.len(), fast_estimate(&v.coords, &v.frame, &params.printer));
-    g.bench_function(format!("fast_estimate_{}_voxels", v.coords.len()), |b| b.iter(|| fast_estimate(&v.coords, &v.frame, &params.printer)));
+    println!(
+        "print bench: fast estimate on {} voxels: {:?}",
+        v.coords.len(),
+        fast_estimate(&v.coords, &v.frame, &params.printer)
+    );
+    g.bench_function(format!("fast_estimate_{}_voxels", v.coords.len()), |b| {
+        b.iter(|| fast_estimate(&v.coords, &v.frame, &params.printer))
+    });
     g.finish();
 }
 

@@ -21,13 +21,13 @@ use rand::{Rng, SeedableRng};
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::Duration;
-use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use swarmcast::stages::cut::{cut_element, first_cutters, CutParams, Interface};
 use swarmcast::foundation::grid::mesh_to_level_set;
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
 use swarmcast::foundation::mesh::io::{load_model, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
 use swarmcast::foundation::solid::Solid;
+use swarmcast::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use swarmcast::stages::cut::{cut_element, first_cutters, CutParams, Interface};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 /// Runs `f` `iters` times and returns the process CPU time it took.
@@ -60,7 +60,10 @@ fn benches(c: &mut Criterion) {
     let graph = VoxelGraph::new(&v.coords, v.dims);
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let sources: Vec<Vec<u32>> = (0..20)
-        .map(|_| shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32)).unwrap())
+        .map(|_| {
+            shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32))
+                .unwrap()
+        })
         .collect();
     c.bench_function("cluster/200k_voxels_20_sources", |b| b.iter(|| geodesic_clusters(&graph, &sources).unwrap()));
 
@@ -68,7 +71,10 @@ fn benches(c: &mut Criterion) {
     let v = voxelize(column.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.02, ..Default::default() }).unwrap();
     let graph = VoxelGraph::new(&v.coords, v.dims);
     let sources: Vec<Vec<u32>> = (0..12)
-        .map(|_| shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32)).unwrap())
+        .map(|_| {
+            shortest_path(&graph, rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32))
+                .unwrap()
+        })
         .collect();
     let clustering = geodesic_clusters(&graph, &sources).unwrap();
     let mut labels = clustering.labels.clone();
@@ -79,7 +85,10 @@ fn benches(c: &mut Criterion) {
     for (mode, interface) in [("voxel", Interface::Voxel), ("fine", Interface::Fine)] {
         let params = CutParams { interface, ..Default::default() };
         let meshes = first_cutters(column.mesh(), &v, &labels, &distance, 12, &params).unwrap();
-        println!("extract bench ({mode}): {} cutter triangles", meshes.iter().map(|m| m.triangles.len()).sum::<usize>());
+        println!(
+            "extract bench ({mode}): {} cutter triangles",
+            meshes.iter().map(|m| m.triangles.len()).sum::<usize>()
+        );
         g.bench_function(format!("{mode}_12_modules"), |b| {
             b.iter(|| cut_element(column.mesh(), &v, &labels, &distance, 12, &params, "column").unwrap())
         });
@@ -87,7 +96,12 @@ fn benches(c: &mut Criterion) {
             b.iter(|| {
                 meshes
                     .par_iter()
-                    .map(|m| Solid::from_mesh(column.mesh(), "column").unwrap().intersection(&Solid::from_mesh(m, "cutter").unwrap(), "module").unwrap())
+                    .map(|m| {
+                        Solid::from_mesh(column.mesh(), "column")
+                            .unwrap()
+                            .intersection(&Solid::from_mesh(m, "cutter").unwrap(), "module")
+                            .unwrap()
+                    })
                     .collect::<Vec<_>>()
             })
         });

@@ -7,11 +7,11 @@ use rand_chacha::ChaCha8Rng;
 use std::f64::consts::PI;
 use std::process::Command;
 use swarmcast::foundation::mbb::{minimum_bounding_box, principal_axes_box, MbbParams};
-use swarmcast::stages::classify::{classify_model, element_features, shipped_model, Class, FeatureParams, Features};
 use swarmcast::foundation::mesh::io::{load_model, Unit};
 use swarmcast::foundation::mesh::{HygieneParams, Mesh};
 use swarmcast::foundation::shapes::families::random_rotation;
 use swarmcast::foundation::shapes::{box_mesh, cylinder, prism, thickened_patch};
+use swarmcast::stages::classify::{classify_model, element_features, shipped_model, Class, FeatureParams, Features};
 
 fn features(mesh: &Mesh) -> Features {
     let e = element("shape", mesh.clone());
@@ -48,7 +48,12 @@ fn twisted(divisions: u32) -> Mesh {
 }
 
 fn saddle(n: usize) -> Mesh {
-    thickened_patch(|u, v| DVec3::new(4.0 * u, 3.0 * v, 0.6 * ((2.0 * u - 1.0).powi(2) - (2.0 * v - 1.0).powi(2))), n, n, 0.15)
+    thickened_patch(
+        |u, v| DVec3::new(4.0 * u, 3.0 * v, 0.6 * ((2.0 * u - 1.0).powi(2) - (2.0 * v - 1.0).powi(2))),
+        n,
+        n,
+        0.15,
+    )
 }
 
 fn assert_within_2_percent(a: &Features, b: &Features, what: &str) {
@@ -68,7 +73,11 @@ fn assert_within_2_percent(a: &Features, b: &Features, what: &str) {
 #[test]
 fn features_do_not_depend_on_tessellation_or_rotation() {
     let cases: Vec<(&str, Mesh, Mesh)> = vec![
-        ("box", subdivided_box(DVec3::ZERO, DVec3::new(2.0, 1.0, 0.5), 2), subdivided_box(DVec3::ZERO, DVec3::new(2.0, 1.0, 0.5), 8)),
+        (
+            "box",
+            subdivided_box(DVec3::ZERO, DVec3::new(2.0, 1.0, 0.5), 2),
+            subdivided_box(DVec3::ZERO, DVec3::new(2.0, 1.0, 0.5), 8),
+        ),
         ("cylinder", cylinder(DVec3::ZERO, 0.2, 3.0, 64), cylinder(DVec3::ZERO, 0.2, 3.0, 256)),
         ("twisted column", twisted(40), twisted(160)),
         ("saddle shell", saddle(24), saddle(96)),
@@ -102,7 +111,9 @@ fn brute_force_box_volume(points: &[DVec3], rng: &mut ChaCha8Rng) -> f64 {
     while step > 1e-6 {
         let mut improved = false;
         for _ in 0..40 {
-            let axis = DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)).normalize();
+            let axis =
+                DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                    .normalize();
             let q = DQuat::from_axis_angle(axis, step) * best.1;
             let v = volume_in(q);
             if v < best.0 {
@@ -125,7 +136,10 @@ fn minimum_box_beats_brute_force_pca_and_aabb_and_is_rotation_invariant() {
         let stretch = DVec3::new(rng.random_range(1.0..4.0), rng.random_range(0.5..2.0), rng.random_range(0.2..1.0));
         let q = random_rotation(&mut rng);
         let points: Vec<DVec3> = (0..60)
-            .map(|_| q * (DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * stretch))
+            .map(|_| {
+                q * (DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))
+                    * stretch)
+            })
             .collect();
         let ours = minimum_bounding_box(&points, &MbbParams::default()).unwrap();
         let brute = brute_force_box_volume(&points, &mut rng);
@@ -192,7 +206,10 @@ fn shipped_model_is_reproducible_and_accurate() {
     assert!(t.cv_accuracy >= 0.95, "cross-validated accuracy {}", t.cv_accuracy);
     assert!(t.holdout_accuracy >= 0.90, "hold-out accuracy {}", t.holdout_accuracy);
     let stdout = String::from_utf8_lossy(&run.stdout);
-    assert!(stdout.contains("10-fold cross-validation on 600 elements") && stdout.contains("hold-out set of 300 elements"), "{stdout}");
+    assert!(
+        stdout.contains("10-fold cross-validation on 600 elements") && stdout.contains("hold-out set of 300 elements"),
+        "{stdout}"
+    );
     assert_eq!(model.samples.len(), t.samples);
     assert_eq!(model.samples.iter().filter(|s| s.class == Class::Custom).count(), 200);
 }
@@ -202,7 +219,11 @@ fn naive_bayes_matches_scikit_learn() {
     let model = shipped_model();
     let dir = scratch("sklearn");
     let data = dir.path("samples.json");
-    let inputs: Vec<(usize, [f64; 3])> = model.samples.iter().map(|s| (s.class as usize, swarmcast::stages::classify::model_input(&s.features))).collect();
+    let inputs: Vec<(usize, [f64; 3])> = model
+        .samples
+        .iter()
+        .map(|s| (s.class as usize, swarmcast::stages::classify::model_input(&s.features)))
+        .collect();
     std::fs::write(&data, serde_json::to_string(&inputs).unwrap()).unwrap();
     let script = r#"
 import json, sys
@@ -216,7 +237,11 @@ print(json.dumps({"mean": nb.theta_.tolist(), "var": nb.var_.tolist(), "prior": 
                   "probe": probe.tolist(), "proba": nb.predict_proba(probe).tolist()}))
 "#;
     let out = Command::new("python3").args(["-c", script, data.to_str().unwrap()]).output().unwrap();
-    assert!(out.status.success(), "scikit-learn failed (run scripts/setup --test): {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "scikit-learn failed (run scripts/setup --test): {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let nb = &model.model;
     for c in 0..3 {
@@ -245,7 +270,8 @@ fn classify_command_writes_report_coloured_model_and_plot() {
         .output()
         .unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out_dir.join("classification.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("classification.json")).unwrap()).unwrap();
     let elements = report["elements"].as_array().unwrap();
     assert_eq!(elements.len(), 13);
     for e in elements {
@@ -263,7 +289,11 @@ fn classify_command_writes_report_coloured_model_and_plot() {
         }
     }
     let obj = std::fs::read_to_string(out_dir.join("classified_model.obj")).unwrap();
-    assert!(obj.contains("mtllib classified_model.mtl") && obj.contains("usemtl custom") && obj.contains("usemtl combinatorial"));
+    assert!(
+        obj.contains("mtllib classified_model.mtl")
+            && obj.contains("usemtl custom")
+            && obj.contains("usemtl combinatorial")
+    );
     let mtl = std::fs::read_to_string(out_dir.join("classified_model.mtl")).unwrap();
     assert!(mtl.contains("newmtl standard") && mtl.contains("Kd"));
     // The coloured model reads back as the same 13 elements.
@@ -299,7 +329,14 @@ fn classify_refuses_a_folder_it_did_not_write_and_bad_models() {
     let bad = dir.path("bad.json");
     std::fs::write(&bad, "{\"not\": 1}").unwrap();
     let run = Command::new(env!("CARGO_BIN_EXE_swarmcast"))
-        .args(["classify", fixture("sample_model.obj").to_str().unwrap(), "--out", dir.path("o").to_str().unwrap(), "--model", bad.to_str().unwrap()])
+        .args([
+            "classify",
+            fixture("sample_model.obj").to_str().unwrap(),
+            "--out",
+            dir.path("o").to_str().unwrap(),
+            "--model",
+            bad.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert_eq!(run.status.code(), Some(1));

@@ -38,7 +38,11 @@ fn info_json_lists_every_sample_element() {
 fn info_reports_repairs_and_units() {
     let dir = scratch("cli_units");
     let stl = dir.path("cube_mm.stl");
-    swarmcast::foundation::mesh::io::write_stl(&stl, &swarmcast::foundation::shapes::box_mesh(glam::DVec3::ZERO, glam::DVec3::splat(1000.0))).unwrap();
+    swarmcast::foundation::mesh::io::write_stl(
+        &stl,
+        &swarmcast::foundation::shapes::box_mesh(glam::DVec3::ZERO, glam::DVec3::splat(1000.0)),
+    )
+    .unwrap();
     let out = swarmcast(&["info", stl.to_str().unwrap(), "--unit", "mm", "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let json: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
@@ -76,7 +80,16 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in [vec!["--help"], vec!["info", "--help"], vec!["demo", "--help"], vec!["run", "--help"], vec!["config", "--help"], vec!["fixtures", "--help"], vec!["train", "--help"], vec!["classify", "--help"]] {
+    for sub in [
+        vec!["--help"],
+        vec!["info", "--help"],
+        vec!["demo", "--help"],
+        vec!["run", "--help"],
+        vec!["config", "--help"],
+        vec!["fixtures", "--help"],
+        vec!["train", "--help"],
+        vec!["classify", "--help"],
+    ] {
         let out = swarmcast(&sub);
         assert!(out.status.success(), "{sub:?}");
         assert!(stdout(&out).contains("Usage: swarmcast"), "{sub:?}: {}", stdout(&out));
@@ -94,6 +107,9 @@ fn fixtures_regenerate_byte_identically() {
     let committed = std::fs::read(fixture("sample_model.obj")).unwrap();
     assert!(fresh == committed, "fixtures/sample_model.obj differs from its generator: run `swarmcast fixtures`");
     for f in swarmcast::foundation::shapes::bad_fixtures() {
-        assert_eq!(std::fs::read(dir.path(&format!("bad/{}", f.file_name))).unwrap(), std::fs::read(fixture(&format!("bad/{}", f.file_name))).unwrap());
+        assert_eq!(
+            std::fs::read(dir.path(&format!("bad/{}", f.file_name))).unwrap(),
+            std::fs::read(fixture(&format!("bad/{}", f.file_name))).unwrap()
+        );
     }
 }

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 use std::path::{Path, PathBuf};
-use swarmcast::foundation::mesh::{Mesh, HygieneParams, prepare_element, Element};
+use swarmcast::foundation::mesh::{prepare_element, Element, HygieneParams, Mesh};
 
 /// The repository root.
 pub fn root() -> PathBuf {
@@ -123,7 +123,9 @@ impl SurfaceIndex {
     /// Whether `p` is within `tol` of a triangle of a mesh other than `skip`.
     pub fn near(&self, p: DVec3, tol: f64, skip: Option<usize>) -> bool {
         let k = (p / self.cell).floor().as_i64vec3();
-        self.buckets.get(&[k.x, k.y, k.z]).is_some_and(|ts| ts.iter().any(|(tag, t)| Some(*tag) != skip && point_triangle_distance(p, *t) < tol))
+        self.buckets
+            .get(&[k.x, k.y, k.z])
+            .is_some_and(|ts| ts.iter().any(|(tag, t)| Some(*tag) != skip && point_triangle_distance(p, *t) < tol))
     }
 }
 

@@ -3,8 +3,8 @@
 
 use crate::common::{fixture, scratch};
 use glam::DVec3;
-use swarmcast::stages::fem::{self, Axis, Components, FemParams, Load, Material, Region, Support};
 use swarmcast::foundation::shapes::box_mesh;
+use swarmcast::stages::fem::{self, Axis, Components, FemParams, Load, Material, Region, Support};
 use swarmcast::stages::voxel::{voxelize, VoxelParams, Voxelization};
 
 fn beam(length: f64, width: f64, depth: f64, voxel: f64) -> Voxelization {
@@ -42,7 +42,10 @@ fn timoshenko(bending: f64, shear: f64) -> f64 {
 fn cantilever(n: usize) -> (f64, fem::Convergence) {
     let h = D / n as f64;
     let v = beam(L, B, D, h);
-    let params = FemParams { supports: vec![support(Region::Lowest { axis: Axis::X, within: None }, "xyz")], ..Default::default() };
+    let params = FemParams {
+        supports: vec![support(Region::Lowest { axis: Axis::X, within: None }, "xyz")],
+        ..Default::default()
+    };
     let (p, s, _) = fem::analyse(&v, &params, "cantilever").unwrap();
     (-mean_uz(&p, &s, |x| (x.x - L).abs() < 1e-9), s.convergence)
 }
@@ -50,7 +53,10 @@ fn cantilever(n: usize) -> (f64, fem::Convergence) {
 fn simply_supported(n: usize) -> (f64, fem::Convergence) {
     let h = D / n as f64;
     let v = beam(L, B, D, h);
-    let line = |x: f64| Region::Box { min: DVec3::new(x - 1e-6, -1.0, D / 2.0 - 1e-6), max: DVec3::new(x + 1e-6, 1.0, D / 2.0 + 1e-6) };
+    let line = |x: f64| Region::Box {
+        min: DVec3::new(x - 1e-6, -1.0, D / 2.0 - 1e-6),
+        max: DVec3::new(x + 1e-6, 1.0, D / 2.0 + 1e-6),
+    };
     let params = FemParams {
         supports: vec![
             // Ends held vertically, free to turn; the neutral axis held along
@@ -93,7 +99,10 @@ fn column_under_axial_load_matches_pl_over_ea() {
     let params = FemParams {
         self_weight: false,
         supports: vec!["z-".parse().unwrap()],
-        loads: vec![Load::Area { region: Region::Highest { axis: Axis::Z, within: None }, traction: DVec3::new(0.0, 0.0, -force / (a * a)) }],
+        loads: vec![Load::Area {
+            region: Region::Highest { axis: Axis::Z, within: None },
+            traction: DVec3::new(0.0, 0.0, -force / (a * a)),
+        }],
         ..Default::default()
     };
     let (p, s, _) = fem::analyse(&v, &params, "column").unwrap();
@@ -101,14 +110,22 @@ fn column_under_axial_load_matches_pl_over_ea() {
     assert!((total + force).abs() < 1e-6 * force, "applied {total} N");
     let shortening = -mean_uz(&p, &s, |x| (x.z - height).abs() < 1e-9);
     let exact = force * height / (Material::default().youngs_modulus_pa * a * a);
-    eprintln!("column: {shortening:.6e} m vs PL/EA {exact:.6e} m ({:.4}); {} iterations", shortening / exact, s.convergence.iterations);
+    eprintln!(
+        "column: {shortening:.6e} m vs PL/EA {exact:.6e} m ({:.4}); {} iterations",
+        shortening / exact,
+        s.convergence.iterations
+    );
     assert!((shortening / exact - 1.0).abs() < 0.05);
 }
 
 #[test]
 fn bad_set_ups_are_clear_errors() {
     let v = beam(1.0, 0.2, 0.2, 0.05);
-    let run = |supports: Vec<Support>, loads: Vec<Load>| fem::analyse(&v, &FemParams { supports, loads, ..Default::default() }, "beam_01").expect_err("must fail").to_string();
+    let run = |supports: Vec<Support>, loads: Vec<Load>| {
+        fem::analyse(&v, &FemParams { supports, loads, ..Default::default() }, "beam_01")
+            .expect_err("must fail")
+            .to_string()
+    };
     let e = run(vec![], vec![]);
     assert!(e.contains("beam_01") && e.contains("no supports"), "{e}");
     // A support region beside the element.
@@ -126,7 +143,10 @@ fn bad_set_ups_are_clear_errors() {
     let mut two = box_mesh(DVec3::ZERO, DVec3::new(0.5, 0.2, 0.2));
     two.append(&box_mesh(DVec3::new(1.0, 0.0, 0.0), DVec3::new(1.5, 0.2, 0.2)));
     let v2 = voxelize(&two, None, &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
-    let e = fem::analyse(&v2, &FemParams { supports: vec!["x-".parse().unwrap()], ..Default::default() }, "two_pieces").err().unwrap().to_string();
+    let e = fem::analyse(&v2, &FemParams { supports: vec!["x-".parse().unwrap()], ..Default::default() }, "two_pieces")
+        .err()
+        .unwrap()
+        .to_string();
     assert!(e.contains("two_pieces") && e.contains("no support reaches it"), "{e}");
 }
 
@@ -138,10 +158,19 @@ fn scikit_fem(p: &fem::Problem, name: &str) -> Vec<DVec3> {
     std::fs::write(&inp, p.reference_json(&Material::default())).unwrap();
     let script = crate::common::root().join("tests/fem_reference.py");
     let run = std::process::Command::new("python3").arg(script).arg(&inp).arg(&out).output().expect("python3");
-    assert!(run.status.success(), "scikit-fem reference failed (scripts/setup --test installs scikit-fem):\n{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "scikit-fem reference failed (scripts/setup --test installs scikit-fem):\n{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     eprintln!("scikit-fem on {name}: {} dofs, {}, {} s", r["dofs"], r["solver"], r["seconds"]);
-    r["displacement"].as_array().unwrap().iter().map(|u| DVec3::new(u[0].as_f64().unwrap(), u[1].as_f64().unwrap(), u[2].as_f64().unwrap())).collect()
+    r["displacement"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|u| DVec3::new(u[0].as_f64().unwrap(), u[1].as_f64().unwrap(), u[2].as_f64().unwrap()))
+        .collect()
 }
 
 /// Largest node displacement difference relative to the largest displacement.
@@ -149,7 +178,10 @@ fn compare(name: &str, ours: &[DVec3], theirs: &[DVec3]) {
     let max = |u: &[DVec3]| u.iter().map(|d| d.length()).fold(0.0, f64::max);
     let diff = ours.iter().zip(theirs).map(|(a, b)| (*a - *b).length()).fold(0.0, f64::max);
     let (a, b) = (max(ours), max(theirs));
-    eprintln!("{name}: max deflection {a:.9e} m (ours) vs {b:.9e} m (scikit-fem), largest node difference {:.2e} of it", diff / b);
+    eprintln!(
+        "{name}: max deflection {a:.9e} m (ours) vs {b:.9e} m (scikit-fem), largest node difference {:.2e} of it",
+        diff / b
+    );
     assert!((a - b).abs() < 0.01 * b, "max deflection differs by more than 1 %");
     // Same mesh, same discretisation: equal to solver tolerance.
     assert!(diff < 1e-5 * b, "{name}: displacements differ by {:.2e} of the largest", diff / b);
@@ -165,7 +197,12 @@ fn agrees_with_scikit_fem_on_a_beam_and_a_fixture_element() {
 
     // A fixture column standing on the ground, voxels in its own (rotated)
     // frame, with a point load on top besides its weight.
-    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(
+        &fixture("sample_model.obj"),
+        swarmcast::foundation::mesh::io::Unit::M,
+        &Default::default(),
+    )
+    .unwrap();
     let element = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
     let mbb = swarmcast::foundation::mbb::minimum_bounding_box(&element.mesh().positions, &Default::default()).unwrap();
     let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
@@ -200,16 +237,25 @@ fn analyse_command_writes_grids_surface_and_summary_byte_identically() {
     assert!(stdout.contains("max deflection") && stdout.contains("iterations"), "{stdout}");
     assert!(analyse_cli(&["--fix", "z-", "--load", load, "--out", b.to_str().unwrap()], "1").status.success());
     for f in ["grids.vdb", "deflection.ply", "deflection.json"] {
-        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs between 1 and 2 threads");
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between 1 and 2 threads"
+        );
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("deflection.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("deflection.json")).unwrap()).unwrap();
     for key in ["max_deflection_m", "max_at", "iterations", "relative_residual", "voxels", "voxel_size_m"] {
         assert!(summary.get(key).is_some(), "deflection.json lacks {key}");
     }
     let max = summary["max_deflection_m"].as_f64().unwrap();
     assert!(max > 0.0 && summary["relative_residual"].as_f64().unwrap() < 1e-7);
     // The grids, as OpenVDB's own tool lists them.
-    let listing = std::process::Command::new("vdb_print").arg("-l").arg(a.join("grids.vdb")).output().expect("vdb_print (scripts/setup installs it)");
+    let listing = std::process::Command::new("vdb_print")
+        .arg("-l")
+        .arg(a.join("grids.vdb"))
+        .output()
+        .expect("vdb_print (scripts/setup installs it)");
     let listing = String::from_utf8_lossy(&listing.stdout);
     for grid in ["occupancy", "deflection", "deflection_mapped", "von_mises"] {
         assert!(listing.contains(&format!("Name: {grid}")), "no {grid} grid in:\n{listing}");
@@ -219,14 +265,20 @@ fn analyse_command_writes_grids_surface_and_summary_byte_identically() {
     let ply = swarmcast::foundation::mesh::io::read_ply_points(&a.join("deflection.ply")).unwrap();
     let names: Vec<&str> = ply.scalars.iter().map(|s| s.name.as_str()).collect();
     assert!(names.contains(&"deflection") && names.contains(&"red"), "{names:?}");
-    let surface_max = ply.scalars.iter().find(|s| s.name == "deflection").unwrap().values.iter().copied().fold(0.0, f64::max);
+    let surface_max =
+        ply.scalars.iter().find(|s| s.name == "deflection").unwrap().values.iter().copied().fold(0.0, f64::max);
     assert!(surface_max > 0.5 * max && surface_max <= max * 1.0001, "surface {surface_max} vs {max}");
     let c = dir.path("c");
-    let out = analyse_cli(&["--deflection", a.join("deflection.ply").to_str().unwrap(), "--out", c.to_str().unwrap()], "2");
+    let out =
+        analyse_cli(&["--deflection", a.join("deflection.ply").to_str().unwrap(), "--out", c.to_str().unwrap()], "2");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let imported: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(c.join("deflection.json")).unwrap()).unwrap();
+    let imported: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(c.join("deflection.json")).unwrap()).unwrap();
     let imported_max = imported["max_deflection_m"].as_f64().unwrap();
-    assert!((imported_max - surface_max).abs() < 0.05 * surface_max, "imported max {imported_max} vs surface max {surface_max}");
+    assert!(
+        (imported_max - surface_max).abs() < 0.05 * surface_max,
+        "imported max {imported_max} vs surface max {surface_max}"
+    );
     assert!(imported["iterations"].is_null());
 
     // An unsupported element: a clear error, no output folder.
@@ -234,7 +286,10 @@ fn analyse_command_writes_grids_surface_and_summary_byte_identically() {
     let out = analyse_cli(&["--out", d.to_str().unwrap()], "2");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr.contains("custom_column_twisted_01") && stderr.contains("no supports") && !stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("custom_column_twisted_01") && stderr.contains("no supports") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
     assert!(!d.exists());
 }
 
@@ -246,7 +301,9 @@ fn imported_points_move_into_voxels() {
     // Points at the voxel centres: taken exactly.
     let centres: Vec<DVec3> = v.coords.iter().map(|c| v.frame.to_world(c.as_dvec3())).collect();
     let csv = dir.path("field.csv");
-    let text: String = std::iter::once("x,y,z,value\n".to_string()).chain(centres.iter().map(|p| format!("{},{},{},{}\n", p.x, p.y, p.z, value(*p)))).collect();
+    let text: String = std::iter::once("x,y,z,value\n".to_string())
+        .chain(centres.iter().map(|p| format!("{},{},{},{}\n", p.x, p.y, p.z, value(*p))))
+        .collect();
     std::fs::write(&csv, text).unwrap();
     let points = fem::import::read_points(&csv, None).unwrap();
     let field = fem::import::voxel_values(&v, &points, &csv, "beam").unwrap();
@@ -257,7 +314,8 @@ fn imported_points_move_into_voxels() {
     assert!(field.mapped.contains(&-1.0) && field.mapped.contains(&1.0));
     // Points on one half only: the other half is not covered.
     let half = dir.path("half.csv");
-    let text: String = centres.iter().filter(|p| p.x < 0.5).map(|p| format!("{},{},{},{}\n", p.x, p.y, p.z, value(*p))).collect();
+    let text: String =
+        centres.iter().filter(|p| p.x < 0.5).map(|p| format!("{},{},{},{}\n", p.x, p.y, p.z, value(*p))).collect();
     std::fs::write(&half, text).unwrap();
     let points = fem::import::read_points(&half, None).unwrap();
     let e = fem::import::voxel_values(&v, &points, &half, "beam").err().unwrap().to_string();
@@ -274,7 +332,19 @@ fn cluster_command_stores_the_deflection_with_the_clusters() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
         .arg("cluster")
         .arg(fixture("sample_model.obj"))
-        .args(["--element", "custom_column_twisted_01", "--modules", "4", "--voxel", "0.05", "--interface", "voxel", "--fix", "z-", "--out"])
+        .args([
+            "--element",
+            "custom_column_twisted_01",
+            "--modules",
+            "4",
+            "--voxel",
+            "0.05",
+            "--interface",
+            "voxel",
+            "--fix",
+            "z-",
+            "--out",
+        ])
         .arg(dir.path("out"))
         .output()
         .unwrap();
@@ -284,11 +354,14 @@ fn cluster_command_stores_the_deflection_with_the_clusters() {
     for grid in ["occupancy", "cluster_id", "deflection", "deflection_mapped"] {
         assert!(listing.contains(&format!("Name: {grid}")), "no {grid} grid");
     }
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("out/report.json")).unwrap()).unwrap();
-    let means: Vec<f64> = report["modules"].as_array().unwrap().iter().map(|m| m["deflection_mean"].as_f64().unwrap()).collect();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("out/report.json")).unwrap()).unwrap();
+    let means: Vec<f64> =
+        report["modules"].as_array().unwrap().iter().map(|m| m["deflection_mean"].as_f64().unwrap()).collect();
     assert!(means.iter().all(|m| (-1.0..=1.0).contains(m)), "{means:?}");
     // A column standing on the ground deflects most at the top: the modules differ.
-    let spread = means.iter().copied().fold(f64::NEG_INFINITY, f64::max) - means.iter().copied().fold(f64::INFINITY, f64::min);
+    let spread =
+        means.iter().copied().fold(f64::NEG_INFINITY, f64::max) - means.iter().copied().fold(f64::INFINITY, f64::min);
     assert!(spread > 0.2, "{means:?}");
     assert!(report["modules"][0]["interface_deflection_mean"].is_f64());
 }

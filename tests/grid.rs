@@ -42,7 +42,9 @@ fn bulk_set_get_and_leaf_iteration() {
     for (l, &start) in voxels.leaf_starts.iter().enumerate() {
         let end = voxels.leaf_starts.get(l + 1).map_or(voxels.coords.len(), |&e| e as usize);
         let block_of = |c: IVec3| c.div_euclid(IVec3::splat(8));
-        assert!(voxels.coords[start as usize..end].iter().all(|&c| block_of(c) == block_of(voxels.coords[start as usize])));
+        assert!(voxels.coords[start as usize..end]
+            .iter()
+            .all(|&c| block_of(c) == block_of(voxels.coords[start as usize])));
     }
     for (c, v) in voxels.coords.iter().zip(&voxels.values) {
         assert_eq!(*v, (c.x + 100) % 7);
@@ -78,7 +80,15 @@ fn vdb_file_round_trip_with_named_grids() {
     deflection.set(&coords, &field).unwrap();
 
     let path = dir.path("element.vdb");
-    write_vdb(&path, &[("occupancy", GridRef::Mask(&occupancy)), ("cluster_id", GridRef::Cluster(&clusters)), ("deflection", GridRef::Field(&deflection))]).unwrap();
+    write_vdb(
+        &path,
+        &[
+            ("occupancy", GridRef::Mask(&occupancy)),
+            ("cluster_id", GridRef::Cluster(&clusters)),
+            ("deflection", GridRef::Field(&deflection)),
+        ],
+    )
+    .unwrap();
 
     let contents = read_vdb(&path).unwrap();
     assert_eq!(contents.names(), ["cluster_id", "deflection", "occupancy"], "sorted by name");
@@ -98,7 +108,10 @@ fn vdb_file_round_trip_with_named_grids() {
     assert!(contents.field("missing").err().unwrap().to_string().contains("no grid named 'missing'"));
 
     // OpenVDB's own tool reads the file too.
-    let out = Command::new("vdb_print").arg("-l").arg(&path).output()
+    let out = Command::new("vdb_print")
+        .arg("-l")
+        .arg(&path)
+        .output()
         .expect("vdb_print not found: run scripts/setup (installs libopenvdb-tools)");
     assert!(out.status.success(), "vdb_print failed: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
@@ -119,10 +132,15 @@ fn reading_a_bad_vdb_is_an_error() {
 
 #[test]
 fn openvdb_interior_mask_agrees_with_our_voxelization() {
-    use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
     use swarmcast::foundation::grid::mesh_to_level_set;
+    use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
     use swarmcast::stages::voxel::{voxelize, VoxelParams};
-    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(
+        &fixture("sample_model.obj"),
+        swarmcast::foundation::mesh::io::Unit::M,
+        &Default::default(),
+    )
+    .unwrap();
     let e = model.elements.iter().find(|e| e.name() == "custom_column_twisted_01").unwrap();
     let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
     let ours = voxelize(e.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.02, ..Default::default() }).unwrap();
@@ -138,8 +156,10 @@ fn openvdb_interior_mask_agrees_with_our_voxelization() {
 #[test]
 fn smoothed_level_set_of_voxels_meshes_closed_and_outward() {
     use swarmcast::foundation::grid::TopologyLevelSet;
-    let frame = GridFrame { voxel_size: 0.1, origin: DVec3::new(3.0, -2.0, 1.0), rotation: DMat3::from_rotation_z(0.3) };
-    let cells: Vec<IVec3> = (0..10).flat_map(|x| (0..6).flat_map(move |y| (0..4).map(move |z| IVec3::new(x, y, z)))).collect();
+    let frame =
+        GridFrame { voxel_size: 0.1, origin: DVec3::new(3.0, -2.0, 1.0), rotation: DMat3::from_rotation_z(0.3) };
+    let cells: Vec<IVec3> =
+        (0..10).flat_map(|x| (0..6).flat_map(move |y| (0..4).map(move |z| IVec3::new(x, y, z)))).collect();
     let mut mask = MaskGrid::new_mask(&frame).unwrap();
     mask.activate(&cells).unwrap();
     let params = TopologyLevelSet { half_width: 3, closing_steps: 1, dilation: 0, smoothing_steps: 2 };

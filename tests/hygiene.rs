@@ -18,7 +18,12 @@ fn every_bad_fixture_fails_with_its_message() {
         let err = load_model(&path, Unit::M, &HygieneParams::default()).expect_err(f.file_name);
         let message = err.to_string();
         assert!(message.starts_with(&path.display().to_string()), "message must name the file: {message}");
-        assert!(message.contains(f.expected_message), "{}: expected '{}' in '{message}'", f.file_name, f.expected_message);
+        assert!(
+            message.contains(f.expected_message),
+            "{}: expected '{}' in '{message}'",
+            f.file_name,
+            f.expected_message
+        );
     }
 }
 
@@ -31,7 +36,10 @@ fn all_defects_of_an_element_are_reported_together() {
     let err = prepare_element("slab_9", mesh, &params).unwrap_err();
     assert_eq!(err.element, "slab_9");
     assert!(matches!(err.defects[0], MeshDefect::NonFiniteVertex { count: 1, first: 0 }), "{err}");
-    assert!(matches!(err.defects[1], MeshDefect::IndexOutOfRange { count: 1, triangle: 12, index: 42, vertices: 8 }), "{err}");
+    assert!(
+        matches!(err.defects[1], MeshDefect::IndexOutOfRange { count: 1, triangle: 12, index: 42, vertices: 8 }),
+        "{err}"
+    );
     assert!(matches!(err.defects[2], MeshDefect::TooManyTriangles { triangles: 13, limit: 5 }), "{err}");
     assert_eq!(
         err.to_string(),
@@ -141,7 +149,12 @@ fn every_sample_element_is_closed_with_its_kind_in_its_name() {
     let volume = |name: &str| model.elements.iter().find(|e| e.name() == name).unwrap().mesh().signed_volume();
     assert_close(volume("standard_slab_01"), 8.0 * 6.0 * 0.25, 1e-12, "slab");
     let n = 64.0;
-    assert_close(volume("standard_column_round_01"), n / 2.0 * 0.04 * (std::f64::consts::TAU / n).sin() * 3.0, 1e-9, "column");
+    assert_close(
+        volume("standard_column_round_01"),
+        n / 2.0 * 0.04 * (std::f64::consts::TAU / n).sin() * 3.0,
+        1e-9,
+        "column",
+    );
 }
 
 #[test]

@@ -12,7 +12,15 @@ fn obj_keeps_element_names_and_full_precision() {
     let a = box_mesh(DVec3::new(0.1, 0.2, 0.3), DVec3::new(1.0 / 3.0, 2.0, 3.0));
     let b = cylinder(DVec3::new(5.0, 0.0, 0.0), 0.25, 2.0, 32);
     let path = dir.path("two.obj");
-    write_obj(&path, &[ObjGroup { name: "wall 03", mesh: &a, material: None }, ObjGroup { name: "col", mesh: &b, material: Some("custom") }], None).unwrap();
+    write_obj(
+        &path,
+        &[
+            ObjGroup { name: "wall 03", mesh: &a, material: None },
+            ObjGroup { name: "col", mesh: &b, material: Some("custom") },
+        ],
+        None,
+    )
+    .unwrap();
     let raw = read_raw(&path, Unit::M).unwrap();
     assert_eq!(raw.len(), 2);
     assert_eq!(raw[0].name, "wall 03");
@@ -150,7 +158,8 @@ fn writers_leave_no_temporary_files() {
     write_stl(&dir.path("a.stl"), &mesh).unwrap();
     write_ply(&dir.path("a.ply"), &mesh, None).unwrap();
     write_obj(&dir.path("a.obj"), &[ObjGroup { name: "a", mesh: &mesh, material: None }], None).unwrap();
-    let mut names: Vec<String> = std::fs::read_dir(&dir.dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut names: Vec<String> =
+        std::fs::read_dir(&dir.dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
     names.sort();
     assert_eq!(names, ["a.obj", "a.ply", "a.stl"]);
     // A write into a folder that does not exist fails and creates nothing.

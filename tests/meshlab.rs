@@ -23,7 +23,11 @@ pub fn meshlab(files: &[PathBuf]) -> Vec<Verdict> {
         .args(files)
         .output()
         .expect("python3 not found");
-    assert!(out.status.success(), "pymeshlab check failed (run scripts/setup to install pymeshlab):\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "pymeshlab check failed (run scripts/setup to install pymeshlab):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     json.as_array()
         .unwrap()
@@ -73,7 +77,14 @@ fn every_sample_element_passes_meshlab() {
     let verdicts = meshlab(&files);
     assert_eq!(verdicts.len(), 2 * model.elements.len());
     for (v, e) in verdicts.iter().zip(model.elements.iter().flat_map(|e| [e, e])) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: manifold {}, {} boundary edges, {} components", v.file, v.two_manifold, v.boundary_edges, v.components);
+        assert!(
+            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
+            "{}: manifold {}, {} boundary edges, {} components",
+            v.file,
+            v.two_manifold,
+            v.boundary_edges,
+            v.components
+        );
         assert_close(v.volume.unwrap(), e.mesh().signed_volume(), 1e-5, &v.file);
     }
 }

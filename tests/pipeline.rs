@@ -30,7 +30,11 @@ layer_height_m = 0.004
 "#;
 
 fn swarmcast(args: &[&str], threads: &str) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_swarmcast")).env("RAYON_NUM_THREADS", threads).args(args).output().expect("run swarmcast")
+    Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+        .env("RAYON_NUM_THREADS", threads)
+        .args(args)
+        .output()
+        .expect("run swarmcast")
 }
 
 fn text(o: &Output) -> String {
@@ -67,12 +71,24 @@ fn assert_totals(totals: &Value, rows: &[Value], what: &str) {
     assert_eq!(totals["modules"].as_u64().unwrap() as usize, rows.len(), "{what}: module count");
     let outside = rows.iter().filter(|m| !m["within_limits"].as_bool().unwrap()).count();
     assert_eq!(totals["outside_limits"].as_u64().unwrap() as usize, outside, "{what}: outside limits");
-    for (key, row_key) in [("volume_m3", None), ("mass_kg", None), ("overhang_area_m2", Some("overhang_area_m2")), ("support_volume_m3", Some("support_volume_m3")), ("print_path_m", Some("print_path_m")), ("print_time_h", Some("print_time_h")), ("material_kg", Some("material_kg"))] {
+    for (key, row_key) in [
+        ("volume_m3", None),
+        ("mass_kg", None),
+        ("overhang_area_m2", Some("overhang_area_m2")),
+        ("support_volume_m3", Some("support_volume_m3")),
+        ("print_path_m", Some("print_path_m")),
+        ("print_time_h", Some("print_time_h")),
+        ("material_kg", Some("material_kg")),
+    ] {
         let expected = match row_key {
             None => sum(rows, |m| m[key].as_f64()),
             Some(k) => sum(rows, |m| m["print"][k].as_f64()),
         };
-        assert!(close(totals[key].as_f64().unwrap(), expected, 1e-9), "{what}: total {key} {} vs Σ rows {expected}", totals[key]);
+        assert!(
+            close(totals[key].as_f64().unwrap(), expected, 1e-9),
+            "{what}: total {key} {} vs Σ rows {expected}",
+            totals[key]
+        );
     }
 }
 
@@ -89,18 +105,34 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     let elements = report["elements"].as_array().unwrap();
     assert_eq!(elements.len(), 13, "{}", text(&a));
     assert!(report["failed"].as_array().unwrap().is_empty(), "{}", report["failed"]);
-    let all_good = elements.iter().all(|e| e["totals"]["outside_limits"] == 0 && e["totals"]["print_failures"] == 0 && e["run"].get("converged").is_none_or(|c| c.as_bool().unwrap()));
+    let all_good = elements.iter().all(|e| {
+        e["totals"]["outside_limits"] == 0
+            && e["totals"]["print_failures"] == 0
+            && e["run"].get("converged").is_none_or(|c| c.as_bool().unwrap())
+    });
     assert_eq!(a.status.code(), Some(if all_good { 0 } else { 3 }), "exit code against the report: {}", text(&a));
 
     // What ran, recorded.
     assert_eq!(report["swarmcast_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(report["config"]["seed"], 3);
     assert_eq!(report["config"]["voxel"]["voxel_size"], 0.08);
-    let hash: String = Sha256::digest(std::fs::read(fixture("sample_model.obj")).unwrap()).iter().map(|b| format!("{b:02x}")).collect();
+    let hash: String = Sha256::digest(std::fs::read(fixture("sample_model.obj")).unwrap())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
     assert_eq!(report["input"]["sha256"], hash.as_str());
 
     // The folder.
-    for f in ["classification.json", "classified_model.obj", "classified_model.mtl", "classified_model.png", "feature_space.png", "report.json", "report.md", "swarmcast.toml"] {
+    for f in [
+        "classification.json",
+        "classified_model.obj",
+        "classified_model.mtl",
+        "classified_model.png",
+        "feature_space.png",
+        "report.json",
+        "report.md",
+        "swarmcast.toml",
+    ] {
         assert!(one.join(f).is_file(), "{f} missing");
     }
     let markdown = std::fs::read_to_string(one.join("report.md")).unwrap();
@@ -136,7 +168,9 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
             assert!(d.windows(2).all(|w| w[0].as_f64() >= w[1].as_f64()), "{name} {id}: dimensions longest first");
             let mass = m["mass_kg"].as_f64().unwrap();
             let limits = &report["config"]["agents"]["limits"];
-            let within = mass <= limits["max_mass_kg"].as_f64().unwrap() && mass >= limits["min_mass_kg"].as_f64().unwrap() && longest <= limits["max_dimension_m"].as_f64().unwrap();
+            let within = mass <= limits["max_mass_kg"].as_f64().unwrap()
+                && mass >= limits["min_mass_kg"].as_f64().unwrap()
+                && longest <= limits["max_dimension_m"].as_f64().unwrap();
             assert_eq!(m["within_limits"].as_bool().unwrap(), within, "{name} {id}: limits flag");
             if printed {
                 assert!(m["print_error"].is_null(), "{name} {id}: {}", m["print_error"]);
@@ -152,7 +186,11 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     }
     let all: Vec<Value> = elements.iter().flat_map(|e| e["modules"].as_array().unwrap().clone()).collect();
     assert_totals(&report["totals"], &all, "model");
-    let printed: Vec<Value> = elements.iter().filter(|e| e["class"] != "standard").flat_map(|e| e["modules"].as_array().unwrap().clone()).collect();
+    let printed: Vec<Value> = elements
+        .iter()
+        .filter(|e| e["class"] != "standard")
+        .flat_map(|e| e["modules"].as_array().unwrap().clone())
+        .collect();
     assert_totals(&report["printed_totals"], &printed, "printed formwork");
 
     // Every module in MeshLab: closed two-manifold, one piece, the reported volume.
@@ -160,14 +198,33 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     let verdicts = crate::meshlab::meshlab(&paths);
     assert_eq!(verdicts.len(), paths.len(), "MeshLab checked every module");
     for (v, (_, volume)) in verdicts.iter().zip(&modules) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: MeshLab: two-manifold {}, {} boundary edges, {} components", v.file, v.two_manifold, v.boundary_edges, v.components);
-        assert!(close(v.volume.unwrap(), *volume, 1e-5), "{}: MeshLab volume {:?} vs report {volume}", v.file, v.volume);
+        assert!(
+            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
+            "{}: MeshLab: two-manifold {}, {} boundary edges, {} components",
+            v.file,
+            v.two_manifold,
+            v.boundary_edges,
+            v.components
+        );
+        assert!(
+            close(v.volume.unwrap(), *volume, 1e-5),
+            "{}: MeshLab volume {:?} vs report {volume}",
+            v.file,
+            v.volume
+        );
     }
     // Every formwork shell: a closed two-manifold cup, one piece.
     let verdicts = crate::meshlab::meshlab(&shells);
     assert_eq!(verdicts.len(), shells.len(), "MeshLab checked every shell");
     for v in verdicts {
-        assert!(v.two_manifold && v.components == 1 && v.boundary_edges == 0, "{}: shell two-manifold {}, {} components, {} boundary edges", v.file, v.two_manifold, v.components, v.boundary_edges);
+        assert!(
+            v.two_manifold && v.components == 1 && v.boundary_edges == 0,
+            "{}: shell two-manifold {}, {} components, {} boundary edges",
+            v.file,
+            v.two_manifold,
+            v.components,
+            v.boundary_edges
+        );
     }
     eprintln!("{} modules ({} printed) and {} shells pass MeshLab", modules.len(), printed.len(), shells.len());
 
@@ -177,7 +234,11 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     let (fa, fb) = (files_under(&one), files_under(&two));
     assert_eq!(fa, fb, "different file lists");
     for f in &fa {
-        assert!(std::fs::read(one.join(f)).unwrap() == std::fs::read(two.join(f)).unwrap(), "{} differs between 2 threads and 1", f.display());
+        assert!(
+            std::fs::read(one.join(f)).unwrap() == std::fs::read(two.join(f)).unwrap(),
+            "{} differs between 2 threads and 1",
+            f.display()
+        );
     }
 }
 
@@ -194,7 +255,11 @@ fn run_reports_a_defective_element_and_finishes_the_others() {
     let mut open = box_mesh(DVec3::new(7.0, 0.0, 0.0), DVec3::new(8.0, 1.0, 1.0));
     open.triangles.truncate(open.triangles.len() - 2);
     let model = dir.path("model.obj");
-    let groups = [ObjGroup { name: "beam", mesh: &beam, material: None }, ObjGroup { name: "open_box", mesh: &open, material: None }, ObjGroup { name: "column", mesh: &column, material: None }];
+    let groups = [
+        ObjGroup { name: "beam", mesh: &beam, material: None },
+        ObjGroup { name: "open_box", mesh: &open, material: None },
+        ObjGroup { name: "column", mesh: &column, material: None },
+    ];
     write_obj(&model, &groups, None).unwrap();
     let out = dir.path("out");
     let r = swarmcast(&["run", model.to_str().unwrap(), "--out", out.to_str().unwrap()], "2");
@@ -203,16 +268,28 @@ fn run_reports_a_defective_element_and_finishes_the_others() {
     let failed = report["failed"].as_array().unwrap();
     assert_eq!(failed.len(), 1);
     let error = failed[0]["error"].as_str().unwrap();
-    assert!(failed[0]["name"] == "open_box" && error.contains("model.obj") && error.contains("open_box") && error.contains("boundary"), "{error}");
+    assert!(
+        failed[0]["name"] == "open_box"
+            && error.contains("model.obj")
+            && error.contains("open_box")
+            && error.contains("boundary"),
+        "{error}"
+    );
     assert!(text(&r).contains("open_box"), "the summary names the failed element: {}", text(&r));
     let names: Vec<&str> = report["elements"].as_array().unwrap().iter().map(|e| e["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["beam", "column"]);
     // The 4 m beam in bays of at most 1.5 m; the 3 m column in two.
-    let counts: Vec<usize> = report["elements"].as_array().unwrap().iter().map(|e| e["modules"].as_array().unwrap().len()).collect();
+    let counts: Vec<usize> =
+        report["elements"].as_array().unwrap().iter().map(|e| e["modules"].as_array().unwrap().len()).collect();
     assert_eq!(counts, [3, 2]);
     // Bays of exactly the largest dimension (the 3 m column's) are within it.
     for e in report["elements"].as_array().unwrap() {
-        assert!(e["modules"].as_array().unwrap().iter().all(|m| m["within_limits"] == true), "{}: {}", e["name"], e["modules"]);
+        assert!(
+            e["modules"].as_array().unwrap().iter().all(|m| m["within_limits"] == true),
+            "{}: {}",
+            e["name"],
+            e["modules"]
+        );
     }
     assert!(out.join("elements/beam/modules/module_2.obj").is_file());
 }
@@ -228,12 +305,27 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     let parsed: swarmcast::app::pipeline::Config = toml::from_str(&printed).unwrap();
     assert_eq!(parsed, swarmcast::app::pipeline::Config::default());
     // A partial table keeps the pipeline's defaults for the keys it leaves out.
-    let partial = swarmcast::app::pipeline::Config::from_toml("[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n").unwrap();
+    let partial = swarmcast::app::pipeline::Config::from_toml(
+        "[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n",
+    )
+    .unwrap();
     let defaults = swarmcast::app::pipeline::Config::default();
     assert_eq!(partial.print.shell.wall_thickness_m, 0.004);
-    assert_eq!((partial.print.shell.voxel_fraction, partial.print.shell.adaptivity), (defaults.print.shell.voxel_fraction, defaults.print.shell.adaptivity));
+    assert_eq!(
+        (partial.print.shell.voxel_fraction, partial.print.shell.adaptivity),
+        (defaults.print.shell.voxel_fraction, defaults.print.shell.adaptivity)
+    );
     assert_eq!(partial.deflection.analysis.supports, defaults.deflection.analysis.supports);
-    for table in ["[voxel]", "[deflection.analysis]", "[modularize]", "[agents.limits]", "[agents.steering]", "[cut]", "[print.shell]", "[print.printer]"] {
+    for table in [
+        "[voxel]",
+        "[deflection.analysis]",
+        "[modularize]",
+        "[agents.limits]",
+        "[agents.steering]",
+        "[cut]",
+        "[print.shell]",
+        "[print.printer]",
+    ] {
         assert!(printed.contains(table), "{table} missing from the defaults");
     }
     let bad = dir.path("bad.toml");
@@ -276,9 +368,21 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
     }
     std::fs::write(dir.path("field.csv"), csv).unwrap();
     let config = dir.path("swarmcast.toml");
-    std::fs::write(&config, format!("{SMALL}\n[deflection.imported.custom_column_twisted_01]\nfile = \"field.csv\"\n")).unwrap();
+    std::fs::write(&config, format!("{SMALL}\n[deflection.imported.custom_column_twisted_01]\nfile = \"field.csv\"\n"))
+        .unwrap();
     let out = dir.path("out");
-    let r = swarmcast(&["run", path.to_str().unwrap(), "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(), "--json"], "2");
+    let r = swarmcast(
+        &[
+            "run",
+            path.to_str().unwrap(),
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ],
+        "2",
+    );
     let report: Value = serde_json::from_slice(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", text(&r)));
     let e = &report["elements"][0];
     assert!(e["run"]["deflection_source"].as_str().unwrap().ends_with("field.csv"), "{}", e["run"]);
@@ -289,7 +393,9 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
     assert!(means.len() >= 2 && means.iter().all(|m| (-1.0..=1.0).contains(m)), "{means:?}");
     // The module whose centre is highest has the lowest mean, the lowest the highest.
     let height = |m: &Value| m["bbox_min"][2].as_f64().unwrap() + m["bbox_max"][2].as_f64().unwrap();
-    let by_height = |pick: fn(f64, f64) -> bool| (0..modules.len()).reduce(|a, b| if pick(height(&modules[b]), height(&modules[a])) { b } else { a }).unwrap();
+    let by_height = |pick: fn(f64, f64) -> bool| {
+        (0..modules.len()).reduce(|a, b| if pick(height(&modules[b]), height(&modules[a])) { b } else { a }).unwrap()
+    };
     let (top, foot) = (by_height(|x, y| x > y), by_height(|x, y| x < y));
     assert!(means[top] < means[foot], "{means:?}: top module {top}, foot module {foot}");
 }

@@ -4,9 +4,9 @@
 use crate::common::fixture;
 use glam::{DVec2, DVec3};
 use swarmcast::foundation::mesh::Mesh;
-use swarmcast::stages::print::{box_face_directions, orient, PrintParams, SupportModel};
 use swarmcast::foundation::shapes::{box_mesh, cylinder};
 use swarmcast::foundation::solid::Solid;
+use swarmcast::stages::print::{box_face_directions, orient, PrintParams, SupportModel};
 
 fn union(parts: &[Mesh]) -> Mesh {
     let mut s = Solid::from_mesh(&parts[0], "part").unwrap();
@@ -26,9 +26,19 @@ const DOWN: DVec3 = DVec3::NEG_Z;
 /// voxel interfaces).
 fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::Clustered {
     use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-    let model = swarmcast::foundation::mesh::io::load_model(&fixture("sample_model.obj"), swarmcast::foundation::mesh::io::Unit::M, &Default::default()).unwrap();
+    let model = swarmcast::foundation::mesh::io::load_model(
+        &fixture("sample_model.obj"),
+        swarmcast::foundation::mesh::io::Unit::M,
+        &Default::default(),
+    )
+    .unwrap();
     let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-    let baseline = BaselineParams { modules: 4, seed, voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: voxel, ..Default::default() }, cut: CutParams { interface: Interface::Voxel, ..Default::default() } };
+    let baseline = BaselineParams {
+        modules: 4,
+        seed,
+        voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: voxel, ..Default::default() },
+        cut: CutParams { interface: Interface::Voxel, ..Default::default() },
+    };
     random_line_modules(element.mesh(), element.name(), &baseline).unwrap()
 }
 
@@ -41,7 +51,12 @@ fn on_bed(mesh: &Mesh) -> (Mesh, f64) {
 
 /// PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines, 0.2 mm layers, 2 perimeters.
 fn slicer_params() -> PrintParams {
-    let printer = swarmcast::stages::print::PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
+    let printer = swarmcast::stages::print::PrinterParams {
+        extrusion_width_m: 0.00045,
+        layer_height_m: 0.0002,
+        walls: 2,
+        ..Default::default()
+    };
     PrintParams { printer, ..Default::default() }
 }
 
@@ -80,10 +95,16 @@ fn a_cube_on_its_corner_needs_support_under_its_ridges_only() {
 #[test]
 fn t_and_mushroom_supports_match_the_analytic_volume() {
     // A T: a 0.2 × 0.2 stem 0.6 high under a 0.8 × 0.2 × 0.1 flange.
-    let t = union(&[box_mesh(DVec3::new(-0.1, -0.1, 0.0), DVec3::new(0.1, 0.1, 0.6)), box_mesh(DVec3::new(-0.4, -0.1, 0.6), DVec3::new(0.4, 0.1, 0.7))]);
+    let t = union(&[
+        box_mesh(DVec3::new(-0.1, -0.1, 0.0), DVec3::new(0.1, 0.1, 0.6)),
+        box_mesh(DVec3::new(-0.4, -0.1, 0.6), DVec3::new(0.4, 0.1, 0.7)),
+    ]);
     let s = SupportModel::new(&t).estimate(DOWN, 45.0, 0.01);
     let exact = (0.8 * 0.2 - 0.2 * 0.2) * 0.6;
-    eprintln!("T: support {:.6} m³ vs {exact:.6} m³, overhang {:.4} m², contact {:.4} m²", s.support_volume_m3, s.overhang_area_m2, s.support_contact_area_m2);
+    eprintln!(
+        "T: support {:.6} m³ vs {exact:.6} m³, overhang {:.4} m², contact {:.4} m²",
+        s.support_volume_m3, s.overhang_area_m2, s.support_contact_area_m2
+    );
     assert!((s.support_volume_m3 / exact - 1.0).abs() < 0.02);
     assert!((s.overhang_area_m2 - 0.12).abs() < 1e-9);
     // A margin m adds a strip m wide beside the flange's outline down to the
@@ -116,11 +137,15 @@ fn support_estimate_converges_with_sampling() {
     let mushroom = union(&[cylinder(DVec3::ZERO, 0.1, 0.5, 48), cylinder(DVec3::new(0.0, 0.0, 0.5), 0.3, 0.1, 48)]);
     let model = SupportModel::new(&mushroom);
     let down = glam::DQuat::from_rotation_y(30f64.to_radians()) * DOWN;
-    let v: Vec<f64> = [0.08, 0.04, 0.02, 0.01, 0.005].iter().map(|&s| model.estimate(down, 45.0, s).support_volume_m3).collect();
+    let v: Vec<f64> =
+        [0.08, 0.04, 0.02, 0.01, 0.005].iter().map(|&s| model.estimate(down, 45.0, s).support_volume_m3).collect();
     eprintln!("tilted mushroom support at 0.08 … 0.005 m spacing: {v:?}");
     let changes: Vec<f64> = v.windows(2).map(|w| (w[1] - w[0]).abs() / w[1]).collect();
     assert!(changes[3] < 0.005 && changes[3] < changes[0], "{changes:?}");
-    assert!(model.estimate(down, 45.0, 0.01).support_contact_area_m2 > model.estimate(down, 45.0, 0.01).overhang_area_m2 * 0.5);
+    assert!(
+        model.estimate(down, 45.0, 0.01).support_contact_area_m2
+            > model.estimate(down, 45.0, 0.01).overhang_area_m2 * 0.5
+    );
 }
 
 #[test]
@@ -130,16 +155,35 @@ fn the_search_finds_the_obvious_orientation() {
     // like a roof, it needs no support and is lowest (its altitude).
     let wedge = prism(&[DVec2::ZERO, DVec2::new(0.6, 0.0), DVec2::new(0.0, 0.3)], 0.4);
     // An L (legs 0.6, 0.15 thick, 0.3 deep): lying on its profile.
-    let l = prism(&[DVec2::ZERO, DVec2::new(0.6, 0.0), DVec2::new(0.6, 0.15), DVec2::new(0.15, 0.15), DVec2::new(0.15, 0.6), DVec2::new(0.0, 0.6)], 0.3);
+    let l = prism(
+        &[
+            DVec2::ZERO,
+            DVec2::new(0.6, 0.0),
+            DVec2::new(0.6, 0.15),
+            DVec2::new(0.15, 0.15),
+            DVec2::new(0.15, 0.6),
+            DVec2::new(0.0, 0.6),
+        ],
+        0.3,
+    );
     // A bracket as mounted: a wall plate with a shelf sticking out at the
     // top, which would need support; 0.35 deep.
-    let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.35, 0.6)), box_mesh(DVec3::new(0.05, 0.0, 0.55), DVec3::new(0.45, 0.35, 0.6))]);
+    let bracket = union(&[
+        box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.35, 0.6)),
+        box_mesh(DVec3::new(0.05, 0.0, 0.55), DVec3::new(0.45, 0.35, 0.6)),
+    ]);
     assert!(SupportModel::new(&bracket).estimate(DOWN, 45.0, 0.01).support_volume_m3 > 0.01);
-    for (name, mesh, height) in [("wedge", &wedge, 0.6 * 0.3 / 0.45f64.sqrt()), ("L", &l, 0.3), ("bracket", &bracket, 0.35)] {
+    for (name, mesh, height) in
+        [("wedge", &wedge, 0.6 * 0.3 / 0.45f64.sqrt()), ("L", &l, 0.3), ("bracket", &bracket, 0.35)]
+    {
         let o = orient(mesh, &params).unwrap();
         eprintln!("{name}: down {:?}, {:?}", o.down, o.support);
         assert!(o.support.support_volume_m3 < 1e-9, "{name} needs support: {:?}", o.support);
-        assert!((o.support.height_m - height).abs() < 1e-6, "{name}: height {} (expected {height})", o.support.height_m);
+        assert!(
+            (o.support.height_m - height).abs() < 1e-6,
+            "{name}: height {} (expected {height})",
+            o.support.height_m
+        );
     }
 }
 
@@ -152,7 +196,11 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
             let mesh = solid.to_mesh().unwrap();
             let found = orient(&mesh, &params).unwrap().support;
             let model = params.support_model(&mesh);
-            let best_box = box_face_directions(&mesh).unwrap().iter().map(|&d| model.estimate(d, 45.0, params.support_spacing_m).support_volume_m3).fold(f64::INFINITY, f64::min);
+            let best_box = box_face_directions(&mesh)
+                .unwrap()
+                .iter()
+                .map(|&d| model.estimate(d, 45.0, params.support_spacing_m).support_volume_m3)
+                .fold(f64::INFINITY, f64::min);
             eprintln!("{name} module {i}: search {:.5} m³, best box face {best_box:.5} m³", found.support_volume_m3);
             assert!(found.support_volume_m3 <= best_box * (1.0 + 1e-3) + 1e-12, "{name} module {i}");
             count += 1;
@@ -165,33 +213,67 @@ fn the_search_ties_or_beats_the_box_faces_on_fixture_modules() {
 fn print_command_orients_modules_and_reports_them() {
     let dir = crate::common::scratch("print_cli");
     // The bracket at a fifth of its size, 3 mm walls.
-    let bracket = union(&[box_mesh(DVec3::ZERO, DVec3::new(0.01, 0.07, 0.12)), box_mesh(DVec3::new(0.01, 0.0, 0.11), DVec3::new(0.09, 0.07, 0.12))]);
+    let bracket = union(&[
+        box_mesh(DVec3::ZERO, DVec3::new(0.01, 0.07, 0.12)),
+        box_mesh(DVec3::new(0.01, 0.0, 0.11), DVec3::new(0.09, 0.07, 0.12)),
+    ]);
     let input = dir.path("bracket.stl");
     swarmcast::foundation::mesh::io::write_stl(&input, &bracket).unwrap();
     let run = |files: &[&std::path::Path], out: &std::path::Path| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast")).arg("print").args(files).arg("--out").arg(out).output().unwrap()
+        std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+            .arg("print")
+            .args(files)
+            .arg("--out")
+            .arg(out)
+            .output()
+            .unwrap()
     };
     let out = dir.path("out");
     let r = run(&[&input], &out);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     let m = &report["modules"][0];
-    for key in ["file", "rotation", "overhang_area_m2", "support_volume_m3", "shell_volume_m3", "print_path_m", "print_time_h", "oriented_mesh", "shell_mesh"] {
+    for key in [
+        "file",
+        "rotation",
+        "overhang_area_m2",
+        "support_volume_m3",
+        "shell_volume_m3",
+        "print_path_m",
+        "print_time_h",
+        "oriented_mesh",
+        "shell_mesh",
+    ] {
         assert!(m.get(key).is_some_and(|v| !v.is_null()), "{key}");
     }
     assert!(m["print_path_m"].as_f64().unwrap() > 0.0 && m["print_time_h"].as_f64().unwrap() > 0.0);
     // The oriented files (millimetres): the formwork on the plate, the
     // module inside it one wall up, moved by the reported transform.
-    let read = |key: &str| swarmcast::foundation::mesh::io::read_raw(&out.join(m[key].as_str().unwrap()), swarmcast::foundation::mesh::io::Unit::Mm).unwrap().remove(0).mesh;
+    let read = |key: &str| {
+        swarmcast::foundation::mesh::io::read_raw(
+            &out.join(m[key].as_str().unwrap()),
+            swarmcast::foundation::mesh::io::Unit::Mm,
+        )
+        .unwrap()
+        .remove(0)
+        .mesh
+    };
     let (module, shell) = (read("oriented_mesh"), read("shell_mesh"));
     let (mb, sb) = (module.bounds().unwrap(), shell.bounds().unwrap());
     assert!(sb.min.z.abs() < 1e-6 && (mb.min.z - 0.003).abs() < 2e-4, "module {mb:?}, shell {sb:?}");
     let v = crate::meshlab::meshlab(&[out.join(m["shell_mesh"].as_str().unwrap())]);
     assert!(v[0].two_manifold && v[0].boundary_edges == 0, "shell not closed");
-    let rows: Vec<Vec<f64>> = m["rotation"].as_array().unwrap().iter().map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = m["rotation"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+        .collect();
     let t: Vec<f64> = m["translation"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
     let p = bracket.positions[0];
-    let moved = DVec3::from_array(std::array::from_fn(|i| rows[i][0] * p.x + rows[i][1] * p.y + rows[i][2] * p.z + t[i]));
+    let moved =
+        DVec3::from_array(std::array::from_fn(|i| rows[i][0] * p.x + rows[i][1] * p.y + rows[i][2] * p.z + t[i]));
     assert!(module.positions.iter().any(|q| q.distance(moved) < 1e-6));
     // An open mesh is refused, naming the file, and nothing is written.
     let mut open = bracket.clone();
@@ -209,10 +291,13 @@ fn print_command_orients_modules_and_reports_them() {
     swarmcast::foundation::mesh::io::write_stl(&twin, &box_mesh(DVec3::ZERO, DVec3::new(0.05, 0.04, 0.03))).unwrap();
     let r = run(&[&input, &twin], &dir.path("out3"));
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.path("out3/report.json")).unwrap()).unwrap();
-    let shells: Vec<&str> = report["modules"].as_array().unwrap().iter().map(|m| m["shell_mesh"].as_str().unwrap()).collect();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path("out3/report.json")).unwrap()).unwrap();
+    let shells: Vec<&str> =
+        report["modules"].as_array().unwrap().iter().map(|m| m["shell_mesh"].as_str().unwrap()).collect();
     assert_eq!(shells, ["oriented/bracket_shell_mm.stl", "oriented/bracket_2_shell_mm.stl"]);
-    let volumes: Vec<f64> = shells.iter().map(|s| crate::meshlab::meshlab(&[dir.path("out3").join(s)])[0].volume.unwrap()).collect();
+    let volumes: Vec<f64> =
+        shells.iter().map(|s| crate::meshlab::meshlab(&[dir.path("out3").join(s)])[0].volume.unwrap()).collect();
     assert!((volumes[0] - volumes[1]).abs() > 1.0, "the second shell overwrote the first: {volumes:?}");
 }
 
@@ -220,7 +305,12 @@ fn print_command_orients_modules_and_reports_them() {
 /// G-code's `;TYPE:` (perimeters, support, other): the G1 moves that
 /// extrude, with the settings of `printer`, automatic supports (parts may
 /// stand on an edge), no infill, no solid layers.
-fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::stages::print::PrinterParams, overhang_angle_deg: f64, height_mm: f64) -> std::collections::BTreeMap<String, f64> {
+fn prusa_slicer_path(
+    stl: &std::path::Path,
+    printer: &swarmcast::stages::print::PrinterParams,
+    overhang_angle_deg: f64,
+    height_mm: f64,
+) -> std::collections::BTreeMap<String, f64> {
     let gcode = stl.with_extension("gcode");
     let mm = |m: f64| format!("{}", m * 1000.0);
     let out = std::process::Command::new("prusa-slicer")
@@ -230,17 +320,50 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::stages::print::
         .arg(format!("{}", height_mm + 10.0))
         .args(["--nozzle-diameter", "0.4", "--filament-diameter", "1.75"])
         .args(["--layer-height", &mm(printer.layer_height_m), "--first-layer-height", &mm(printer.layer_height_m)])
-        .args(["--extrusion-width", &mm(printer.extrusion_width_m), "--first-layer-extrusion-width", &mm(printer.extrusion_width_m)])
-        .args(["--perimeters", &printer.walls.to_string(), "--top-solid-layers", "0", "--bottom-solid-layers", "0", "--fill-density", "0%", "--skirts", "0"])
-        .args(["--perimeter-generator", "classic", "--gap-fill-enabled=0", "--thin-walls=0", "--support-material", "--support-material-auto"])
+        .args([
+            "--extrusion-width",
+            &mm(printer.extrusion_width_m),
+            "--first-layer-extrusion-width",
+            &mm(printer.extrusion_width_m),
+        ])
+        .args([
+            "--perimeters",
+            &printer.walls.to_string(),
+            "--top-solid-layers",
+            "0",
+            "--bottom-solid-layers",
+            "0",
+            "--fill-density",
+            "0%",
+            "--skirts",
+            "0",
+        ])
+        .args([
+            "--perimeter-generator",
+            "classic",
+            "--gap-fill-enabled=0",
+            "--thin-walls=0",
+            "--support-material",
+            "--support-material-auto",
+        ])
         // The same support model: lines at the support density, no
         // interface layers, no sheath, snug towers, the same angle (PrusaSlicer
         // measures slopes from the horizontal, and supports those up to one
         // degree steeper than its threshold).
         // Its lines lie their spacing plus one flow spacing (the width less
         // the rounded edges, w − h(1 − π/4)) apart.
-        .args(["--support-material-spacing", &mm(printer.extrusion_width_m / printer.support_density - (printer.extrusion_width_m - printer.layer_height_m * (1.0 - std::f64::consts::FRAC_PI_4)))])
-        .args(["--support-material-interface-layers", "0", "--support-material-with-sheath=0", "--support-material-style", "snug"])
+        .args([
+            "--support-material-spacing",
+            &mm(printer.extrusion_width_m / printer.support_density
+                - (printer.extrusion_width_m - printer.layer_height_m * (1.0 - std::f64::consts::FRAC_PI_4))),
+        ])
+        .args([
+            "--support-material-interface-layers",
+            "0",
+            "--support-material-with-sheath=0",
+            "--support-material-style",
+            "snug",
+        ])
         .args(["--support-material-threshold", &format!("{}", 89.0 - overhang_angle_deg)])
         .arg(stl)
         .output()
@@ -254,7 +377,13 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::stages::print::
     let mut relative_e = false;
     for line in text.lines() {
         if let Some(t) = line.strip_prefix(";TYPE:") {
-            kind = if t.contains("erimeter") { "perimeters".into() } else if t.contains("upport") { "support".into() } else { "other".into() };
+            kind = if t.contains("erimeter") {
+                "perimeters".into()
+            } else if t.contains("upport") {
+                "support".into()
+            } else {
+                "other".into()
+            };
         }
         let line = line.split(';').next().unwrap().trim();
         if line.starts_with("M83") {
@@ -287,7 +416,8 @@ fn prusa_slicer_path(stl: &std::path::Path, printer: &swarmcast::stages::print::
             e = v;
         }
         if extruding {
-            *lengths.entry(kind.clone()).or_insert(0.0) += ((next[0] - pos[0]).powi(2) + (next[1] - pos[1]).powi(2) + (next[2] - pos[2]).powi(2)).sqrt() / 1000.0;
+            *lengths.entry(kind.clone()).or_insert(0.0) +=
+                ((next[0] - pos[0]).powi(2) + (next[1] - pos[1]).powi(2) + (next[2] - pos[2]).powi(2)).sqrt() / 1000.0;
         }
         pos = next;
     }
@@ -334,18 +464,26 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
         }
     }
     for v in crate::meshlab::meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0, "{}: MeshLab: two-manifold {}, {} boundary edges", v.file, v.two_manifold, v.boundary_edges);
+        assert!(
+            v.two_manifold && v.boundary_edges == 0,
+            "{}: MeshLab: two-manifold {}, {} boundary edges",
+            v.file,
+            v.two_manifold,
+            v.boundary_edges
+        );
     }
     // The extruding path, walls and supports, against PrusaSlicer's; the
     // walls alone are held tighter.
     let worst = rows.iter().map(|r| (r.3 / r.4 - 1.0).abs()).fold(0.0, f64::max);
     eprintln!("print path against PrusaSlicer over {} shells: worst {:.1} %", rows.len(), 100.0 * worst);
     for (what, walls, slicer_walls, ours, slicer) in rows {
-        assert!((walls / slicer_walls - 1.0).abs() < 0.03, "{what}: wall path: ours {walls} m vs PrusaSlicer {slicer_walls} m");
+        assert!(
+            (walls / slicer_walls - 1.0).abs() < 0.03,
+            "{what}: wall path: ours {walls} m vs PrusaSlicer {slicer_walls} m"
+        );
         assert!((ours / slicer - 1.0).abs() < 0.10, "{what}: print path: ours {ours} m vs PrusaSlicer {slicer} m");
     }
 }
-
 
 #[test]
 fn fast_estimate_error_against_the_exact_print_model() {
@@ -359,10 +497,15 @@ fn fast_estimate_error_against_the_exact_print_model() {
             // Both at a 150 mm part size, as printed in the slicer comparison.
             let (small, scale) = on_bed(&solid.to_mesh().unwrap());
             let exact = print_module(&small, &params).unwrap();
-            let voxels: Vec<glam::IVec3> = c.voxels.coords.iter().zip(&c.labels).filter(|(_, &l)| l == i as i32).map(|(v, _)| *v).collect();
-            let frame = swarmcast::foundation::grid::GridFrame { voxel_size: c.voxels.frame.voxel_size * scale, ..c.voxels.frame };
+            let voxels: Vec<glam::IVec3> =
+                c.voxels.coords.iter().zip(&c.labels).filter(|(_, &l)| l == i as i32).map(|(v, _)| *v).collect();
+            let frame = swarmcast::foundation::grid::GridFrame {
+                voxel_size: c.voxels.frame.voxel_size * scale,
+                ..c.voxels.frame
+            };
             let fast = fast_estimate(&voxels, &frame, &printer).unwrap();
-            let (e_wall, e_total) = (fast.wall_path_m / exact.path.wall_path_m - 1.0, fast.print_path_m / exact.path.print_path_m - 1.0);
+            let (e_wall, e_total) =
+                (fast.wall_path_m / exact.path.wall_path_m - 1.0, fast.print_path_m / exact.path.print_path_m - 1.0);
             eprintln!(
                 "{name} module {i}: walls fast {:.1} m vs exact {:.1} m ({:+.1} %), total fast {:.1} m vs exact {:.1} m ({:+.1} %), support fast {:.1} vs exact {:.1} cm³",
                 fast.wall_path_m, exact.path.wall_path_m, 100.0 * e_wall, fast.print_path_m, exact.path.print_path_m, 100.0 * e_total, fast.support_volume_m3 * 1e6, exact.support.support_volume_m3 * 1e6

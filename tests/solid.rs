@@ -102,10 +102,8 @@ fn slices_and_extrusions() {
     assert_close(solid.volume(), 2.0 * 0.75, 1e-12, "extruded volume");
     let loops = solid.slice(1.0).unwrap();
     assert_eq!(loops.len(), 2);
-    let area: f64 = loops
-        .iter()
-        .map(|l| 0.5 * (0..l.len()).map(|i| l[i].perp_dot(l[(i + 1) % l.len()])).sum::<f64>())
-        .sum();
+    let area: f64 =
+        loops.iter().map(|l| 0.5 * (0..l.len()).map(|i| l[i].perp_dot(l[(i + 1) % l.len()])).sum::<f64>()).sum();
     assert_close(area, 0.75, 1e-12, "section area");
 }
 

@@ -6,12 +6,12 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 use swarmcast::foundation::bvh::{Containment, TriangleBvh};
-use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::stages::cluster::{geodesic_clusters, shortest_path, VoxelGraph};
 use swarmcast::foundation::error::Error;
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
 use swarmcast::foundation::mesh::io::{load_model, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
 use swarmcast::foundation::shapes::{box_mesh, cylinder};
+use swarmcast::stages::cluster::{geodesic_clusters, shortest_path, VoxelGraph};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn params(h: f64) -> VoxelParams {
@@ -45,7 +45,11 @@ fn occupancy_is_exactly_centre_containment() {
     let bvh = TriangleBvh::new(e.mesh());
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     for _ in 0..4000 {
-        let c = IVec3::new(rng.random_range(0..v.dims.x as i32), rng.random_range(0..v.dims.y as i32), rng.random_range(0..v.dims.z as i32));
+        let c = IVec3::new(
+            rng.random_range(0..v.dims.x as i32),
+            rng.random_range(0..v.dims.y as i32),
+            rng.random_range(0..v.dims.z as i32),
+        );
         let inside = bvh.contains(v.frame.to_world(c.as_dvec3())) == Containment::Inside;
         assert_eq!(occupied.contains(&c), inside, "voxel {c}");
     }
@@ -98,7 +102,8 @@ fn connected(graph: &VoxelGraph, labels: &[i32], label: i32) -> bool {
 #[test]
 fn clusters_are_connected_nearest_through_material_and_deterministic() {
     // A U-shaped element: straight-line nearness and through-material nearness differ.
-    let solid = |min: DVec3, max: DVec3| swarmcast::foundation::solid::Solid::from_mesh(&box_mesh(min, max), "arm").unwrap();
+    let solid =
+        |min: DVec3, max: DVec3| swarmcast::foundation::solid::Solid::from_mesh(&box_mesh(min, max), "arm").unwrap();
     let u = solid(DVec3::ZERO, DVec3::new(0.3, 2.0, 0.3))
         .union(&solid(DVec3::new(1.7, 0.0, 0.0), DVec3::new(2.0, 2.0, 0.3)), "U")
         .unwrap()
@@ -195,7 +200,13 @@ fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
         // Every module one piece whose surface nowhere touches itself (so its
         // STL is as manifold as its OBJ).
         for m in &modules {
-            assert!(m.pieces == 1 && m.self_contacts == 0, "{what}: module {}: {} pieces, {} self-contacts", m.id, m.pieces, m.self_contacts);
+            assert!(
+                m.pieces == 1 && m.self_contacts == 0,
+                "{what}: module {}: {} pieces, {} self-contacts",
+                m.id,
+                m.pieces,
+                m.self_contacts
+            );
         }
         // MeshLab accepts every module, as OBJ and as STL.
         let dir = scratch(&format!("partition_{interface:?}_{name}"));
@@ -203,12 +214,24 @@ fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
         for (i, s) in clustered.modules.solids.iter().enumerate() {
             let mesh = s.to_mesh().unwrap();
             let (obj, stl) = (dir.path(&format!("module_{i}.obj")), dir.path(&format!("module_{i}.stl")));
-            swarmcast::foundation::mesh::io::write_obj(&obj, &[swarmcast::foundation::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }], None).unwrap();
+            swarmcast::foundation::mesh::io::write_obj(
+                &obj,
+                &[swarmcast::foundation::mesh::io::ObjGroup { name: "module", mesh: &mesh, material: None }],
+                None,
+            )
+            .unwrap();
             swarmcast::foundation::mesh::io::write_stl(&stl, &mesh).unwrap();
             files.extend([obj, stl]);
         }
         for v in crate::meshlab::meshlab(&files) {
-            assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{what}: {}: {} {} {}", v.file, v.two_manifold, v.boundary_edges, v.components);
+            assert!(
+                v.two_manifold && v.boundary_edges == 0 && v.components == 1,
+                "{what}: {}: {} {} {}",
+                v.file,
+                v.two_manifold,
+                v.boundary_edges,
+                v.components
+            );
         }
         // No voxel steps outside: every module vertex lies on the element's
         // surface (within single-precision welding) or on another module (an
@@ -222,12 +245,18 @@ fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
                 if surface.near(*p, 1e-6, None) {
                     on_surface += 1;
                 } else {
-                    assert!(others.near(*p, 1e-9, Some(i)), "{what}: module {i} vertex {p} is on neither the surface nor an interface");
+                    assert!(
+                        others.near(*p, 1e-9, Some(i)),
+                        "{what}: module {i} vertex {p} is on neither the surface nor an interface"
+                    );
                 }
             }
         }
         assert!(on_surface > 0, "{what}: no vertices on the surface");
-        eprintln!("{what}: {on_surface} vertices on the surface, {} reassigned, {} welded", report.reassigned_fragments, report.welded_vertices);
+        eprintln!(
+            "{what}: {on_surface} vertices on the surface, {} reassigned, {} welded",
+            report.reassigned_fragments, report.welded_vertices
+        );
     }
 }
 
@@ -253,7 +282,18 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
         std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
             .env("RAYON_NUM_THREADS", threads)
             .args(["cluster", fixture("sample_model.obj").to_str().unwrap(), "--element", "custom_column_twisted_01"])
-            .args(["--modules", "6", "--seed", "3", "--voxel", "0.04", "--interface", interface, "--out", out.to_str().unwrap()])
+            .args([
+                "--modules",
+                "6",
+                "--seed",
+                "3",
+                "--voxel",
+                "0.04",
+                "--interface",
+                interface,
+                "--out",
+                out.to_str().unwrap(),
+            ])
             .output()
             .unwrap()
     };
@@ -263,19 +303,30 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(run(&s2, "1", "smooth").status.success());
     for f in ["report.json", "modules.ply", "grids.vdb", "modules/module_0.obj", "modules/module_5.stl"] {
-        assert!(std::fs::read(s1.join(f)).unwrap() == std::fs::read(s2.join(f)).unwrap(), "smooth: {f} differs between 2 threads and 1");
+        assert!(
+            std::fs::read(s1.join(f)).unwrap() == std::fs::read(s2.join(f)).unwrap(),
+            "smooth: {f} differs between 2 threads and 1"
+        );
     }
     // Smoothing flattens the interface staircases: less interface area.
     let area = |dir: &std::path::Path| -> f64 {
-        let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
-        r["modules"].as_array().unwrap().iter().flat_map(|m| m["neighbours"].as_array().unwrap().iter().map(|n| n["interface_area_m2"].as_f64().unwrap())).sum::<f64>() / 2.0
+        let r: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+        r["modules"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|m| m["neighbours"].as_array().unwrap().iter().map(|n| n["interface_area_m2"].as_f64().unwrap()))
+            .sum::<f64>()
+            / 2.0
     };
     // Fine interfaces (the default).
     let (a, b) = (dir.path("a"), dir.path("b"));
     let out = run(&a, "2", "fine");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(run(&b, "1", "fine").status.success());
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("report.json")).unwrap()).unwrap();
     let modules = report["modules"].as_array().unwrap();
     assert_eq!(modules.len(), 6);
     let (fine_area, smooth_area) = (area(&a), area(&s1));
@@ -297,7 +348,14 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
         }
     }
     for v in crate::meshlab::meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{}: {} {} {}", v.file, v.two_manifold, v.boundary_edges, v.components);
+        assert!(
+            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
+            "{}: {} {} {}",
+            v.file,
+            v.two_manifold,
+            v.boundary_edges,
+            v.components
+        );
         assert!(v.volume.unwrap() > 0.0);
     }
     // Same seed, one thread or two: byte-identical outputs.
@@ -309,7 +367,14 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
     assert_eq!(grids.cluster("cluster_id").unwrap().active_count(), report["voxels"].as_u64().unwrap() as usize);
     // A wrong element name lists the right ones and writes nothing.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
-        .args(["cluster", fixture("sample_model.obj").to_str().unwrap(), "--element", "nope", "--out", dir.path("c").to_str().unwrap()])
+        .args([
+            "cluster",
+            fixture("sample_model.obj").to_str().unwrap(),
+            "--element",
+            "nope",
+            "--out",
+            dir.path("c").to_str().unwrap(),
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
@@ -337,7 +402,8 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     let mut faces = 0;
     for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "cutter {i}");
-        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("cutter {i}: {err}"));
+        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter")
+            .unwrap_or_else(|err| panic!("cutter {i}: {err}"));
         let n = cells.labels.iter().filter(|&&l| l == i as i32).count();
         assert_close(solid.volume(), n as f64 * h3, 1e-9, "cutter volume");
         faces += c.triangles.len();
@@ -351,7 +417,8 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     assert!(fine.refined_cells() > 0);
     for (i, c) in cutters(&fine, k, &v.frame, 0).iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "fine cutter {i}");
-        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter").unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));
+        let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter")
+            .unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));
         assert_close(solid.volume(), fine.cluster_volume(i as i32) * h3, 1e-9, "fine cutter volume");
     }
 }

@@ -7,12 +7,12 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::stages::fem::{self, field, import, FemParams, Load, Support, VoxelField};
 use swarmcast::foundation::grid::{write_vdb, GridRef};
+use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
 use swarmcast::foundation::mesh::io::{load_model, write_ply, Unit};
 use swarmcast::foundation::mesh::{HygieneParams, VertexScalar};
 use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::fem::{self, field, import, FemParams, Load, Support, VoxelField};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 #[derive(Args)]
@@ -112,12 +112,14 @@ pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
     if args.no_self_weight {
         params.self_weight = false;
     }
-    let (mesh, wanted) = (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"));
+    let (mesh, wanted) =
+        (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"));
     let model = load_model(mesh, args.unit, &HygieneParams::default())?;
     let element = model.element(wanted)?;
     let name = element.name();
     let mbb = minimum_bounding_box(&element.mesh().positions, &MbbParams::default())?;
-    let voxels = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
+    let voxels =
+        voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
     let start = std::time::Instant::now();
     let (field, summary) = match &args.deflection {
         Some(path) => {
@@ -143,7 +145,12 @@ pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
         }
         None => {
             let (problem, solution, field) = fem::analyse(&voxels, &params, name)?;
-            let (n, u) = solution.displacement.iter().enumerate().max_by(|a, b| a.1.length().total_cmp(&b.1.length())).expect("nodes");
+            let (n, u) = solution
+                .displacement
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.length().total_cmp(&b.1.length()))
+                .expect("nodes");
             let total = problem.forces.chunks(3).fold(DVec3::ZERO, |s, f| s + DVec3::new(f[0], f[1], f[2]));
             let c = solution.convergence;
             let summary = Summary {
@@ -171,14 +178,21 @@ pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
     let at_surface = field::at_surface(&voxels, &field.deflection, &surface);
     let mapped_at_surface = field::at_surface(&voxels, &field.mapped, &surface);
     let colours: Vec<[u8; 3]> = mapped_at_surface.iter().map(|&m| field::colour(m)).collect();
-    surface.scalars = vec![VertexScalar { name: "deflection".into(), values: at_surface.iter().map(|&v| v as f64).collect() }];
+    surface.scalars =
+        vec![VertexScalar { name: "deflection".into(), values: at_surface.iter().map(|&v| v as f64).collect() }];
     write_ply(&out.path("deflection.ply"), &surface, Some(&colours))?;
     let json = serde_json::to_string_pretty(&summary)? + "\n";
     write_atomically(&out.path("deflection.json"), |w| w.write_all(json.as_bytes()))?;
     let target = out.commit()?;
 
     let at = summary.max_at;
-    print!("{name}: max deflection {:.3} mm at ({:.3}, {:.3}, {:.3}) m", 1e3 * summary.max_deflection_m, at[0], at[1], at[2]);
+    print!(
+        "{name}: max deflection {:.3} mm at ({:.3}, {:.3}, {:.3}) m",
+        1e3 * summary.max_deflection_m,
+        at[0],
+        at[1],
+        at[2]
+    );
     match (summary.iterations, summary.relative_residual, summary.multigrid_levels) {
         (Some(i), Some(r), Some(l)) => println!("; {i} iterations, relative residual {r:.1e}, {l} multigrid levels"),
         _ => println!("; imported from {}", summary.source),
@@ -191,7 +205,11 @@ fn write_grids(path: &Path, voxels: &swarmcast::stages::voxel::Voxelization, fie
     let occupancy = voxels.to_mask_grid()?;
     let deflection = VoxelField::grid(voxels, &field.deflection)?;
     let mapped = VoxelField::grid(voxels, &field.mapped)?;
-    let mut grids = vec![("occupancy", GridRef::Mask(&occupancy)), ("deflection", GridRef::Field(&deflection)), ("deflection_mapped", GridRef::Field(&mapped))];
+    let mut grids = vec![
+        ("occupancy", GridRef::Mask(&occupancy)),
+        ("deflection", GridRef::Field(&deflection)),
+        ("deflection_mapped", GridRef::Field(&mapped)),
+    ];
     let stress = if field.von_mises.is_empty() { None } else { Some(VoxelField::grid(voxels, &field.von_mises)?) };
     if let Some(s) = &stress {
         grids.push(("von_mises", GridRef::Field(s)));

@@ -2,15 +2,17 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
+use plotters::style::RGBColor;
 use serde::Serialize;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::stages::classify::plot::{class_colour, write_feature_plot};
-use swarmcast::stages::classify::{classify_model, shipped_model, Class, ElementClass, FeatureParams, ModelFile, CLASS_NAMES};
 use swarmcast::foundation::mesh::io::{load_model, write_mtl, write_obj, ObjGroup, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
-use plotters::style::RGBColor;
 use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::classify::plot::{class_colour, write_feature_plot};
+use swarmcast::stages::classify::{
+    classify_model, shipped_model, Class, ElementClass, FeatureParams, ModelFile, CLASS_NAMES,
+};
 
 #[derive(Args)]
 pub(crate) struct ClassifyArgs {
@@ -64,7 +66,12 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
     if !failures.is_empty() {
         // Nothing is written for a model that could not be classified whole.
         let list: Vec<String> = failures.iter().map(|f| format!("{}: {}", f.name, f.error)).collect();
-        anyhow::bail!("{}: {} elements could not be classified:\n  {}", args.model.display(), failures.len(), list.join("\n  "));
+        anyhow::bail!(
+            "{}: {} elements could not be classified:\n  {}",
+            args.model.display(),
+            failures.len(),
+            list.join("\n  ")
+        );
     }
     let out = OutputDir::create(&args.out)?;
     let report = ClassificationReport {
@@ -97,18 +104,36 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
         println!("{json}");
     } else {
         println!("{}: {} elements", args.model.display(), model.elements.len());
-        println!("{:<34} {:<14} {:>8} {:>8} {:>8}   {:>7} {:>7} {:>9}", "element", "class", "P(std)", "P(comb)", "P(cust)", "(a)", "(b)", "(c)");
+        println!(
+            "{:<34} {:<14} {:>8} {:>8} {:>8}   {:>7} {:>7} {:>9}",
+            "element", "class", "P(std)", "P(comb)", "P(cust)", "(a)", "(b)", "(c)"
+        );
         for c in &elements {
             let p = c.probabilities;
             let f = c.features;
             println!(
                 "{:<34} {:<14} {:>8.3} {:>8.3} {:>8.3}   {:>7.3} {:>7.3} {:>9.5}",
-                c.name, c.class.name(), p.standard, p.combinatorial, p.custom, f.volume_ratio, f.normal_deviation, f.contour_deviation
+                c.name,
+                c.class.name(),
+                p.standard,
+                p.combinatorial,
+                p.custom,
+                f.volume_ratio,
+                f.normal_deviation,
+                f.contour_deviation
             );
         }
         let count = |k: Class| elements.iter().filter(|c| c.class == k).count();
-        println!("{} {}, {} {}, {} {}; wrote {}", count(Class::Standard), CLASS_NAMES[0], count(Class::Combinatorial), CLASS_NAMES[1], count(Class::Custom), CLASS_NAMES[2], target.display());
+        println!(
+            "{} {}, {} {}, {} {}; wrote {}",
+            count(Class::Standard),
+            CLASS_NAMES[0],
+            count(Class::Combinatorial),
+            CLASS_NAMES[1],
+            count(Class::Custom),
+            CLASS_NAMES[2],
+            target.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }
-

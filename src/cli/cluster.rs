@@ -5,13 +5,13 @@ use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
-use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
-use swarmcast::stages::fem::{self, import, FemParams, Load, Support, VoxelField};
 use swarmcast::foundation::grid::{write_vdb, ClusterGrid, GridRef};
 use swarmcast::foundation::mesh::io::{load_model, write_obj, write_ply, write_stl, ObjGroup, Unit};
 use swarmcast::foundation::mesh::{HygieneParams, Mesh};
 use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
+use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+use swarmcast::stages::fem::{self, import, FemParams, Load, Support, VoxelField};
 use swarmcast::stages::voxel::VoxelParams;
 
 #[derive(Args)]
@@ -98,7 +98,11 @@ pub(crate) struct DeflectionArgs {
 
 impl DeflectionArgs {
     /// The field on `voxels`, if asked for.
-    pub(crate) fn field(&self, voxels: &swarmcast::stages::voxel::Voxelization, element: &str) -> Result<Option<VoxelField>> {
+    pub(crate) fn field(
+        &self,
+        voxels: &swarmcast::stages::voxel::Voxelization,
+        element: &str,
+    ) -> Result<Option<VoxelField>> {
         Ok(if let Some(path) = &self.deflection {
             let points = import::read_points(path, self.deflection_property.as_deref())?;
             Some(import::voxel_values(voxels, &points, path, element)?)
@@ -132,14 +136,20 @@ struct Report<'a> {
 /// The kernel's outputs into `dir`: the modules (see [`write_modules`])
 /// and `grids.vdb` (occupancy, cluster ids and, with a field, the
 /// deflection grids).
-pub(crate) fn write_kernel_outputs(dir: &Path, clustered: &swarmcast::stages::cut::Clustered, deflection: Option<&VoxelField>) -> Result<()> {
+pub(crate) fn write_kernel_outputs(
+    dir: &Path,
+    clustered: &swarmcast::stages::cut::Clustered,
+    deflection: Option<&VoxelField>,
+) -> Result<()> {
     let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<_>>()?;
     write_modules(dir, &meshes)?;
     let occupancy = clustered.voxels.to_mask_grid()?;
     let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
     ids.set(&clustered.voxels.coords, &clustered.labels)?;
     let fields = match deflection {
-        Some(f) => Some((VoxelField::grid(&clustered.voxels, &f.deflection)?, VoxelField::grid(&clustered.voxels, &f.mapped)?)),
+        Some(f) => {
+            Some((VoxelField::grid(&clustered.voxels, &f.deflection)?, VoxelField::grid(&clustered.voxels, &f.mapped)?))
+        }
         None => None,
     };
     let mut grids = vec![("occupancy", GridRef::Mask(&occupancy)), ("cluster_id", GridRef::Cluster(&ids))];
@@ -174,8 +184,14 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.voxel > 0.0 && args.voxel.is_finite(), "--voxel must be a positive length in metres");
     let model = load_model(&args.mesh, args.unit, &HygieneParams::default())?;
     let element = model.element(&args.element)?;
-    let params = BaselineParams { modules: args.modules, seed: args.seed, voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels }, cut: args.cut.params()? };
-    let clustered = random_line_modules(element.mesh(), element.name(), &params).with_context(|| format!("{}: element {}", args.mesh.display(), element.name()))?;
+    let params = BaselineParams {
+        modules: args.modules,
+        seed: args.seed,
+        voxel: VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels },
+        cut: args.cut.params()?,
+    };
+    let clustered = random_line_modules(element.mesh(), element.name(), &params)
+        .with_context(|| format!("{}: element {}", args.mesh.display(), element.name()))?;
     let (mut modules, element_report) = measure(element.name(), element.mesh().signed_volume(), &clustered)?;
     let deflection = args.deflection.field(&clustered.voxels, element.name())?;
     if let Some(f) = &deflection {
@@ -199,10 +215,19 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
 
     println!("{}: {} voxels of {} m, {} modules", element.name(), report.voxels, args.voxel, modules.len());
     println!("{:>4} {:>8} {:>11} {:>10} {:>6} neighbours", "id", "voxels", "volume m³", "area m²", "pieces");
-    let contacts: Vec<String> = modules.iter().filter(|m| m.self_contacts > 0).map(|m| format!("{} ({})", m.id, m.self_contacts)).collect();
+    let contacts: Vec<String> =
+        modules.iter().filter(|m| m.self_contacts > 0).map(|m| format!("{} ({})", m.id, m.self_contacts)).collect();
     for m in &modules {
         let n: Vec<String> = m.neighbours.iter().map(|n| format!("{} ({:.3} m²)", n.id, n.interface_area_m2)).collect();
-        println!("{:>4} {:>8} {:>11.5} {:>10.4} {:>6} {}", m.id, m.voxels, m.volume_m3, m.surface_area_m2, m.pieces, n.join(", "));
+        println!(
+            "{:>4} {:>8} {:>11.5} {:>10.4} {:>6} {}",
+            m.id,
+            m.voxels,
+            m.volume_m3,
+            m.surface_area_m2,
+            m.pieces,
+            n.join(", ")
+        );
     }
     if !contacts.is_empty() {
         println!("note: modules whose surface touches itself where single precision merges points (STL may show non-manifold vertices there; the OBJ is exact): {}", contacts.join(", "));

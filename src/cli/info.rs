@@ -5,8 +5,8 @@ use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use swarmcast::foundation::mesh::io::{read_raw, RawElement, Unit};
 use swarmcast::foundation::error::MeshDefect;
+use swarmcast::foundation::mesh::io::{read_raw, RawElement, Unit};
 use swarmcast::foundation::mesh::{prepare_element, HygieneParams, Repairs};
 
 #[derive(Args)]
@@ -94,7 +94,13 @@ fn report(path: &Path, raw: Vec<RawElement>, json: bool) -> Result<ExitCode> {
     if bad.is_empty() {
         return Ok(ExitCode::SUCCESS);
     }
-    anyhow::bail!("{}: {} of {} elements are defective:\n  {}", report.file, bad.len(), report.elements.len(), bad.join("\n  "))
+    anyhow::bail!(
+        "{}: {} of {} elements are defective:\n  {}",
+        report.file,
+        bad.len(),
+        report.elements.len(),
+        bad.join("\n  ")
+    )
 }
 
 fn print_table(report: &InfoReport) {
@@ -122,4 +128,3 @@ fn print_table(report: &InfoReport) {
 pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
     report(&args.mesh, read_raw(&args.mesh, args.unit)?, args.json)
 }
-

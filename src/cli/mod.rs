@@ -18,7 +18,11 @@ use std::process::ExitCode;
 pub(crate) const SAMPLE_MODEL: &[u8] = include_bytes!("../../fixtures/sample_model.obj");
 
 #[derive(Parser)]
-#[command(name = "swarmcast", version, about = "Cuts freeform concrete building elements into precast modules with 3D-printed formwork")]
+#[command(
+    name = "swarmcast",
+    version,
+    about = "Cuts freeform concrete building elements into precast modules with 3D-printed formwork"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -82,7 +86,8 @@ pub(crate) fn file_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String
     let mut taken = std::collections::BTreeSet::<String>::new();
     names
         .map(|n| {
-            let safe: String = n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
+            let safe: String =
+                n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
             let safe = if safe.is_empty() || safe.starts_with('.') { format!("element{safe}") } else { safe };
             let mut name = safe.clone();
             let mut k = 1;

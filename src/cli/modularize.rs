@@ -7,12 +7,15 @@ use clap::Args;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::stages::agents::{auto_modules, convergence_plot, snapshot_png, evaluate, exact_figures, modularize_element, voxelize_element, AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics};
-use swarmcast::stages::cluster::VoxelGraph;
-use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::foundation::mesh::io::{load_model, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
 use swarmcast::foundation::output::{write_atomically, OutputDir};
+use swarmcast::stages::agents::{
+    auto_modules, convergence_plot, evaluate, exact_figures, modularize_element, snapshot_png, voxelize_element,
+    AgentParams, ExactFigures, StepMetrics, StopReason, VariantMetrics,
+};
+use swarmcast::stages::cluster::VoxelGraph;
+use swarmcast::stages::cut::report::{measure, ElementReport, ModuleReport};
 use swarmcast::stages::voxel::VoxelParams;
 
 #[derive(Args)]
@@ -146,20 +149,40 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     }
     let limits = params.limits;
     anyhow::ensure!(
-        limits.max_dimension_m > 0.0 && limits.max_mass_kg > 0.0 && limits.min_mass_kg >= 0.0 && limits.min_mass_kg < limits.max_mass_kg,
+        limits.max_dimension_m > 0.0
+            && limits.max_mass_kg > 0.0
+            && limits.min_mass_kg >= 0.0
+            && limits.min_mass_kg < limits.max_mass_kg,
         "limits: the largest dimension and mass must be positive and the smallest mass between 0 and the largest"
     );
-    let (mesh, wanted, out_dir) = (args.mesh.as_ref().expect("clap requires it"), args.element.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
+    let (mesh, wanted, out_dir) = (
+        args.mesh.as_ref().expect("clap requires it"),
+        args.element.as_ref().expect("clap requires it"),
+        args.out.as_ref().expect("clap requires it"),
+    );
     let model = load_model(mesh, args.unit, &HygieneParams::default())?;
     let element = model.element(wanted)?;
-    let voxels = voxelize_element(element.mesh(), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
+    let voxels =
+        voxelize_element(element.mesh(), &VoxelParams { voxel_size: args.voxel, max_voxels: args.max_voxels })?;
     params.modules = match args.modules.as_str() {
         "auto" => auto_modules(&voxels, &limits, params.density_kg_m3),
-        k => k.parse().ok().filter(|&k: &usize| k >= 1).ok_or_else(|| anyhow::anyhow!("--modules must be a positive number or `auto`, not `{k}`"))?,
+        k => k
+            .parse()
+            .ok()
+            .filter(|&k: &usize| k >= 1)
+            .ok_or_else(|| anyhow::anyhow!("--modules must be a positive number or `auto`, not `{k}`"))?,
     };
     let cut = args.cut.params()?;
     let deflection = args.deflection.field(&voxels, element.name())?;
-    let done = modularize_element(element.mesh(), voxels, deflection.as_ref().map(|f| f.mapped.as_slice()), &params, args.variants, &cut, element.name())?;
+    let done = modularize_element(
+        element.mesh(),
+        voxels,
+        deflection.as_ref().map(|f| f.mapped.as_slice()),
+        &params,
+        args.variants,
+        &cut,
+        element.name(),
+    )?;
     let clustered = &done.clustered;
     let (mut kernel, element_report) = measure(element.name(), element.mesh().signed_volume(), clustered)?;
     if let Some(f) = &deflection {
@@ -167,8 +190,21 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     }
     let exact = exact_figures(clustered, params.density_kg_m3, &limits)?;
     let graph = VoxelGraph::new(&clustered.voxels.coords, clustered.voxels.dims);
-    let fast = evaluate(&graph, &clustered.voxels.frame, &clustered.labels, params.modules, None, params.density_kg_m3, &params.printer);
-    let modules: Vec<Module> = kernel.iter().zip(&exact).zip(&fast).map(|((k, &e), f)| Module { kernel: k, exact: e, print_path_m: f.print_path_m }).collect();
+    let fast = evaluate(
+        &graph,
+        &clustered.voxels.frame,
+        &clustered.labels,
+        params.modules,
+        None,
+        params.density_kg_m3,
+        &params.printer,
+    );
+    let modules: Vec<Module> = kernel
+        .iter()
+        .zip(&exact)
+        .zip(&fast)
+        .map(|((k, &e), f)| Module { kernel: k, exact: e, print_path_m: f.print_path_m })
+        .collect();
     let all_within = exact.iter().all(|e| e.within_limits);
 
     let out = OutputDir::create(out_dir)?;
@@ -178,7 +214,14 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
         let dir = out.subdir("snapshots")?;
         for (step, labels) in &done.run.snapshots {
             let title = format!("{}: step {step}", element.name());
-            snapshot_png(&dir.join(format!("step_{step:04}.png")), &clustered.voxels, labels, &done.run.trajectory[*step], &done.run.pairs, &title)?;
+            snapshot_png(
+                &dir.join(format!("step_{step:04}.png")),
+                &clustered.voxels,
+                labels,
+                &done.run.trajectory[*step],
+                &done.run.pairs,
+                &title,
+            )?;
         }
     }
     let run = &done.run;
@@ -187,25 +230,60 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
         params,
         voxel_frame: clustered.voxels.frame,
         voxels: clustered.voxels.coords.len(),
-        run: RunReport { converged: run.converged, steps: run.steps.len(), settled_step: run.settled_step, stop_reason: run.stop_reason, seed: done.variants[done.best].seed },
+        run: RunReport {
+            converged: run.converged,
+            steps: run.steps.len(),
+            settled_step: run.settled_step,
+            stop_reason: run.stop_reason,
+            seed: done.variants[done.best].seed,
+        },
         all_within_limits: all_within,
         modules,
     };
     let json = serde_json::to_string_pretty(&report)? + "\n";
     write_atomically(&out.path("report.json"), |w| w.write_all(json.as_bytes()))?;
-    let variants = Variants { best: done.best, variants: &done.variants, pareto_front: done.variants.iter().filter(|v| v.pareto).map(|v| v.seed).collect(), steps_of_best: &run.steps };
+    let variants = Variants {
+        best: done.best,
+        variants: &done.variants,
+        pareto_front: done.variants.iter().filter(|v| v.pareto).map(|v| v.seed).collect(),
+        steps_of_best: &run.steps,
+    };
     let json = serde_json::to_string_pretty(&variants)? + "\n";
     write_atomically(&out.path("variants.json"), |w| w.write_all(json.as_bytes()))?;
     let target = out.commit()?;
 
-    let verdict = if run.converged { format!("settled at step {}", run.settled_step) } else { format!("stopped at the step limit ({})", run.steps.len()) };
-    println!("{}: {} voxels, {} modules, best of {} variants (seed {}) {verdict}", element.name(), report.voxels, report.modules.len(), done.variants.len(), report.run.seed);
+    let verdict = if run.converged {
+        format!("settled at step {}", run.settled_step)
+    } else {
+        format!("stopped at the step limit ({})", run.steps.len())
+    };
+    println!(
+        "{}: {} voxels, {} modules, best of {} variants (seed {}) {verdict}",
+        element.name(),
+        report.voxels,
+        report.modules.len(),
+        done.variants.len(),
+        report.run.seed
+    );
     println!("{:>4} {:>9} {:>8} {:>11} {:>8}", "id", "mass kg", "dim m", "path m", "limits");
     for m in &report.modules {
-        println!("{:>4} {:>9.0} {:>8.2} {:>11.0} {:>8}", m.kernel.id, m.exact.mass_kg, m.exact.dimension_m, m.print_path_m, if m.exact.within_limits { "ok" } else { "OUTSIDE" });
+        println!(
+            "{:>4} {:>9.0} {:>8.2} {:>11.0} {:>8}",
+            m.kernel.id,
+            m.exact.mass_kg,
+            m.exact.dimension_m,
+            m.print_path_m,
+            if m.exact.within_limits { "ok" } else { "OUTSIDE" }
+        );
     }
     let e = &element_report;
-    println!("element {:.6} m³, modules {:.6} m³, largest overlap {:.1e} m³; wrote {}", e.volume_m3, e.modules_volume_sum_m3, e.max_overlap_m3, target.display());
+    println!(
+        "element {:.6} m³, modules {:.6} m³, largest overlap {:.1e} m³; wrote {}",
+        e.volume_m3,
+        e.modules_volume_sum_m3,
+        e.max_overlap_m3,
+        target.display()
+    );
     // Exit 3: written, but a module is outside its limits or the run did not settle.
     Ok(if all_within && run.converged { ExitCode::SUCCESS } else { ExitCode::from(3) })
 }

@@ -73,11 +73,18 @@ struct Report {
 
 pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     anyhow::ensure!((0.0..90.0).contains(&args.overhang_angle), "--overhang-angle must be between 0 and 90 degrees");
-    for (v, what) in [(args.wall, "--wall"), (args.extrusion_width, "--extrusion-width"), (args.layer_height, "--layer-height")] {
+    for (v, what) in
+        [(args.wall, "--wall"), (args.extrusion_width, "--extrusion-width"), (args.layer_height, "--layer-height")]
+    {
         anyhow::ensure!(v > 0.0 && v.is_finite(), "{what} must be a positive length in millimetres");
     }
     anyhow::ensure!(args.walls >= 1, "--walls must be at least 1");
-    let printer = PrinterParams { extrusion_width_m: args.extrusion_width / 1e3, layer_height_m: args.layer_height / 1e3, walls: args.walls, ..Default::default() };
+    let printer = PrinterParams {
+        extrusion_width_m: args.extrusion_width / 1e3,
+        layer_height_m: args.layer_height / 1e3,
+        walls: args.walls,
+        ..Default::default()
+    };
     let shell = ShellParams { wall_thickness_m: args.wall / 1e3, ..Default::default() };
     let params = PrintParams { overhang_angle_deg: args.overhang_angle, shell, printer, ..Default::default() };
     // Read and check every file before writing anything.
@@ -85,19 +92,24 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     for path in &args.modules {
         let raw = read_raw(path, args.unit)?;
         anyhow::ensure!(raw.len() == 1, "{}: holds {} elements; give one module per file", path.display(), raw.len());
-        let element = prepare_element(&raw[0].name, raw[0].mesh.clone(), &HygieneParams::default()).map_err(|defects| swarmcast::Error::InvalidElements { path: path.clone(), elements: vec![defects] })?;
+        let element = prepare_element(&raw[0].name, raw[0].mesh.clone(), &HygieneParams::default())
+            .map_err(|defects| swarmcast::Error::InvalidElements { path: path.clone(), elements: vec![defects] })?;
         meshes.push((path, element));
     }
     let out = OutputDir::create(&args.out)?;
     let dir = out.subdir("oriented")?;
     let mut modules = Vec::new();
     // Two modules from different folders may share a file name.
-    let stems = super::file_names(meshes.iter().map(|(path, _)| path.file_stem().and_then(|s| s.to_str()).unwrap_or("module")));
+    let stems =
+        super::file_names(meshes.iter().map(|(path, _)| path.file_stem().and_then(|s| s.to_str()).unwrap_or("module")));
     for ((path, element), stem) in meshes.iter().zip(stems) {
         let p = print_module(element.mesh(), &params).with_context(|| format!("{}: formwork", path.display()))?;
         let o = &p.orientation;
         let (module_name, shell_name) = (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"));
-        write_stl(&dir.join(&module_name), &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
+        write_stl(
+            &dir.join(&module_name),
+            &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE),
+        )?;
         write_stl(&dir.join(&shell_name), &p.shell.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
         let (s, path_) = (p.support, p.path);
         let euler = o.euler_zyx_deg();

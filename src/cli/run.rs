@@ -17,14 +17,16 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
-use swarmcast::stages::agents::{convergence_plot, module_colour};
-use swarmcast::stages::classify::plot::class_colour;
-use swarmcast::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
+use swarmcast::app::pipeline::{
+    printed_element, standard_element, Config, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes,
+};
 use swarmcast::foundation::mesh::io::{read_raw_bytes, write_mtl, write_obj, write_stl, Format, ObjGroup, Unit};
 use swarmcast::foundation::mesh::{prepare_element, Element, HygieneParams, Mesh, Model};
 use swarmcast::foundation::output::{write_atomically, OutputDir};
 use swarmcast::foundation::render::{exploded, render_png, Drawable, View};
-use swarmcast::app::pipeline::{printed_element, standard_element, Config, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes};
+use swarmcast::stages::agents::{convergence_plot, module_colour};
+use swarmcast::stages::classify::plot::class_colour;
+use swarmcast::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
 
 /// Options shared by `run` and `demo`.
 #[derive(Args)]
@@ -133,20 +135,44 @@ fn absolute(path: &Path) -> PathBuf {
 /// What one element's worker hands back.
 type Outcome = std::result::Result<(ElementRow, StageTimes), ElementFailure>;
 
-fn pipeline(source: &Path, bytes: &[u8], format: Format, unit: Unit, out_dir: &Path, args: &PipelineArgs) -> Result<ExitCode> {
+fn pipeline(
+    source: &Path,
+    bytes: &[u8],
+    format: Format,
+    unit: Unit,
+    out_dir: &Path,
+    args: &PipelineArgs,
+) -> Result<ExitCode> {
     let (config, config_dir) = load_config(args)?;
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build().context("starting the worker threads")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(args.threads.unwrap_or(0))
+        .build()
+        .context("starting the worker threads")?;
     pool.install(|| pipeline_in_pool(source, bytes, format, unit, out_dir, args, &config, &config_dir))
 }
 
 #[allow(clippy::too_many_arguments)]
-fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out_dir: &Path, args: &PipelineArgs, config: &Config, config_dir: &Path) -> Result<ExitCode> {
+fn pipeline_in_pool(
+    source: &Path,
+    bytes: &[u8],
+    format: Format,
+    unit: Unit,
+    out_dir: &Path,
+    args: &PipelineArgs,
+    config: &Config,
+    config_dir: &Path,
+) -> Result<ExitCode> {
     let start = Instant::now();
     let (classifier, classifier_name): (ModelFile, String) = match &config.classify.classifier {
         Some(path) => {
             let path = config_dir.join(path);
-            let text = std::fs::read_to_string(&path).with_context(|| format!("{}: cannot read the classifier", path.display()))?;
-            (serde_json::from_str(&text).with_context(|| format!("{}: not a swarmcast classifier", path.display()))?, path.display().to_string())
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("{}: cannot read the classifier", path.display()))?;
+            (
+                serde_json::from_str(&text)
+                    .with_context(|| format!("{}: not a swarmcast classifier", path.display()))?,
+                path.display().to_string(),
+            )
         }
         None => (shipped_model(), "shipped".into()),
     };
@@ -157,16 +183,29 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
     for r in raw {
         match prepare_element(&r.name, r.mesh, &HygieneParams::default()) {
             Ok(e) => elements.push(e),
-            Err(d) => failed.push(ElementFailure { name: d.element.clone(), stage: "reading".into(), error: format!("{}: {d}", source.display()) }),
+            Err(d) => failed.push(ElementFailure {
+                name: d.element.clone(),
+                stage: "reading".into(),
+                error: format!("{}: {d}", source.display()),
+            }),
         }
     }
-    anyhow::ensure!(!elements.is_empty(), "{}: no element could be read:\n  {}", source.display(), failed.iter().map(|f| f.error.as_str()).collect::<Vec<_>>().join("\n  "));
+    anyhow::ensure!(
+        !elements.is_empty(),
+        "{}: no element could be read:\n  {}",
+        source.display(),
+        failed.iter().map(|f| f.error.as_str()).collect::<Vec<_>>().join("\n  ")
+    );
     let model = Model { source: source.into(), elements };
     let mut classes = Vec::new();
     for (e, c) in model.elements.iter().zip(classify_model(&model, &classifier.model, &config.classify.features)) {
         match c {
             Ok(c) => classes.push((e, c)),
-            Err(err) => failed.push(ElementFailure { name: e.name().into(), stage: "classifying".into(), error: format!("{}: {err}", source.display()) }),
+            Err(err) => failed.push(ElementFailure {
+                name: e.name().into(),
+                stage: "classifying".into(),
+                error: format!("{}: {err}", source.display()),
+            }),
         }
     }
 
@@ -183,8 +222,21 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
         .zip(&folders)
         .map(|((element, class), folder)| {
             // A panic is a bug, but it stays with its element: the others finish.
-            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| element_run(element, class, folder, &out, config, config_dir, &ctx, source)))
-                .unwrap_or_else(|panic| Err(ElementFailure { name: element.name().into(), stage: "internal error".into(), error: format!("{}: {}: internal error (please report): {}", source.display(), element.name(), panic_message(&panic)) }));
+            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                element_run(element, class, folder, &out, config, config_dir, &ctx, source)
+            }))
+            .unwrap_or_else(|panic| {
+                Err(ElementFailure {
+                    name: element.name().into(),
+                    stage: "internal error".into(),
+                    error: format!(
+                        "{}: {}: internal error (please report): {}",
+                        source.display(),
+                        element.name(),
+                        panic_message(&panic)
+                    ),
+                })
+            });
             if outcome.is_err() {
                 // No half-written folder: the report says what failed.
                 let _ = std::fs::remove_dir_all(out.staging().join("elements").join(folder));
@@ -206,7 +258,12 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
             Err(f) => failed.push(f),
         }
     }
-    let input = InputFile { file: source.display().to_string(), sha256: hex(&Sha256::digest(bytes)), bytes: bytes.len(), unit: format!("{unit:?}").to_lowercase() };
+    let input = InputFile {
+        file: source.display().to_string(),
+        sha256: hex(&Sha256::digest(bytes)),
+        bytes: bytes.len(),
+        unit: format!("{unit:?}").to_lowercase(),
+    };
     let report = ModelReport::new(input, classifier_name, config.clone(), rows, failed);
     let json = serde_json::to_string_pretty(&report)? + "\n";
     write_atomically(&out.path("report.json"), |w| w.write_all(json.as_bytes()))?;
@@ -235,7 +292,12 @@ fn pipeline_in_pool(source: &Path, bytes: &[u8], format: Format, unit: Unit, out
 
 /// Every imported deflection names a printed-formwork element of the model
 /// and a file that exists (a misspelt name would silently fall back).
-fn check_imported(config: &Config, classes: &[(&Element, ElementClass)], args: &PipelineArgs, source: &Path) -> Result<()> {
+fn check_imported(
+    config: &Config,
+    classes: &[(&Element, ElementClass)],
+    args: &PipelineArgs,
+    source: &Path,
+) -> Result<()> {
     let origin = args.config.as_ref().map_or("the configuration".into(), |p| p.display().to_string());
     for (name, imported) in &config.deflection.imported {
         match classes.iter().find(|(e, _)| e.name() == name) {
@@ -250,7 +312,16 @@ fn check_imported(config: &Config, classes: &[(&Element, ElementClass)], args: &
 
 /// Runs one element and writes its folder; any error becomes its failure.
 #[allow(clippy::too_many_arguments)]
-fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &OutputDir, config: &Config, config_dir: &Path, ctx: &Ctx, source: &Path) -> Outcome {
+fn element_run(
+    element: &Element,
+    class: &ElementClass,
+    folder: &str,
+    out: &OutputDir,
+    config: &Config,
+    config_dir: &Path,
+    ctx: &Ctx,
+    source: &Path,
+) -> Outcome {
     let name = element.name();
     // The stage an error happened in: the last one the element reported.
     let stage = Mutex::new(String::from("starting"));
@@ -280,7 +351,8 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
             let e = printed_element(element.mesh(), config, config_dir, ctx, name)?;
             record(name, "writing");
             write_kernel_outputs(&dir, &e.clustered, e.deflection.as_ref().map(|(f, _)| f))?;
-            let meshes = e.clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<Vec<Mesh>>>()?;
+            let meshes =
+                e.clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<swarmcast::Result<Vec<Mesh>>>()?;
             render_modules(&dir.join("modules.png"), &meshes, &title)?;
             convergence_plot(&dir.join("convergence.png"), &e.run, name)?;
             let print_dir = dir.join("print");
@@ -288,16 +360,35 @@ fn element_run(element: &Element, class: &ElementClass, folder: &str, out: &Outp
             for (id, p) in e.printed.iter().enumerate() {
                 if let Ok(p) = p {
                     // Millimetres, as slicers expect.
-                    write_stl(&print_dir.join(format!("module_{id}_oriented_mm.stl")), &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
-                    write_stl(&print_dir.join(format!("module_{id}_shell_mm.stl")), &p.shell.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE))?;
+                    write_stl(
+                        &print_dir.join(format!("module_{id}_oriented_mm.stl")),
+                        &p.module.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE),
+                    )?;
+                    write_stl(
+                        &print_dir.join(format!("module_{id}_shell_mm.stl")),
+                        &p.shell.map_positions(|x| x * swarmcast::stages::print::PRINT_FILE_SCALE),
+                    )?;
                 }
             }
             let row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
-            write_json(&dir.join("report.json"), &ElementDetail { row: &row, agents: &e.agents, variants: &e.variants, best: e.best, steps_of_best: &e.run.steps })?;
+            write_json(
+                &dir.join("report.json"),
+                &ElementDetail {
+                    row: &row,
+                    agents: &e.agents,
+                    variants: &e.variants,
+                    best: e.best,
+                    steps_of_best: &e.run.steps,
+                },
+            )?;
             Ok((row, e.times))
         }
     })();
-    result.map_err(|e| ElementFailure { name: name.into(), stage: stage.lock().expect("not poisoned").clone(), error: format!("{}: {name}: {e:#}", source.display()) })
+    result.map_err(|e| ElementFailure {
+        name: name.into(),
+        stage: stage.lock().expect("not poisoned").clone(),
+        error: format!("{}: {name}: {e:#}", source.display()),
+    })
 }
 
 /// A printed element's own report: its row plus how the agents ran.
@@ -320,35 +411,74 @@ fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
 fn render_modules(path: &Path, meshes: &[Mesh], title: &str) -> Result<()> {
     let refs: Vec<&Mesh> = meshes.iter().collect();
     let offsets = exploded(&refs, 0.25);
-    let items: Vec<Drawable> = meshes.iter().zip(offsets).enumerate().map(|(id, (mesh, offset))| Drawable { mesh, colour: module_colour(id), offset }).collect();
+    let items: Vec<Drawable> = meshes
+        .iter()
+        .zip(offsets)
+        .enumerate()
+        .map(|(id, (mesh, offset))| Drawable { mesh, colour: module_colour(id), offset })
+        .collect();
     render_png(path, &items, &View::default(), &format!("{title}: {} modules, exploded", meshes.len()), &[])?;
     Ok(())
 }
 
 /// classification.json, the classified model (OBJ with a material per
 /// class), its render and the feature-space plot.
-fn write_classification(out: &OutputDir, source: &Path, classifier: &ModelFile, classes: &[(&Element, ElementClass)]) -> Result<()> {
+fn write_classification(
+    out: &OutputDir,
+    source: &Path,
+    classifier: &ModelFile,
+    classes: &[(&Element, ElementClass)],
+) -> Result<()> {
     let elements: Vec<&ElementClass> = classes.iter().map(|(_, c)| c).collect();
-    write_json(&out.path("classification.json"), &serde_json::json!({ "file": source.display().to_string(), "elements": elements }))?;
+    write_json(
+        &out.path("classification.json"),
+        &serde_json::json!({ "file": source.display().to_string(), "elements": elements }),
+    )?;
     let colour = |c: Class| {
         let plotters::style::RGBColor(r, g, b) = class_colour(c);
         [r, g, b]
     };
-    let materials: Vec<(&str, [f32; 3])> = [Class::Standard, Class::Combinatorial, Class::Custom].iter().map(|&c| (c.name(), colour(c).map(|v| v as f32 / 255.0))).collect();
+    let materials: Vec<(&str, [f32; 3])> = [Class::Standard, Class::Combinatorial, Class::Custom]
+        .iter()
+        .map(|&c| (c.name(), colour(c).map(|v| v as f32 / 255.0)))
+        .collect();
     write_mtl(&out.path("classified_model.mtl"), &materials)?;
-    let groups: Vec<ObjGroup> = classes.iter().map(|(e, c)| ObjGroup { name: e.name(), mesh: e.mesh(), material: Some(c.class.name()) }).collect();
+    let groups: Vec<ObjGroup> = classes
+        .iter()
+        .map(|(e, c)| ObjGroup { name: e.name(), mesh: e.mesh(), material: Some(c.class.name()) })
+        .collect();
     write_obj(&out.path("classified_model.obj"), &groups, Some("classified_model.mtl"))?;
-    let items: Vec<Drawable> = classes.iter().map(|(e, c)| Drawable { mesh: e.mesh(), colour: colour(c.class), offset: glam::DVec3::ZERO }).collect();
-    let legend: Vec<(String, [u8; 3])> = [Class::Standard, Class::Combinatorial, Class::Custom].iter().map(|&c| (format!("{} ({})", c.name(), classes.iter().filter(|(_, k)| k.class == c).count()), colour(c))).collect();
-    render_png(&out.path("classified_model.png"), &items, &View::default(), &format!("{}: classified", source.display()), &legend)?;
+    let items: Vec<Drawable> = classes
+        .iter()
+        .map(|(e, c)| Drawable { mesh: e.mesh(), colour: colour(c.class), offset: glam::DVec3::ZERO })
+        .collect();
+    let legend: Vec<(String, [u8; 3])> = [Class::Standard, Class::Combinatorial, Class::Custom]
+        .iter()
+        .map(|&c| (format!("{} ({})", c.name(), classes.iter().filter(|(_, k)| k.class == c).count()), colour(c)))
+        .collect();
+    render_png(
+        &out.path("classified_model.png"),
+        &items,
+        &View::default(),
+        &format!("{}: classified", source.display()),
+        &legend,
+    )?;
     let owned: Vec<ElementClass> = elements.into_iter().cloned().collect();
-    swarmcast::stages::classify::plot::write_feature_plot(&out.path("feature_space.png"), &classifier.model, &classifier.samples, &owned)?;
+    swarmcast::stages::classify::plot::write_feature_plot(
+        &out.path("feature_space.png"),
+        &classifier.model,
+        &classifier.samples,
+        &owned,
+    )?;
     Ok(())
 }
 
-
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
-    panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_else(|| "a panic".into())
+    panic
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_else(|| "a panic".into())
 }
 
 fn hex(bytes: &[u8]) -> String {
@@ -364,24 +494,48 @@ fn summary(report: &ModelReport, target: &Path, seconds: f64) {
             Some(r) => format!("agents, stopped at the step limit ({})", r.steps),
             None => "plane division".into(),
         };
-        let print = if e.run.is_some() { format!(", print path {:.0} m, {:.1} h", t.print_path_m, t.print_time_h) } else { String::new() };
-        let limits = if t.outside_limits == 0 { "all within limits".to_string() } else { format!("{} OUTSIDE limits", t.outside_limits) };
-        let failures = if t.print_failures > 0 { format!(", {} print models FAILED", t.print_failures) } else { String::new() };
-        println!("  {:<34} {:<13} {:>3} modules, {:>8.0} kg ({how}){print}; {limits}{failures}", e.name, e.class.name(), t.modules, t.mass_kg);
+        let print = if e.run.is_some() {
+            format!(", print path {:.0} m, {:.1} h", t.print_path_m, t.print_time_h)
+        } else {
+            String::new()
+        };
+        let limits = if t.outside_limits == 0 {
+            "all within limits".to_string()
+        } else {
+            format!("{} OUTSIDE limits", t.outside_limits)
+        };
+        let failures =
+            if t.print_failures > 0 { format!(", {} print models FAILED", t.print_failures) } else { String::new() };
+        println!(
+            "  {:<34} {:<13} {:>3} modules, {:>8.0} kg ({how}){print}; {limits}{failures}",
+            e.name,
+            e.class.name(),
+            t.modules,
+            t.mass_kg
+        );
     }
     for f in &report.failed {
         println!("  {:<34} FAILED at {}: {}", f.name, f.stage, f.error);
     }
     let (t, p) = (&report.totals, &report.printed_totals);
-    println!("{} modules, {:.2} m³, {:.0} kg; printed formwork: {} modules, {:.0} m print path, {:.0} h; {:.0} s", t.modules, t.volume_m3, t.mass_kg, p.modules, p.print_path_m, p.print_time_h, seconds);
+    println!(
+        "{} modules, {:.2} m³, {:.0} kg; printed formwork: {} modules, {:.0} m print path, {:.0} h; {:.0} s",
+        t.modules, t.volume_m3, t.mass_kg, p.modules, p.print_path_m, p.print_time_h, seconds
+    );
     println!("wrote {} (module table: {})", target.display(), target.join("report.md").display());
 }
 
 fn print_timings(times: &[(String, StageTimes)]) {
-    eprintln!("{:<34} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}  (seconds)", "element", "divide", "voxel", "deflect", "agents", "cut", "measure", "print");
+    eprintln!(
+        "{:<34} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}  (seconds)",
+        "element", "divide", "voxel", "deflect", "agents", "cut", "measure", "print"
+    );
     for (name, t) in times {
         let s = [t.divide, t.voxelize, t.deflection, t.agents, t.cut, t.measure, t.print].map(|d| d.as_secs_f64());
-        eprintln!("{name:<34} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2}", s[0], s[1], s[2], s[3], s[4], s[5], s[6]);
+        eprintln!(
+            "{name:<34} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2} {:>7.2}",
+            s[0], s[1], s[2], s[3], s[4], s[5], s[6]
+        );
     }
 }
 
@@ -395,9 +549,17 @@ struct Progress {
 
 impl Progress {
     fn new(elements: usize, hidden: bool) -> Progress {
-        let multi = MultiProgress::with_draw_target(if hidden { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() });
+        let multi = MultiProgress::with_draw_target(if hidden {
+            ProgressDrawTarget::hidden()
+        } else {
+            ProgressDrawTarget::stderr()
+        });
         let overall = multi.add(ProgressBar::new(elements as u64));
-        overall.set_style(ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} elements  {msg}").expect("a valid template").progress_chars("=> "));
+        overall.set_style(
+            ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} elements  {msg}")
+                .expect("a valid template")
+                .progress_chars("=> "),
+        );
         Progress { multi, overall, lines: Mutex::new(BTreeMap::new()) }
     }
 

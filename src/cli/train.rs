@@ -5,10 +5,12 @@ use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::stages::classify::training::{cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams};
-use swarmcast::stages::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
 use swarmcast::foundation::output::write_atomically;
 use swarmcast::foundation::shapes::families::ParamRange;
+use swarmcast::stages::classify::training::{
+    cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams,
+};
+use swarmcast::stages::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
 
 #[derive(Args)]
 pub(crate) struct TrainArgs {
@@ -42,18 +44,28 @@ fn print_evaluation(title: &str, e: &Evaluation) {
 
 pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
     anyhow::ensure!(args.folds >= 2, "--folds must be at least 2");
-    anyhow::ensure!(args.per_class >= 2 * args.folds, "--per-class must be at least twice --folds, so every fold trains on every class");
+    anyhow::ensure!(
+        args.per_class >= 2 * args.folds,
+        "--per-class must be at least twice --folds, so every fold trains on every class"
+    );
     let features = FeatureParams::default();
     let params = TrainingSetParams { seed: args.seed, per_class: args.per_class, range: ParamRange::Training };
     let samples = training_set(&params, &features)?;
     let nb = swarmcast::stages::classify::bayes::NbParams::default();
     let cv = cross_validate(&samples, args.folds, args.seed, &nb);
-    print_evaluation(&format!("{}-fold cross-validation on {} elements (seed {})", args.folds, samples.len(), args.seed), &cv);
+    print_evaluation(
+        &format!("{}-fold cross-validation on {} elements (seed {})", args.folds, samples.len(), args.seed),
+        &cv,
+    );
     let model = fit(&samples, &nb);
-    let holdout_params = TrainingSetParams { seed: args.holdout_seed, per_class: args.per_class / 2, range: ParamRange::Holdout };
+    let holdout_params =
+        TrainingSetParams { seed: args.holdout_seed, per_class: args.per_class / 2, range: ParamRange::Holdout };
     let holdout = training_set(&holdout_params, &features)?;
     let held = evaluate(&model, &holdout);
-    print_evaluation(&format!("hold-out set of {} elements (seed {}, unseen parameter ranges)", holdout.len(), args.holdout_seed), &held);
+    print_evaluation(
+        &format!("hold-out set of {} elements (seed {}, unseen parameter ranges)", holdout.len(), args.holdout_seed),
+        &held,
+    );
     if let Some(path) = &args.dump {
         write_atomically(path, |w| {
             writeln!(w, "set,class,family,volume_ratio,normal_deviation,contour_deviation,input_a,input_b,input_c")?;
@@ -61,7 +73,18 @@ pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
                 for s in list.iter() {
                     let f = s.features;
                     let m = model_input(&f);
-                    writeln!(w, "{set},{},{},{},{},{},{},{},{}", s.class.name(), s.family, f.volume_ratio, f.normal_deviation, f.contour_deviation, m[0], m[1], m[2])?;
+                    writeln!(
+                        w,
+                        "{set},{},{},{},{},{},{},{},{}",
+                        s.class.name(),
+                        s.family,
+                        f.volume_ratio,
+                        f.normal_deviation,
+                        f.contour_deviation,
+                        m[0],
+                        m[1],
+                        m[2]
+                    )?;
                 }
             }
             Ok(())

@@ -76,7 +76,9 @@ fn on_vertical_triangle([a, b, c]: [DVec3; 3], p: DVec3) -> bool {
         let area = orient2d(project(a), project(b), project(c));
         if area != 0.0 {
             let s = area.signum();
-            return [(a, b), (b, c), (c, a)].iter().all(|&(u, v)| orient2d(project(u), project(v), project(p)) * s >= 0.0);
+            return [(a, b), (b, c), (c, a)]
+                .iter()
+                .all(|&(u, v)| orient2d(project(u), project(v), project(p)) * s >= 0.0);
         }
     }
     false // a degenerate (zero-area) triangle

@@ -5,9 +5,9 @@
 //! The picture depends only on the meshes, colours and view: the same
 //! inputs give the same bytes.
 
-use crate::foundation::output::write_atomically;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::Mesh;
+use crate::foundation::output::write_atomically;
 use glam::{DMat3, DVec3};
 use plotters::prelude::*;
 use std::path::Path;
@@ -56,7 +56,13 @@ pub fn exploded(meshes: &[&Mesh], factor: f64) -> Vec<DVec3> {
 
 /// Draws `items` into a PNG at `path` with `title` and a `legend` of
 /// (label, colour).
-pub fn render_png(path: &Path, items: &[Drawable], view: &View, title: &str, legend: &[(String, [u8; 3])]) -> Result<()> {
+pub fn render_png(
+    path: &Path,
+    items: &[Drawable],
+    view: &View,
+    title: &str,
+    legend: &[(String, [u8; 3])],
+) -> Result<()> {
     let (w, h) = (view.width, view.height);
     let mut pixels = rasterize(items, view);
     ensure_font();
@@ -85,13 +91,16 @@ fn rasterize(items: &[Drawable], view: &View) -> Vec<u8> {
     let up = right.cross(forward);
     let camera = DMat3::from_cols(right, up, forward).transpose();
     let light = (-forward + up * 0.6 + right * 0.3).normalize();
-    let projected: Vec<Vec<DVec3>> = items.iter().map(|d| d.mesh.positions.iter().map(|&p| camera * (p + d.offset)).collect()).collect();
+    let projected: Vec<Vec<DVec3>> =
+        items.iter().map(|d| d.mesh.positions.iter().map(|&p| camera * (p + d.offset)).collect()).collect();
     let Some(bounds) = crate::foundation::mesh::Aabb::around(projected.iter().flatten().copied()) else { return rgb };
     // Fit the picture with a margin; leave the top band for the title.
     let size = bounds.size();
     let scale = ((w as f64 * 0.9) / size.x.max(1e-12)).min((h as f64 * 0.8) / size.y.max(1e-12));
     let centre = bounds.center();
-    let to_pixel = |p: DVec3| DVec3::new(w as f64 / 2.0 + (p.x - centre.x) * scale, h as f64 * 0.55 - (p.y - centre.y) * scale, p.z);
+    let to_pixel = |p: DVec3| {
+        DVec3::new(w as f64 / 2.0 + (p.x - centre.x) * scale, h as f64 * 0.55 - (p.y - centre.y) * scale, p.z)
+    };
     for (d, points) in items.iter().zip(&projected) {
         for (t, tri) in d.mesh.triangles.iter().enumerate() {
             // Lit from both sides: open meshes (formwork shells) show their inside.

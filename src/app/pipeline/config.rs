@@ -104,7 +104,8 @@ pub struct DeflectionConfig {
 impl Default for DeflectionConfig {
     fn default() -> Self {
         // An element in the model stands on its lowest points.
-        let analysis = FemParams { supports: vec!["z-".parse::<Support>().expect("a valid side")], ..FemParams::default() };
+        let analysis =
+            FemParams { supports: vec!["z-".parse::<Support>().expect("a valid side")], ..FemParams::default() };
         DeflectionConfig { source: DeflectionSource::Builtin, analysis, imported: BTreeMap::new() }
     }
 }

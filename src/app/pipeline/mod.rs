@@ -23,20 +23,22 @@ mod modules;
 mod report;
 mod standard;
 
-pub use config::{Auto, ClassifyConfig, Config, DeflectionConfig, DeflectionSource, ImportedField, ModularizeConfig, ModuleCount};
+pub use config::{
+    Auto, ClassifyConfig, Config, DeflectionConfig, DeflectionSource, ImportedField, ModularizeConfig, ModuleCount,
+};
 pub use modules::{ElementRow, ModuleFigures, ModuleRow, PartitionRow, PrintRow, RunRow, Totals};
 pub use report::{ElementFailure, InputFile, ModelReport};
 pub use standard::{divide_standard, piece_figures, Division};
 
-use crate::stages::agents::{auto_modules, cut_run, run_variants, voxelize_element, AgentParams, Run, VariantMetrics};
+use crate::foundation::error::Result;
 use crate::foundation::mbb::OrientedBox;
+use crate::foundation::mesh::Mesh;
+use crate::foundation::solid::Solid;
+use crate::stages::agents::{auto_modules, cut_run, run_variants, voxelize_element, AgentParams, Run, VariantMetrics};
 use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ElementReport, ModuleReport};
 use crate::stages::cut::Clustered;
-use crate::foundation::error::Result;
 use crate::stages::fem::{self, import, VoxelField};
-use crate::foundation::mesh::Mesh;
 use crate::stages::print::{print_module, PrintedModule};
-use crate::foundation::solid::Solid;
 use rayon::prelude::*;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -127,7 +129,13 @@ fn timed<T>(slot: &mut Duration, f: impl FnOnce() -> T) -> T {
 }
 
 /// Divides a standard element (`mbb` from its classification).
-pub fn standard_element(mesh: &Mesh, mbb: &OrientedBox, config: &Config, ctx: &Ctx, name: &str) -> Result<StandardElement> {
+pub fn standard_element(
+    mesh: &Mesh,
+    mbb: &OrientedBox,
+    config: &Config,
+    ctx: &Ctx,
+    name: &str,
+) -> Result<StandardElement> {
     let mut times = StageTimes::default();
     ctx.stage(name, "dividing by planes");
     let (limits, density) = (&config.agents.limits, config.agents.density_kg_m3);
@@ -142,7 +150,13 @@ pub fn standard_element(mesh: &Mesh, mbb: &OrientedBox, config: &Config, ctx: &C
 
 /// Modularizes, cuts and prints a combinatorial or custom element.
 /// `config_dir` resolves relative paths of imported deflection results.
-pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ctx, name: &str) -> Result<PrintedElement> {
+pub fn printed_element(
+    mesh: &Mesh,
+    config: &Config,
+    config_dir: &Path,
+    ctx: &Ctx,
+    name: &str,
+) -> Result<PrintedElement> {
     let mut times = StageTimes::default();
     ctx.stage(name, "voxelizing");
     let voxels = timed(&mut times.voxelize, || voxelize_element(mesh, &config.voxel))?;
@@ -155,7 +169,8 @@ pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ct
     };
     let mapped = deflection.as_ref().map(|(f, _)| f.mapped.as_slice());
     ctx.stage(name, "agents");
-    let (mut runs, variants, best) = timed(&mut times.agents, || run_variants(&voxels, mapped, &agents, config.modularize.variants, name))?;
+    let (mut runs, variants, best) =
+        timed(&mut times.agents, || run_variants(&voxels, mapped, &agents, config.modularize.variants, name))?;
     let run = runs.swap_remove(best);
     ctx.stage(name, "cutting");
     let clustered = timed(&mut times.cut, || cut_run(mesh, voxels, &run, agents.modules, &config.cut, name))?;
@@ -164,12 +179,29 @@ pub fn printed_element(mesh: &Mesh, config: &Config, config_dir: &Path, ctx: &Ct
         if let Some((f, _)) = &deflection {
             add_deflection_means(&mut kernel, &clustered, &f.mapped);
         }
-        let figures = clustered.modules.solids.iter().map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits)).collect::<Result<Vec<_>>>()?;
+        let figures = clustered
+            .modules
+            .solids
+            .iter()
+            .map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits))
+            .collect::<Result<Vec<_>>>()?;
         Ok((kernel, partition, figures))
     })?;
     ctx.stage(name, "printing formwork");
     let printed = timed(&mut times.print, || print_all(&clustered.modules.solids, config, name))?;
-    Ok(PrintedElement { clustered, deflection, agents, run, variants, best, kernel, partition, figures, printed, times })
+    Ok(PrintedElement {
+        clustered,
+        deflection,
+        agents,
+        run,
+        variants,
+        best,
+        kernel,
+        partition,
+        figures,
+        printed,
+        times,
+    })
 }
 
 /// The print model of every module, in parallel; a failure stays with its module.
@@ -191,14 +223,21 @@ fn print_all(solids: &[Solid], config: &Config, name: &str) -> Result<Vec<std::r
 }
 
 /// The element's deflection field: imported for this element, else built in or none.
-fn deflection_field(voxels: &crate::stages::voxel::Voxelization, config: &Config, config_dir: &Path, name: &str) -> Result<Option<(VoxelField, String)>> {
+fn deflection_field(
+    voxels: &crate::stages::voxel::Voxelization,
+    config: &Config,
+    config_dir: &Path,
+    name: &str,
+) -> Result<Option<(VoxelField, String)>> {
     if let Some(imported) = config.deflection.imported.get(name) {
         let file = config_dir.join(&imported.file);
         let points = import::read_points(&file, imported.property.as_deref())?;
         return Ok(Some((import::voxel_values(voxels, &points, &file, name)?, file.display().to_string())));
     }
     Ok(match config.deflection.source {
-        DeflectionSource::Builtin => Some((fem::analyse(voxels, &config.deflection.analysis, name)?.2, "built-in".into())),
+        DeflectionSource::Builtin => {
+            Some((fem::analyse(voxels, &config.deflection.analysis, name)?.2, "built-in".into()))
+        }
         DeflectionSource::None => None,
     })
 }

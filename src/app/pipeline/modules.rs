@@ -30,7 +30,9 @@ impl ModuleFigures {
         let mass_kg = volume_m3 * density_kg_m3;
         // A bay of exactly the largest dimension measures it to rounding.
         let slack = 1.0 + 1e-9;
-        let within_limits = mass_kg <= limits.max_mass_kg * slack && mass_kg * slack >= limits.min_mass_kg && sides[0] <= limits.max_dimension_m * slack;
+        let within_limits = mass_kg <= limits.max_mass_kg * slack
+            && mass_kg * slack >= limits.min_mass_kg
+            && sides[0] <= limits.max_dimension_m * slack;
         ModuleFigures { volume_m3, mass_kg, dimensions_m: sides, within_limits }
     }
 }
@@ -195,7 +197,8 @@ impl From<&ElementReport> for PartitionRow {
         PartitionRow {
             volume_m3: e.volume_m3,
             modules_volume_sum_m3: e.modules_volume_sum_m3,
-            relative_difference: (e.modules_volume_sum_m3 - e.volume_m3).abs() / e.volume_m3.abs().max(f64::MIN_POSITIVE),
+            relative_difference: (e.modules_volume_sum_m3 - e.volume_m3).abs()
+                / e.volume_m3.abs().max(f64::MIN_POSITIVE),
             max_overlap_m3: e.max_overlap_m3,
         }
     }
@@ -249,14 +252,37 @@ pub struct ElementRow {
 
 impl ElementRow {
     /// The row of a divided standard element.
-    pub fn standard(name: &str, class: Class, probabilities: ClassProbabilities, folder: String, e: &StandardElement) -> ElementRow {
+    pub fn standard(
+        name: &str,
+        class: Class,
+        probabilities: ClassProbabilities,
+        folder: String,
+        e: &StandardElement,
+    ) -> ElementRow {
         let modules: Vec<ModuleRow> = e.kernel.iter().zip(&e.figures).map(|(k, &f)| ModuleRow::new(k, f)).collect();
         let totals = Totals::of(&modules);
-        ElementRow { name: name.into(), class, probabilities, method: "plane division", folder, bays: Some(e.division.bays), run: None, partition: (&e.partition).into(), modules, totals }
+        ElementRow {
+            name: name.into(),
+            class,
+            probabilities,
+            method: "plane division",
+            folder,
+            bays: Some(e.division.bays),
+            run: None,
+            partition: (&e.partition).into(),
+            modules,
+            totals,
+        }
     }
 
     /// The row of a modularized, printed element.
-    pub fn printed(name: &str, class: Class, probabilities: ClassProbabilities, folder: String, e: &PrintedElement) -> ElementRow {
+    pub fn printed(
+        name: &str,
+        class: Class,
+        probabilities: ClassProbabilities,
+        folder: String,
+        e: &PrintedElement,
+    ) -> ElementRow {
         let modules: Vec<ModuleRow> = e
             .kernel
             .iter()
@@ -282,7 +308,18 @@ impl ElementRow {
             steps: e.run.steps.len(),
             settled_step: e.run.settled_step,
         };
-        ElementRow { name: name.into(), class, probabilities, method: "agents", folder, bays: None, run: Some(run), partition: (&e.partition).into(), modules, totals }
+        ElementRow {
+            name: name.into(),
+            class,
+            probabilities,
+            method: "agents",
+            folder,
+            bays: None,
+            run: Some(run),
+            partition: (&e.partition).into(),
+            modules,
+            totals,
+        }
     }
 
     /// An exact partition, every module within its limits, every print
@@ -290,6 +327,9 @@ impl ElementRow {
     pub fn all_good(&self) -> bool {
         let p = &self.partition;
         let exact = p.relative_difference <= 1e-6 && p.max_overlap_m3 <= 1e-9 * p.volume_m3.abs();
-        exact && self.totals.outside_limits == 0 && self.totals.print_failures == 0 && self.run.as_ref().is_none_or(|r| r.converged)
+        exact
+            && self.totals.outside_limits == 0
+            && self.totals.print_failures == 0
+            && self.run.as_ref().is_none_or(|r| r.converged)
     }
 }

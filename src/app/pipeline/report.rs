@@ -54,10 +54,26 @@ pub struct ModelReport {
 
 impl ModelReport {
     /// Assembles the report; the totals are the rows' sums.
-    pub fn new(input: InputFile, classifier: String, config: Config, elements: Vec<ElementRow>, failed: Vec<ElementFailure>) -> ModelReport {
+    pub fn new(
+        input: InputFile,
+        classifier: String,
+        config: Config,
+        elements: Vec<ElementRow>,
+        failed: Vec<ElementFailure>,
+    ) -> ModelReport {
         let totals = Totals::of(elements.iter().flat_map(|e| &e.modules));
-        let printed_totals = Totals::of(elements.iter().filter(|e| e.class != Class::Standard).flat_map(|e| &e.modules));
-        ModelReport { swarmcast_version: env!("CARGO_PKG_VERSION").into(), input, classifier, config, elements, failed, totals, printed_totals }
+        let printed_totals =
+            Totals::of(elements.iter().filter(|e| e.class != Class::Standard).flat_map(|e| &e.modules));
+        ModelReport {
+            swarmcast_version: env!("CARGO_PKG_VERSION").into(),
+            input,
+            classifier,
+            config,
+            elements,
+            failed,
+            totals,
+            printed_totals,
+        }
     }
 
     /// The report for people: classification, one module table per
@@ -66,7 +82,11 @@ impl ModelReport {
         let mut s = String::new();
         let i = &self.input;
         let _ = writeln!(s, "# swarmcast report: {}\n", i.file);
-        let _ = writeln!(s, "swarmcast {} · seed {} · input SHA-256 `{}` ({} bytes, unit {}) · classifier {}\n", self.swarmcast_version, self.config.seed, i.sha256, i.bytes, i.unit, self.classifier);
+        let _ = writeln!(
+            s,
+            "swarmcast {} · seed {} · input SHA-256 `{}` ({} bytes, unit {}) · classifier {}\n",
+            self.swarmcast_version, self.config.seed, i.sha256, i.bytes, i.unit, self.classifier
+        );
         let t = &self.totals;
         let _ = writeln!(
             s,
@@ -86,7 +106,17 @@ impl ModelReport {
         let _ = writeln!(s, "## Classification\n\n| element | class | P(standard) | P(combinatorial) | P(custom) | method | modules |\n|---|---|---:|---:|---:|---|---:|");
         for e in &self.elements {
             let p = e.probabilities;
-            let _ = writeln!(s, "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} |", e.name, e.class.name(), p.standard, p.combinatorial, p.custom, e.method, e.modules.len());
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:.3} | {:.3} | {:.3} | {} | {} |",
+                e.name,
+                e.class.name(),
+                p.standard,
+                p.combinatorial,
+                p.custom,
+                e.method,
+                e.modules.len()
+            );
         }
         for f in &self.failed {
             let _ = writeln!(s, "| {} | failed at {} | | | | | |", f.name, f.stage);
@@ -99,7 +129,15 @@ impl ModelReport {
             let _ = writeln!(
                 s,
                 "| {name} | {} | {} | {:.4} | {:.0} | {:.3} | {:.4} | {:.0} | {:.1} | {:.2} |",
-                t.modules, t.outside_limits, t.volume_m3, t.mass_kg, t.overhang_area_m2, t.support_volume_m3, t.print_path_m, t.print_time_h, t.material_kg
+                t.modules,
+                t.outside_limits,
+                t.volume_m3,
+                t.mass_kg,
+                t.overhang_area_m2,
+                t.support_volume_m3,
+                t.print_path_m,
+                t.print_time_h,
+                t.material_kg
             );
         }
         if !self.failed.is_empty() {
@@ -121,9 +159,16 @@ fn element_section(s: &mut String, e: &ElementRow) {
     let p = &e.partition;
     let how = match (&e.run, e.bays) {
         (Some(r), _) => {
-            let rest = if r.converged { format!("came to rest at step {}", r.settled_step) } else { format!("stopped at the step limit ({} steps)", r.steps) };
+            let rest = if r.converged {
+                format!("came to rest at step {}", r.settled_step)
+            } else {
+                format!("stopped at the step limit ({} steps)", r.steps)
+            };
             let field = r.deflection_source.as_deref().unwrap_or("none");
-            format!("Agents: {} voxels, best of {} variants (seed {}), {rest}; deflection: {field}.", r.voxels, r.variants, r.seed)
+            format!(
+                "Agents: {} voxels, best of {} variants (seed {}), {rest}; deflection: {field}.",
+                r.voxels, r.variants, r.seed
+            )
         }
         (None, Some(b)) => format!("Divided by planes into {} × {} × {} bays along its box axes.", b[0], b[1], b[2]),
         (None, None) => String::new(),
@@ -137,7 +182,13 @@ fn element_section(s: &mut String, e: &ElementRow) {
         let (orientation, overhang, support, path, time) = match &m.print {
             Some(p) => {
                 let a = p.euler_xyz_deg;
-                (format!("{:.0} / {:.0} / {:.0}", a[0], a[1], a[2]), format!("{:.3}", p.overhang_area_m2), format!("{:.4}", p.support_volume_m3), format!("{:.0}", p.print_path_m), format!("{:.1}", p.print_time_h))
+                (
+                    format!("{:.0} / {:.0} / {:.0}", a[0], a[1], a[2]),
+                    format!("{:.3}", p.overhang_area_m2),
+                    format!("{:.4}", p.support_volume_m3),
+                    format!("{:.0}", p.print_path_m),
+                    format!("{:.1}", p.print_time_h),
+                )
             }
             None if m.print_error.is_some() => ("failed".into(), "–".into(), "–".into(), "–".into(), "–".into()),
             None => ("–".into(), "–".into(), "–".into(), "–".into(), "–".into()),

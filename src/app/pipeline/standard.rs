@@ -10,11 +10,11 @@
 //! separate pieces of material gives one module per piece.
 
 use super::modules::ModuleFigures;
-use crate::stages::agents::Limits;
-use crate::foundation::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
 use crate::foundation::error::{Error, Result};
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
+use crate::stages::agents::Limits;
 use glam::{DAffine3, DVec3};
 
 /// The pieces of a standard element and how it was divided.
@@ -31,10 +31,20 @@ const MAX_PIECES: usize = 10_000;
 /// Divides `element` (with its minimum bounding box `mbb`) into pieces
 /// within `limits` at `density_kg_m3`. A piece lighter than the minimum
 /// mass is kept (a standard element may simply be small); the report says so.
-pub fn divide_standard(element: &Mesh, mbb: &OrientedBox, limits: &Limits, density_kg_m3: f64, name: &str) -> Result<Division> {
+pub fn divide_standard(
+    element: &Mesh,
+    mbb: &OrientedBox,
+    limits: &Limits,
+    density_kg_m3: f64,
+    name: &str,
+) -> Result<Division> {
     let solid = Solid::from_mesh(element, name)?;
     let e = mbb.extents;
-    let mut bays = [(e.x / limits.max_dimension_m).ceil().max(1.0) as usize, (e.y / limits.max_dimension_m).ceil().max(1.0) as usize, 1];
+    let mut bays = [
+        (e.x / limits.max_dimension_m).ceil().max(1.0) as usize,
+        (e.y / limits.max_dimension_m).ceil().max(1.0) as usize,
+        1,
+    ];
     let longer_bays = |b: &[usize; 3]| if e.x / b[0] as f64 >= e.y / b[1] as f64 { 0 } else { 1 };
     // At least as many pieces as the mass needs, before cutting anything.
     let needed = (solid.volume() * density_kg_m3 / limits.max_mass_kg).ceil();
@@ -51,7 +61,13 @@ pub fn divide_standard(element: &Mesh, mbb: &OrientedBox, limits: &Limits, densi
         let axis = longer_bays(&bays);
         bays[axis] += 1;
         if bays[0] * bays[1] > MAX_PIECES {
-            return Err(Error::Engine { context: format!("{name}: dividing the standard element"), message: format!("pieces stay heavier than {} kg at {MAX_PIECES} bays (is the mass limit in kg?)", limits.max_mass_kg) });
+            return Err(Error::Engine {
+                context: format!("{name}: dividing the standard element"),
+                message: format!(
+                    "pieces stay heavier than {} kg at {MAX_PIECES} bays (is the mass limit in kg?)",
+                    limits.max_mass_kg
+                ),
+            });
         }
     }
 }
@@ -86,8 +102,13 @@ fn cut_bays(solid: &Solid, mbb: &OrientedBox, bays: [usize; 3], name: &str) -> R
                 let mut parts = piece.components()?;
                 // Largest first, so the order does not depend on Manifold's
                 // (equal volumes: by the lowest corner).
-                let corner = |s: &Solid| s.to_mesh().ok().and_then(|m| m.bounds()).map_or([0.0; 3], |b| b.min.to_array());
-                parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()).then_with(|| corner(a).partial_cmp(&corner(b)).unwrap_or(std::cmp::Ordering::Equal)));
+                let corner =
+                    |s: &Solid| s.to_mesh().ok().and_then(|m| m.bounds()).map_or([0.0; 3], |b| b.min.to_array());
+                parts.sort_by(|a, b| {
+                    b.volume()
+                        .total_cmp(&a.volume())
+                        .then_with(|| corner(a).partial_cmp(&corner(b)).unwrap_or(std::cmp::Ordering::Equal))
+                });
                 pieces.extend(parts);
             }
         }

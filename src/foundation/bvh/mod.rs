@@ -8,7 +8,6 @@
 //! with exact predicates ([`crate::foundation::predicates`], containment), so the answer does not
 //! depend on `f32` rounding.
 
-
 use crate::foundation::mesh::Mesh;
 use crate::foundation::predicates::{z_at, z_ray_crossing, ZCrossing};
 use glam::{DVec3, Vec3A};

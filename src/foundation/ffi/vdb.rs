@@ -20,7 +20,12 @@ pub(crate) mod ffi {
         fn BoolGrid_get(g: &BoolGrid, ijk: &[i32], values: &mut [u8], active: &mut [u8]) -> Result<()>;
         fn BoolGrid_active_count(g: &BoolGrid) -> Result<usize>;
         fn BoolGrid_leaf_count(g: &BoolGrid) -> Result<usize>;
-        fn BoolGrid_active(g: &BoolGrid, ijk: &mut Vec<i32>, values: &mut Vec<u8>, leaf_starts: &mut Vec<u32>) -> Result<()>;
+        fn BoolGrid_active(
+            g: &BoolGrid,
+            ijk: &mut Vec<i32>,
+            values: &mut Vec<u8>,
+            leaf_starts: &mut Vec<u32>,
+        ) -> Result<()>;
         fn BoolGrid_background(g: &BoolGrid) -> Result<u8>;
         fn BoolGrid_affine(g: &BoolGrid, affine: &mut [f64]) -> Result<()>;
         fn BoolGrid_add_to(g: &BoolGrid, file: Pin<&mut VdbFile>, name: &str) -> Result<()>;
@@ -33,7 +38,12 @@ pub(crate) mod ffi {
         fn Int32Grid_get(g: &Int32Grid, ijk: &[i32], values: &mut [i32], active: &mut [u8]) -> Result<()>;
         fn Int32Grid_active_count(g: &Int32Grid) -> Result<usize>;
         fn Int32Grid_leaf_count(g: &Int32Grid) -> Result<usize>;
-        fn Int32Grid_active(g: &Int32Grid, ijk: &mut Vec<i32>, values: &mut Vec<i32>, leaf_starts: &mut Vec<u32>) -> Result<()>;
+        fn Int32Grid_active(
+            g: &Int32Grid,
+            ijk: &mut Vec<i32>,
+            values: &mut Vec<i32>,
+            leaf_starts: &mut Vec<u32>,
+        ) -> Result<()>;
         fn Int32Grid_background(g: &Int32Grid) -> Result<i32>;
         fn Int32Grid_affine(g: &Int32Grid, affine: &mut [f64]) -> Result<()>;
         fn Int32Grid_add_to(g: &Int32Grid, file: Pin<&mut VdbFile>, name: &str) -> Result<()>;
@@ -46,7 +56,12 @@ pub(crate) mod ffi {
         fn FloatGrid_get(g: &FloatGrid, ijk: &[i32], values: &mut [f32], active: &mut [u8]) -> Result<()>;
         fn FloatGrid_active_count(g: &FloatGrid) -> Result<usize>;
         fn FloatGrid_leaf_count(g: &FloatGrid) -> Result<usize>;
-        fn FloatGrid_active(g: &FloatGrid, ijk: &mut Vec<i32>, values: &mut Vec<f32>, leaf_starts: &mut Vec<u32>) -> Result<()>;
+        fn FloatGrid_active(
+            g: &FloatGrid,
+            ijk: &mut Vec<i32>,
+            values: &mut Vec<f32>,
+            leaf_starts: &mut Vec<u32>,
+        ) -> Result<()>;
         fn FloatGrid_background(g: &FloatGrid) -> Result<f32>;
         fn FloatGrid_affine(g: &FloatGrid, affine: &mut [f64]) -> Result<()>;
         fn FloatGrid_add_to(g: &FloatGrid, file: Pin<&mut VdbFile>, name: &str) -> Result<()>;
@@ -59,11 +74,29 @@ pub(crate) mod ffi {
         fn vdb_file_grid_type(file: &VdbFile, name: &str) -> Result<String>;
         fn vdb_library_version() -> Result<String>;
 
-        fn mesh_to_level_set(affine: &[f64], points: &[f64], triangles: &[u32], half_width: f32) -> Result<UniquePtr<FloatGrid>>;
+        fn mesh_to_level_set(
+            affine: &[f64],
+            points: &[f64],
+            triangles: &[u32],
+            half_width: f32,
+        ) -> Result<UniquePtr<FloatGrid>>;
         fn sdf_interior_mask(level_set: &FloatGrid, isovalue: f64) -> Result<UniquePtr<BoolGrid>>;
-        fn topology_to_level_set(mask: &BoolGrid, half_width: i32, closing_steps: i32, dilation: i32, smoothing_steps: i32) -> Result<UniquePtr<FloatGrid>>;
+        fn topology_to_level_set(
+            mask: &BoolGrid,
+            half_width: i32,
+            closing_steps: i32,
+            dilation: i32,
+            smoothing_steps: i32,
+        ) -> Result<UniquePtr<FloatGrid>>;
         fn resample_level_set(level_set: &FloatGrid, affine: &[f64], half_width: f32) -> Result<UniquePtr<FloatGrid>>;
-        fn volume_to_mesh(grid: &FloatGrid, isovalue: f64, adaptivity: f64, points: &mut Vec<f64>, triangles: &mut Vec<u32>, quads: &mut Vec<u32>) -> Result<()>;
+        fn volume_to_mesh(
+            grid: &FloatGrid,
+            isovalue: f64,
+            adaptivity: f64,
+            points: &mut Vec<f64>,
+            triangles: &mut Vec<u32>,
+            quads: &mut Vec<u32>,
+        ) -> Result<()>;
     }
 }
 

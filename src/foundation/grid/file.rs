@@ -53,7 +53,10 @@ fn fix_file_uuid(path: &Path) -> std::io::Result<()> {
     let mut uuid = [0u8; 36];
     f.seek(SeekFrom::Start(AT))?;
     f.read_exact(&mut uuid)?;
-    let looks_like_uuid = uuid.iter().enumerate().all(|(i, &b)| if [8, 13, 18, 23].contains(&i) { b == b'-' } else { b.is_ascii_hexdigit() });
+    let looks_like_uuid =
+        uuid.iter()
+            .enumerate()
+            .all(|(i, &b)| if [8, 13, 18, 23].contains(&i) { b == b'-' } else { b.is_ascii_hexdigit() });
     if looks_like_uuid {
         f.seek(SeekFrom::Start(AT))?;
         f.write_all(b"5ec0ca57-0000-4000-8000-000000000000")?;

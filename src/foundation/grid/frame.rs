@@ -40,19 +40,15 @@ impl GridFrame {
         let a = self.rotation * self.voxel_size;
         let t = self.origin;
         [
-            a.x_axis.x, a.y_axis.x, a.z_axis.x, t.x,
-            a.x_axis.y, a.y_axis.y, a.z_axis.y, t.y,
-            a.x_axis.z, a.y_axis.z, a.z_axis.z, t.z,
+            a.x_axis.x, a.y_axis.x, a.z_axis.x, t.x, a.x_axis.y, a.y_axis.y, a.z_axis.y, t.y, a.x_axis.z, a.y_axis.z,
+            a.z_axis.z, t.z,
         ]
     }
 
     /// Inverse of [`affine`](Self::affine) for a uniform-scale rotation.
     pub(crate) fn from_affine(m: &[f64; 12]) -> Self {
-        let a = DMat3::from_cols(
-            DVec3::new(m[0], m[4], m[8]),
-            DVec3::new(m[1], m[5], m[9]),
-            DVec3::new(m[2], m[6], m[10]),
-        );
+        let a =
+            DMat3::from_cols(DVec3::new(m[0], m[4], m[8]), DVec3::new(m[1], m[5], m[9]), DVec3::new(m[2], m[6], m[10]));
         let voxel_size = a.x_axis.length();
         GridFrame { voxel_size, origin: DVec3::new(m[3], m[7], m[11]), rotation: a / voxel_size }
     }

@@ -44,7 +44,8 @@ impl FieldGrid {
     /// This level set resampled into `frame` (for example a finer voxel),
     /// with a narrow band `half_width` voxels of `frame` wide.
     pub fn resampled(&self, frame: &GridFrame, half_width: f32) -> Result<FieldGrid> {
-        let raw = ffi::resample_level_set(self.raw(), &frame.affine(), half_width).map_err(vdb_error("resample level set"))?;
+        let raw = ffi::resample_level_set(self.raw(), &frame.affine(), half_width)
+            .map_err(vdb_error("resample level set"))?;
         Ok(FieldGrid::from_raw(raw))
     }
 
@@ -75,8 +76,14 @@ impl MaskGrid {
     /// A smooth level set around the active voxels
     /// (`openvdb::tools::topologyToLevelSet`), in this grid's frame.
     pub fn to_level_set(&self, params: &TopologyLevelSet) -> Result<FieldGrid> {
-        let raw = ffi::topology_to_level_set(self.raw(), params.half_width, params.closing_steps, params.dilation, params.smoothing_steps)
-            .map_err(vdb_error("topology to level set"))?;
+        let raw = ffi::topology_to_level_set(
+            self.raw(),
+            params.half_width,
+            params.closing_steps,
+            params.dilation,
+            params.smoothing_steps,
+        )
+        .map_err(vdb_error("topology to level set"))?;
         Ok(FieldGrid::from_raw(raw))
     }
 }

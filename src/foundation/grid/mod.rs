@@ -120,7 +120,8 @@ macro_rules! grid_impl {
             /// All active voxels, by leaf, in tree order.
             pub fn active_voxels(&self) -> Result<ActiveVoxels<$value>> {
                 let (mut ijk, mut values, mut leaf_starts) = (Vec::new(), Vec::new(), Vec::new());
-                ffi::$active(&self.raw, &mut ijk, &mut values, &mut leaf_starts).map_err(vdb_error("iterate voxels"))?;
+                ffi::$active(&self.raw, &mut ijk, &mut values, &mut leaf_starts)
+                    .map_err(vdb_error("iterate voxels"))?;
                 Ok(ActiveVoxels {
                     coords: ijk.chunks_exact(3).map(|c| IVec3::new(c[0], c[1], c[2])).collect(),
                     values: values.into_iter().map($from).collect(),
@@ -141,15 +142,54 @@ macro_rules! grid_impl {
     };
 }
 
-grid_impl!(bool, BoolGrid, u8::from, |v: u8| v != 0,
-    BoolGrid_new, BoolGrid_clone, BoolGrid_set, BoolGrid_deactivate, BoolGrid_get, BoolGrid_active_count,
-    BoolGrid_leaf_count, BoolGrid_active, BoolGrid_background, BoolGrid_affine);
-grid_impl!(i32, Int32Grid, |v: i32| v, |v: i32| v,
-    Int32Grid_new, Int32Grid_clone, Int32Grid_set, Int32Grid_deactivate, Int32Grid_get, Int32Grid_active_count,
-    Int32Grid_leaf_count, Int32Grid_active, Int32Grid_background, Int32Grid_affine);
-grid_impl!(f32, FloatGrid, |v: f32| v, |v: f32| v,
-    FloatGrid_new, FloatGrid_clone, FloatGrid_set, FloatGrid_deactivate, FloatGrid_get, FloatGrid_active_count,
-    FloatGrid_leaf_count, FloatGrid_active, FloatGrid_background, FloatGrid_affine);
+grid_impl!(
+    bool,
+    BoolGrid,
+    u8::from,
+    |v: u8| v != 0,
+    BoolGrid_new,
+    BoolGrid_clone,
+    BoolGrid_set,
+    BoolGrid_deactivate,
+    BoolGrid_get,
+    BoolGrid_active_count,
+    BoolGrid_leaf_count,
+    BoolGrid_active,
+    BoolGrid_background,
+    BoolGrid_affine
+);
+grid_impl!(
+    i32,
+    Int32Grid,
+    |v: i32| v,
+    |v: i32| v,
+    Int32Grid_new,
+    Int32Grid_clone,
+    Int32Grid_set,
+    Int32Grid_deactivate,
+    Int32Grid_get,
+    Int32Grid_active_count,
+    Int32Grid_leaf_count,
+    Int32Grid_active,
+    Int32Grid_background,
+    Int32Grid_affine
+);
+grid_impl!(
+    f32,
+    FloatGrid,
+    |v: f32| v,
+    |v: f32| v,
+    FloatGrid_new,
+    FloatGrid_clone,
+    FloatGrid_set,
+    FloatGrid_deactivate,
+    FloatGrid_get,
+    FloatGrid_active_count,
+    FloatGrid_leaf_count,
+    FloatGrid_active,
+    FloatGrid_background,
+    FloatGrid_affine
+);
 
 impl MaskGrid {
     /// An empty occupancy grid.

@@ -27,11 +27,11 @@
 
 mod linalg;
 
-pub(crate) use linalg::symmetric_eigen;
-use linalg::mean_and_covariance;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::solid::Solid;
 use glam::{DMat3, DVec2, DVec3};
+use linalg::mean_and_covariance;
+pub(crate) use linalg::symmetric_eigen;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -133,7 +133,13 @@ fn hull_face_normals(hull: &crate::foundation::mesh::Mesh, limit: usize) -> Vec<
     let side = ((limit / 6) as f64).sqrt().floor().max(1.0) as usize;
     let cell = |n: DVec3| {
         let a = n.abs();
-        let axis = if a.x >= a.y && a.x >= a.z { 0 } else if a.y >= a.z { 1 } else { 2 };
+        let axis = if a.x >= a.y && a.x >= a.z {
+            0
+        } else if a.y >= a.z {
+            1
+        } else {
+            2
+        };
         let face = axis * 2 + usize::from(n[axis] < 0.0);
         let (u, v) = (n[(axis + 1) % 3] / a[axis], n[(axis + 2) % 3] / a[axis]);
         let q = |x: f64| (((x + 1.0) * 0.5 * side as f64) as usize).min(side - 1);
@@ -191,7 +197,8 @@ fn refine(points: &[DVec3], n: DVec3, volume: f64, min_step: f64) -> (f64, DVec3
                 (box_for_direction(points, m).0, m)
             })
             .collect();
-        let improved = tried.into_iter().filter(|&(v, _)| v < best_v * (1.0 - 1e-12)).min_by(|a, b| a.0.total_cmp(&b.0));
+        let improved =
+            tried.into_iter().filter(|&(v, _)| v < best_v * (1.0 - 1e-12)).min_by(|a, b| a.0.total_cmp(&b.0));
         match improved {
             Some((v, m)) => (best_v, best_n) = (v, m),
             None => step *= 0.5,
@@ -212,7 +219,11 @@ pub(crate) fn convex_hull_2d(points: Vec<DVec2>) -> Vec<DVec2> {
         return points;
     }
     let turn = |o: DVec2, a: DVec2, b: DVec2| {
-        robust::orient2d(robust::Coord { x: o.x, y: o.y }, robust::Coord { x: a.x, y: a.y }, robust::Coord { x: b.x, y: b.y })
+        robust::orient2d(
+            robust::Coord { x: o.x, y: o.y },
+            robust::Coord { x: a.x, y: a.y },
+            robust::Coord { x: b.x, y: b.y },
+        )
     };
     let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() + 1);
     for &p in &points {
@@ -257,7 +268,8 @@ fn discard_interior(points: Vec<DVec2>) -> Vec<DVec2> {
             .unwrap()
     };
     // Counter-clockwise: max x, max x+y, max y, max y−x, min x, min x+y, min y, min y−x.
-    let mut octagon: Vec<DVec2> = keys.iter().map(|&k| extreme(k, true)).chain(keys.iter().map(|&k| extreme(k, false))).collect();
+    let mut octagon: Vec<DVec2> =
+        keys.iter().map(|&k| extreme(k, true)).chain(keys.iter().map(|&k| extreme(k, false))).collect();
     octagon.dedup();
     while octagon.len() > 1 && octagon[0] == *octagon.last().unwrap() {
         octagon.pop();
@@ -266,7 +278,11 @@ fn discard_interior(points: Vec<DVec2>) -> Vec<DVec2> {
         return points;
     }
     let turn = |o: DVec2, a: DVec2, b: DVec2| {
-        robust::orient2d(robust::Coord { x: o.x, y: o.y }, robust::Coord { x: a.x, y: a.y }, robust::Coord { x: b.x, y: b.y })
+        robust::orient2d(
+            robust::Coord { x: o.x, y: o.y },
+            robust::Coord { x: a.x, y: a.y },
+            robust::Coord { x: b.x, y: b.y },
+        )
     };
     let n = octagon.len();
     let strictly_inside = |p: DVec2| (0..n).all(|i| turn(octagon[i], octagon[(i + 1) % n], p) > 0.0);
@@ -351,7 +367,11 @@ fn canonical(b: OrientedBox) -> OrientedBox {
     order.sort_by(|&i, &j| b.extents[j].total_cmp(&b.extents[i]));
     let sign = |a: DVec3| {
         let k = a.abs().max_position();
-        if a[k] < 0.0 { -a } else { a }
+        if a[k] < 0.0 {
+            -a
+        } else {
+            a
+        }
     };
     let a0 = sign(b.axes.col(order[0]));
     let a1 = sign(b.axes.col(order[1]));
@@ -374,7 +394,9 @@ mod tests {
             .map(|i| {
                 let e = (hull[(i + 1) % n] - hull[i]).normalize();
                 let span = |d: DVec2| {
-                    let (lo, hi) = hull.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(d)), hi.max(p.dot(d))));
+                    let (lo, hi) = hull
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(d)), hi.max(p.dot(d))));
                     hi - lo
                 };
                 span(e) * span(e.perp())
@@ -388,7 +410,8 @@ mod tests {
         for _ in 0..500 {
             let n = rng.random_range(3..60);
             let squash = rng.random_range(1e-9..1.0);
-            let pts: Vec<DVec2> = (0..n).map(|_| DVec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0) * squash)).collect();
+            let pts: Vec<DVec2> =
+                (0..n).map(|_| DVec2::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0) * squash)).collect();
             let h = convex_hull_2d(pts.clone());
             for q in &pts {
                 for i in 0..h.len() {

@@ -16,8 +16,8 @@
 
 use super::topology::{triangle_components, triangle_neighbours};
 use super::{Element, Mesh};
-use crate::foundation::predicates::{z_ray_crossing, ZCrossing};
 use crate::foundation::error::{ElementDefects, MeshDefect};
+use crate::foundation::predicates::{z_ray_crossing, ZCrossing};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -122,8 +122,7 @@ fn basic_defects(mesh: &Mesh, params: &HygieneParams) -> Vec<MeshDefect> {
     if mesh.triangles.is_empty() {
         defects.push(MeshDefect::Empty);
     }
-    let non_finite: Vec<usize> =
-        (0..mesh.positions.len()).filter(|&i| !mesh.positions[i].is_finite()).collect();
+    let non_finite: Vec<usize> = (0..mesh.positions.len()).filter(|&i| !mesh.positions[i].is_finite()).collect();
     if let Some(&first) = non_finite.first() {
         defects.push(MeshDefect::NonFiniteVertex { count: non_finite.len(), first });
     }

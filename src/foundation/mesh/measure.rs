@@ -18,10 +18,7 @@ impl Aabb {
     pub fn around(points: impl IntoIterator<Item = DVec3>) -> Option<Aabb> {
         let mut iter = points.into_iter();
         let first = iter.next()?;
-        Some(iter.fold(Aabb { min: first, max: first }, |b, p| Aabb {
-            min: b.min.min(p),
-            max: b.max.max(p),
-        }))
+        Some(iter.fold(Aabb { min: first, max: first }, |b, p| Aabb { min: b.min.min(p), max: b.max.max(p) }))
     }
     /// Side lengths.
     pub fn size(&self) -> DVec3 {

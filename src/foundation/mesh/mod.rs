@@ -120,7 +120,10 @@ impl Mesh {
             scalars: self
                 .scalars
                 .iter()
-                .map(|s| VertexScalar { name: s.name.clone(), values: order.iter().map(|&i| s.values[i as usize]).collect() })
+                .map(|s| VertexScalar {
+                    name: s.name.clone(),
+                    values: order.iter().map(|&i| s.values[i as usize]).collect(),
+                })
                 .collect(),
         }
     }

@@ -27,8 +27,17 @@ impl Mesh {
             .collect();
         Mesh {
             positions: first.iter().map(|&i| position(self.positions[i])).collect(),
-            triangles: self.triangles.iter().map(|t| t.map(|i| remap[i as usize])).filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0]).collect(),
-            scalars: self.scalars.iter().map(|s| VertexScalar { name: s.name.clone(), values: first.iter().map(|&i| s.values[i]).collect() }).collect(),
+            triangles: self
+                .triangles
+                .iter()
+                .map(|t| t.map(|i| remap[i as usize]))
+                .filter(|t| t[0] != t[1] && t[1] != t[2] && t[2] != t[0])
+                .collect(),
+            scalars: self
+                .scalars
+                .iter()
+                .map(|s| VertexScalar { name: s.name.clone(), values: first.iter().map(|&i| s.values[i]).collect() })
+                .collect(),
         }
     }
 
@@ -118,7 +127,8 @@ impl Mesh {
     pub fn without_voids(&self) -> Mesh {
         let n = self.positions.len();
         let (volumes, surface) = self.surface_volumes();
-        let keep: Vec<[u32; 3]> = self.triangles.iter().zip(&surface).filter(|(_, &s)| volumes[s as usize] >= 0.0).map(|(t, _)| *t).collect();
+        let keep: Vec<[u32; 3]> =
+            self.triangles.iter().zip(&surface).filter(|(_, &s)| volumes[s as usize] >= 0.0).map(|(t, _)| *t).collect();
         if keep.len() == self.triangles.len() {
             return self.clone();
         }
@@ -131,7 +141,14 @@ impl Mesh {
             index[v] = positions.len() as u32;
             positions.push(self.positions[v]);
         }
-        let scalars = self.scalars.iter().map(|s| VertexScalar { name: s.name.clone(), values: (0..n).filter(|&v| used[v]).map(|v| s.values[v]).collect() }).collect();
+        let scalars = self
+            .scalars
+            .iter()
+            .map(|s| VertexScalar {
+                name: s.name.clone(),
+                values: (0..n).filter(|&v| used[v]).map(|v| s.values[v]).collect(),
+            })
+            .collect();
         Mesh { positions, triangles: keep.iter().map(|t| t.map(|v| index[v as usize])).collect(), scalars }
     }
 }
@@ -155,7 +172,11 @@ mod tests {
         let outer = crate::foundation::shapes::box_mesh(DVec3::ZERO, DVec3::splat(1.0));
         let inner = crate::foundation::shapes::box_mesh(DVec3::splat(0.4), DVec3::splat(0.6));
         let mut hollow = outer.clone();
-        hollow.append(&Mesh { positions: inner.positions.clone(), triangles: inner.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(), scalars: Vec::new() });
+        hollow.append(&Mesh {
+            positions: inner.positions.clone(),
+            triangles: inner.triangles.iter().map(|t| [t[0], t[2], t[1]]).collect(),
+            scalars: Vec::new(),
+        });
         let solid = hollow.without_voids();
         assert_eq!(solid.triangles.len(), outer.triangles.len());
         assert!((solid.signed_volume() - 1.0).abs() < 1e-12);

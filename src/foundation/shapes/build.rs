@@ -8,18 +8,27 @@ use std::f64::consts::TAU;
 
 /// An axis-aligned box from `min` to `max` (12 triangles).
 pub fn box_mesh(min: DVec3, max: DVec3) -> Mesh {
-    let ring = |z: f64| vec![
-        DVec3::new(min.x, min.y, z),
-        DVec3::new(max.x, min.y, z),
-        DVec3::new(max.x, max.y, z),
-        DVec3::new(min.x, max.y, z),
-    ];
+    let ring = |z: f64| {
+        vec![
+            DVec3::new(min.x, min.y, z),
+            DVec3::new(max.x, min.y, z),
+            DVec3::new(max.x, max.y, z),
+            DVec3::new(min.x, max.y, z),
+        ]
+    };
     loft_with_caps(&[ring(min.z), ring(max.z)], false)
 }
 
 /// A prism from polygon `loops` (outer counter-clockwise, holes clockwise)
 /// extruded from `z0` by `height`, with `divisions` layers, twist and top scale.
-pub fn prism(loops: &[Vec<DVec2>], z0: f64, height: f64, divisions: u32, twist_degrees: f64, scale_top: f64) -> Result<Mesh> {
+pub fn prism(
+    loops: &[Vec<DVec2>],
+    z0: f64,
+    height: f64,
+    divisions: u32,
+    twist_degrees: f64,
+    scale_top: f64,
+) -> Result<Mesh> {
     let solid = Solid::extrude(loops, height, divisions, twist_degrees, DVec2::splat(scale_top))?;
     Ok(solid.to_mesh()?.map_positions(|p| p + DVec3::Z * z0))
 }

@@ -94,7 +94,11 @@ pub fn generate(class: ShapeClass, family: &'static str, rng: &mut impl Rng, ran
         other => panic!("unknown family {other}"),
     };
     let q = random_rotation(d.rng);
-    let offset = DVec3::new(d.pick((-50.0, 50.0), (-500.0, 500.0)), d.pick((-50.0, 50.0), (-500.0, 500.0)), d.pick((0.0, 30.0), (0.0, 60.0)));
+    let offset = DVec3::new(
+        d.pick((-50.0, 50.0), (-500.0, 500.0)),
+        d.pick((-50.0, 50.0), (-500.0, 500.0)),
+        d.pick((0.0, 30.0), (0.0, 60.0)),
+    );
     let mesh = mesh.map_positions(|p| q * p + offset);
     Ok(Generated { class, family, mesh })
 }
@@ -182,9 +186,18 @@ fn i_beam(d: &mut Draw<impl Rng>) -> Result<Mesh> {
     let length = d.length(2.0, 12.0);
     let (x, y, w) = (b / 2.0, h / 2.0, tw / 2.0);
     let section = vec![
-        DVec2::new(-x, -y), DVec2::new(x, -y), DVec2::new(x, -y + tf), DVec2::new(w, -y + tf),
-        DVec2::new(w, y - tf), DVec2::new(x, y - tf), DVec2::new(x, y), DVec2::new(-x, y),
-        DVec2::new(-x, y - tf), DVec2::new(-w, y - tf), DVec2::new(-w, -y + tf), DVec2::new(-x, -y + tf),
+        DVec2::new(-x, -y),
+        DVec2::new(x, -y),
+        DVec2::new(x, -y + tf),
+        DVec2::new(w, -y + tf),
+        DVec2::new(w, y - tf),
+        DVec2::new(x, y - tf),
+        DVec2::new(x, y),
+        DVec2::new(-x, y),
+        DVec2::new(-x, y - tf),
+        DVec2::new(-w, y - tf),
+        DVec2::new(-w, -y + tf),
+        DVec2::new(-x, -y + tf),
     ];
     prism(&[section], -length / 2.0, length, d.int((0, 2), (0, 6)) as u32, 0.0, 1.0)
 }
@@ -242,11 +255,16 @@ fn curved_soffit(d: &mut Draw<impl Rng>) -> Mesh {
             let x = length * k as f64 / levels as f64;
             let s = 2.0 * x / length - 1.0;
             let depth = match kind {
-                0 => end + (mid - end) * (1.0 - s * s),        // fish belly
-                1 => mid - (mid - end) * (1.0 - s * s),        // arch: deep at the supports
-                _ => end + (mid - end) * s.abs().powi(3),      // haunches
+                0 => end + (mid - end) * (1.0 - s * s),   // fish belly
+                1 => mid - (mid - end) * (1.0 - s * s),   // arch: deep at the supports
+                _ => end + (mid - end) * s.abs().powi(3), // haunches
             };
-            vec![DVec3::new(x, 0.0, -depth), DVec3::new(x, width, -depth), DVec3::new(x, width, 0.0), DVec3::new(x, 0.0, 0.0)]
+            vec![
+                DVec3::new(x, 0.0, -depth),
+                DVec3::new(x, width, -depth),
+                DVec3::new(x, width, 0.0),
+                DVec3::new(x, 0.0, 0.0),
+            ]
         })
         .collect();
     loft(&rings).map_positions(|p| p - DVec3::new(length / 2.0, width / 2.0, 0.0))
@@ -282,8 +300,8 @@ fn shell(d: &mut Draw<impl Rng>) -> Mesh {
         move |u, v| {
             let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
             let z = match kind {
-                0 => rise * (1.0 - 0.5 * (a * a + b * b)),           // dome
-                1 => rise * 0.5 * (a * a - b * b),                   // saddle
+                0 => rise * (1.0 - 0.5 * (a * a + b * b)),                // dome
+                1 => rise * 0.5 * (a * a - b * b),                        // saddle
                 _ => rise * 0.5 * (PI * wave * a).sin() * (PI * b).cos(), // wave
             };
             DVec3::new(sx * (u - 0.5), sy * (v - 0.5), z)
@@ -319,7 +337,14 @@ fn blob(d: &mut Draw<impl Rng>) -> Mesh {
     let r = d.length(0.2, 3.0);
     let stretch = DVec3::new(1.0, d.pick((0.5, 1.0), (0.4, 1.0)), d.pick((0.5, 1.5), (0.4, 2.0)));
     let terms: Vec<(f64, f64, f64, f64)> = (0..d.int((2, 5), (3, 7)))
-        .map(|_| (d.pick((0.05, 0.25), (0.03, 0.3)), d.int((1, 4), (2, 6)) as f64, d.int((1, 4), (1, 6)) as f64, d.unit() * TAU))
+        .map(|_| {
+            (
+                d.pick((0.05, 0.25), (0.03, 0.3)),
+                d.int((1, 4), (2, 6)) as f64,
+                d.int((1, 4), (1, 6)) as f64,
+                d.unit() * TAU,
+            )
+        })
         .collect();
     let (lat, lon) = (d.int((12, 40), (16, 56)), d.int((16, 64), (24, 96)));
     star_body(lat, lon, |theta, phi| {

@@ -13,4 +13,3 @@ mod sample;
 
 pub use build::{box_mesh, cylinder, loft, prism, star_body, thickened_patch};
 pub use sample::{bad_fixtures, sample_model, BadFixture, SAMPLE_ELEMENTS};
-

@@ -179,12 +179,28 @@ fn obj_text(name: &str, positions: &[[f64; 3]], faces: &[[i64; 3]]) -> Vec<u8> {
 }
 
 const CUBE_V: [[f64; 3]; 8] = [
-    [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0],
-    [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0],
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.0, 0.0, 1.0],
+    [1.0, 0.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [0.0, 1.0, 1.0],
 ];
 const CUBE_F: [[i64; 3]; 12] = [
-    [1, 3, 2], [1, 4, 3], [5, 6, 7], [5, 7, 8], [1, 2, 6], [1, 6, 5],
-    [2, 3, 7], [2, 7, 6], [3, 4, 8], [3, 8, 7], [4, 1, 5], [4, 5, 8],
+    [1, 3, 2],
+    [1, 4, 3],
+    [5, 6, 7],
+    [5, 7, 8],
+    [1, 2, 6],
+    [1, 6, 5],
+    [2, 3, 7],
+    [2, 7, 6],
+    [3, 4, 8],
+    [3, 8, 7],
+    [4, 1, 5],
+    [4, 5, 8],
 ];
 
 /// One file per defect class hygiene or the readers detect.
@@ -193,14 +209,14 @@ pub fn bad_fixtures() -> Vec<BadFixture> {
     nan[6][1] = f64::NAN;
     let huge: Vec<[f64; 3]> = CUBE_V.iter().map(|p| [p[0] * 5000.0, p[1], p[2]]).collect();
     // The real projective plane as a 6-vertex, 10-triangle closed surface.
-    let rp2_faces: [[i64; 3]; 10] = [
-        [1, 2, 3], [1, 3, 4], [1, 4, 5], [1, 5, 6], [1, 6, 2],
-        [2, 3, 5], [3, 4, 6], [4, 5, 2], [5, 6, 3], [6, 2, 4],
-    ];
-    let rp2_v: Vec<[f64; 3]> = (0..6).map(|i| {
-        let a = i as f64;
-        [a.cos(), a.sin(), (2.0 * a).cos() * 0.5 + i as f64 * 0.1]
-    }).collect();
+    let rp2_faces: [[i64; 3]; 10] =
+        [[1, 2, 3], [1, 3, 4], [1, 4, 5], [1, 5, 6], [1, 6, 2], [2, 3, 5], [3, 4, 6], [4, 5, 2], [5, 6, 3], [6, 2, 4]];
+    let rp2_v: Vec<[f64; 3]> = (0..6)
+        .map(|i| {
+            let a = i as f64;
+            [a.cos(), a.sin(), (2.0 * a).cos() * 0.5 + i as f64 * 0.1]
+        })
+        .collect();
     let mut truncated = Vec::new();
     truncated.extend_from_slice(&[0u8; 80]);
     truncated.extend_from_slice(&12u32.to_le_bytes());
@@ -239,6 +255,12 @@ fn shared_edge_obj() -> Vec<u8> {
     v.extend(CUBE_V.iter().map(|p| [p[0] + 1.0, p[1] + 1.0, p[2]]));
     let mut f = CUBE_F.to_vec();
     // Second cube's corner (0,0,z) lands on the first cube's (1,1,z): reuse those vertices.
-    f.extend(CUBE_F.iter().map(|t| t.map(|i| match i { 1 => 3, 5 => 7, i => i + 8 })));
+    f.extend(CUBE_F.iter().map(|t| {
+        t.map(|i| match i {
+            1 => 3,
+            5 => 7,
+            i => i + 8,
+        })
+    }));
     obj_text("wall_03", &v, &f)
 }

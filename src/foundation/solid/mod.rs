@@ -85,7 +85,13 @@ impl Solid {
     /// closed polygons (outer loops counter-clockwise, holes clockwise),
     /// `divisions` intermediate layers, the top turned by `twist_degrees` and
     /// scaled by `scale_top`.
-    pub fn extrude(loops: &[Vec<DVec2>], height: f64, divisions: u32, twist_degrees: f64, scale_top: DVec2) -> Result<Solid> {
+    pub fn extrude(
+        loops: &[Vec<DVec2>],
+        height: f64,
+        divisions: u32,
+        twist_degrees: f64,
+        scale_top: DVec2,
+    ) -> Result<Solid> {
         let xy: Vec<f64> = loops.iter().flatten().flat_map(|p| [p.x, p.y]).collect();
         let lengths: Vec<u32> = loops.iter().map(|l| l.len() as u32).collect();
         let inner = ffi::solid_extrude(&xy, &lengths, height, divisions, twist_degrees, scale_top.x, scale_top.y)
@@ -126,7 +132,10 @@ impl Solid {
     pub fn transformed(&self, map: &DAffine3) -> Result<Solid> {
         let m = map.matrix3;
         let t = map.translation;
-        let affine = [m.x_axis.x, m.y_axis.x, m.z_axis.x, t.x, m.x_axis.y, m.y_axis.y, m.z_axis.y, t.y, m.x_axis.z, m.y_axis.z, m.z_axis.z, t.z];
+        let affine = [
+            m.x_axis.x, m.y_axis.x, m.z_axis.x, t.x, m.x_axis.y, m.y_axis.y, m.z_axis.y, t.y, m.x_axis.z, m.y_axis.z,
+            m.z_axis.z, t.z,
+        ];
         let inner = ffi::solid_transform(&self.inner, &affine).map_err(engine("transform"))?;
         Solid::checked(inner, "transform")
     }
@@ -186,7 +195,9 @@ impl Solid {
     fn shells(&self) -> Result<Vec<Solid>> {
         let list = ffi::solid_decompose(&self.inner).map_err(engine("decompose"))?;
         let n = ffi::solid_list_len(&list).map_err(engine("decompose"))?;
-        (0..n).map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component")).collect()
+        (0..n)
+            .map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component"))
+            .collect()
     }
 
     /// The pieces of material, each with the voids inside it, largest
@@ -203,7 +214,8 @@ impl Solid {
             let probe = void.to_mesh()?.positions[0];
             let mut holder = None;
             for (i, m) in members.iter().enumerate() {
-                let inside = crate::foundation::bvh::TriangleBvh::new(&m[0].to_mesh()?).contains(probe) != crate::foundation::bvh::Containment::Outside;
+                let inside = crate::foundation::bvh::TriangleBvh::new(&m[0].to_mesh()?).contains(probe)
+                    != crate::foundation::bvh::Containment::Outside;
                 if inside && holder.is_none_or(|h: usize| m[0].volume() < members[h][0].volume()) {
                     holder = Some(i);
                 }

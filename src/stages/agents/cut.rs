@@ -2,10 +2,10 @@
 //! and each module's figures are taken again from its exact mesh.
 
 use super::{run_variants, AgentParams, Limits, Run, VariantMetrics};
-use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
-use crate::stages::cut::{cut_element, Clustered, CutParams};
 use crate::foundation::error::Result;
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::mesh::Mesh;
+use crate::stages::cut::{cut_element, Clustered, CutParams};
 use crate::stages::voxel::{voxelize, VoxelParams, Voxelization};
 use serde::Serialize;
 
@@ -40,7 +40,15 @@ pub fn voxelize_element(element: &Mesh, params: &VoxelParams) -> Result<Voxeliza
 
 /// Runs `variants` seeded variants on `voxels` of `element` and cuts the
 /// best one's clusters exactly.
-pub fn modularize_element(element: &Mesh, voxels: Voxelization, field: Option<&[f32]>, params: &AgentParams, variants: usize, cut: &CutParams, name: &str) -> Result<Modularized> {
+pub fn modularize_element(
+    element: &Mesh,
+    voxels: Voxelization,
+    field: Option<&[f32]>,
+    params: &AgentParams,
+    variants: usize,
+    cut: &CutParams,
+    name: &str,
+) -> Result<Modularized> {
     let (mut runs, metrics, best) = run_variants(&voxels, field, params, variants, name)?;
     let run = runs.swap_remove(best);
     let clustered = cut_run(element, voxels, &run, params.modules, cut, name)?;
@@ -48,9 +56,22 @@ pub fn modularize_element(element: &Mesh, voxels: Voxelization, field: Option<&[
 }
 
 /// Cuts the clusters of `run` (on `voxels` of `element`) exactly.
-pub fn cut_run(element: &Mesh, voxels: Voxelization, run: &Run, modules: usize, cut: &CutParams, name: &str) -> Result<Clustered> {
+pub fn cut_run(
+    element: &Mesh,
+    voxels: Voxelization,
+    run: &Run,
+    modules: usize,
+    cut: &CutParams,
+    name: &str,
+) -> Result<Clustered> {
     let c = cut_element(element, &voxels, &run.labels, &run.distance, modules, cut, name)?;
-    Ok(Clustered { voxels, labels: c.labels, modules: c.modules, cutter_triangles: c.cutter_triangles, refined_cells: c.refined_cells })
+    Ok(Clustered {
+        voxels,
+        labels: c.labels,
+        modules: c.modules,
+        cutter_triangles: c.cutter_triangles,
+        refined_cells: c.refined_cells,
+    })
 }
 
 /// Mass, dimension and the limits check of every module of `clustered`.
@@ -63,7 +84,8 @@ pub fn exact_figures(clustered: &Clustered, density_kg_m3: f64, limits: &Limits)
             let mesh = s.to_mesh()?;
             let mass = s.volume() * density_kg_m3;
             let dimension = minimum_bounding_box(&mesh.positions, &MbbParams::default())?.extents.max_element();
-            let within = mass <= limits.max_mass_kg && mass >= limits.min_mass_kg && dimension <= limits.max_dimension_m;
+            let within =
+                mass <= limits.max_mass_kg && mass >= limits.min_mass_kg && dimension <= limits.max_dimension_m;
             Ok(ExactFigures { mass_kg: mass, dimension_m: dimension, within_limits: within })
         })
         .collect()

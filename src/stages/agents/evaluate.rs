@@ -10,9 +10,9 @@
 //! print model's fast voxel estimate ([`fast_estimate`]).
 
 use super::Limits;
+use crate::foundation::grid::GridFrame;
 use crate::foundation::mbb::{convex_hull_2d, principal_axes_box};
 use crate::stages::cluster::VoxelGraph;
-use crate::foundation::grid::GridFrame;
 use crate::stages::print::{fast_estimate, PrinterParams};
 use glam::{DVec2, DVec3, IVec3};
 use rayon::prelude::*;
@@ -73,7 +73,9 @@ fn longest_side(points: &[DVec3]) -> f64 {
         let Some(a) = (hull[(k + 1) % hull.len()] - hull[k]).try_normalize() else { continue };
         let c = a.perp();
         let span = |axis: DVec2| {
-            let (lo, hi) = hull.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(axis)), hi.max(p.dot(axis))));
+            let (lo, hi) = hull
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.dot(axis)), hi.max(p.dot(axis))));
             hi - lo
         };
         let (x, y) = (span(a), span(c));
@@ -120,7 +122,15 @@ fn hull_candidates(coords: &[IVec3]) -> Vec<IVec3> {
 }
 
 /// The states of `clusters` modules of `labels` (one per voxel of `graph`).
-pub fn evaluate(graph: &VoxelGraph, frame: &GridFrame, labels: &[i32], clusters: usize, field: Option<&[f32]>, density: f64, printer: &PrinterParams) -> Vec<ModuleState> {
+pub fn evaluate(
+    graph: &VoxelGraph,
+    frame: &GridFrame,
+    labels: &[i32],
+    clusters: usize,
+    field: Option<&[f32]>,
+    density: f64,
+    printer: &PrinterParams,
+) -> Vec<ModuleState> {
     let mut members: Vec<Vec<IVec3>> = vec![Vec::new(); clusters];
     let mut sums = vec![[0.0f64; 4]; clusters];
     for (v, &l) in labels.iter().enumerate() {
@@ -177,7 +187,9 @@ mod tests {
         let candidates = hull_candidates(&coords);
         assert!(candidates.len() * 4 < coords.len(), "{} of {}", candidates.len(), coords.len());
         let points = |c: &[IVec3]| c.iter().map(|c| c.as_dvec3() * 0.05).collect::<Vec<_>>();
-        let hull = |c: &[IVec3]| crate::foundation::solid::Solid::hull_of_points(&points(c)).unwrap().to_mesh().unwrap().signed_volume();
+        let hull = |c: &[IVec3]| {
+            crate::foundation::solid::Solid::hull_of_points(&points(c)).unwrap().to_mesh().unwrap().signed_volume()
+        };
         let (all, few) = (hull(&coords), hull(&candidates));
         assert!((all - few).abs() < 1e-12 * all, "hull volume {all} against {few}");
         // The hull's vertex list may keep a coplanar point more or less, and

@@ -38,8 +38,8 @@ pub use plot::{convergence_plot, module_colour, snapshot_png};
 pub use steer::Steering;
 pub use variants::{run_variants, VariantMetrics};
 
-use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::foundation::error::{Error, Result};
+use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::stages::print::PrinterParams;
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
@@ -120,7 +120,11 @@ impl AgentParams {
     /// The limits the agents steer by: `limit_margin` inside the real ones.
     pub fn steering_limits(&self) -> Limits {
         let m = self.limit_margin;
-        Limits { max_dimension_m: self.limits.max_dimension_m * (1.0 - m), max_mass_kg: self.limits.max_mass_kg * (1.0 - m), min_mass_kg: self.limits.min_mass_kg * (1.0 + m) }
+        Limits {
+            max_dimension_m: self.limits.max_dimension_m * (1.0 - m),
+            max_mass_kg: self.limits.max_mass_kg * (1.0 - m),
+            min_mass_kg: self.limits.min_mass_kg * (1.0 + m),
+        }
     }
 }
 
@@ -194,12 +198,23 @@ struct Snapshot {
 }
 
 /// The agents' voxels, the clusters of their pairs' paths and the modules.
-fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at: &[u32], pairs: &[[usize; 2]], params: &AgentParams, element: &str) -> Result<Snapshot> {
+fn snapshot(
+    graph: &VoxelGraph,
+    voxels: &Voxelization,
+    field: Option<&[f32]>,
+    at: &[u32],
+    pairs: &[[usize; 2]],
+    params: &AgentParams,
+    element: &str,
+) -> Result<Snapshot> {
     let paths: Vec<Option<Vec<u32>>> = pairs.par_iter().map(|&[a, b]| shortest_path(graph, at[a], at[b])).collect();
     let mut used = vec![false; graph.len()];
     let mut sources = Vec::with_capacity(pairs.len());
     for path in paths {
-        let path = path.ok_or_else(|| Error::Clustering { element: element.into(), reason: "two agents of a pair are not connected through the material".into() })?;
+        let path = path.ok_or_else(|| Error::Clustering {
+            element: element.into(),
+            reason: "two agents of a pair are not connected through the material".into(),
+        })?;
         // A voxel claimed by an earlier pair's path stays that pair's. A pair
         // whose whole path is claimed keeps its first voxel as a nominal
         // source (the clustering wants one), but the earlier pair wins it:
@@ -225,7 +240,14 @@ fn snapshot(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, at
 fn seeded_starts(graph: &VoxelGraph, params: &AgentParams, element: &str) -> Result<Vec<u32>> {
     let n = 2 * params.modules;
     if graph.len() < 4 * n {
-        return Err(Error::Clustering { element: element.into(), reason: format!("{} voxels are too few for {} modules; use a smaller --voxel or fewer --modules", graph.len(), params.modules) });
+        return Err(Error::Clustering {
+            element: element.into(),
+            reason: format!(
+                "{} voxels are too few for {} modules; use a smaller --voxel or fewer --modules",
+                graph.len(),
+                params.modules
+            ),
+        });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let mut at: Vec<u32> = Vec::with_capacity(n);
@@ -250,7 +272,10 @@ fn pair_up(graph: &VoxelGraph, at: &[u32]) -> Vec<[usize; 2]> {
         }
         paired[a] = true;
         let distances = crate::stages::cluster::distances_from(graph, at[a]);
-        let b = (0..n).filter(|&b| !paired[b]).min_by_key(|&b| (distances[at[b] as usize], b)).expect("an even number of agents");
+        let b = (0..n)
+            .filter(|&b| !paired[b])
+            .min_by_key(|&b| (distances[at[b] as usize], b))
+            .expect("an even number of agents");
         paired[b] = true;
         pairs.push([a, b]);
     }
@@ -271,18 +296,45 @@ pub fn modularize(voxels: &Voxelization, field: Option<&[f32]>, params: &AgentPa
 
 /// As [`modularize`], from the given start voxels (voxel index coordinates,
 /// two per module, each on material).
-pub fn modularize_from(voxels: &Voxelization, field: Option<&[f32]>, starts: &[glam::IVec3], params: &AgentParams, element: &str) -> Result<Run> {
+pub fn modularize_from(
+    voxels: &Voxelization,
+    field: Option<&[f32]>,
+    starts: &[glam::IVec3],
+    params: &AgentParams,
+    element: &str,
+) -> Result<Run> {
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
     if starts.is_empty() || starts.len() % 2 != 0 {
-        return Err(Error::Clustering { element: element.into(), reason: format!("{} start positions: two per module are needed", starts.len()) });
+        return Err(Error::Clustering {
+            element: element.into(),
+            reason: format!("{} start positions: two per module are needed", starts.len()),
+        });
     }
-    let at = starts.iter().map(|&c| graph.id(c).ok_or_else(|| Error::Clustering { element: element.into(), reason: format!("start voxel {c} is not material") })).collect::<Result<Vec<u32>>>()?;
+    let at = starts
+        .iter()
+        .map(|&c| {
+            graph.id(c).ok_or_else(|| Error::Clustering {
+                element: element.into(),
+                reason: format!("start voxel {c} is not material"),
+            })
+        })
+        .collect::<Result<Vec<u32>>>()?;
     run(&graph, voxels, field, at, &AgentParams { modules: starts.len() / 2, ..*params }, element)
 }
 
-fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at: Vec<u32>, params: &AgentParams, element: &str) -> Result<Run> {
+fn run(
+    graph: &VoxelGraph,
+    voxels: &Voxelization,
+    field: Option<&[f32]>,
+    mut at: Vec<u32>,
+    params: &AgentParams,
+    element: &str,
+) -> Result<Run> {
     if field.is_some_and(|f| f.len() != voxels.coords.len()) {
-        return Err(Error::Clustering { element: element.into(), reason: "the deflection field does not have one value per voxel".into() });
+        return Err(Error::Clustering {
+            element: element.into(),
+            reason: "the deflection field does not have one value per voxel".into(),
+        });
     }
     let pairs = pair_up(graph, &at);
     let mut positions: Vec<DVec3> = at.iter().map(|&v| graph.coord(v).as_dvec3()).collect();
@@ -317,7 +369,8 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
             violations,
             total_print_path_m: snap.states.iter().map(|s| s.print_path_m).sum(),
             max_interface_deflection: interface.iter().copied().reduce(f64::max),
-            mean_interface_deflection: (!interface.is_empty()).then(|| interface.iter().sum::<f64>() / interface.len() as f64),
+            mean_interface_deflection: (!interface.is_empty())
+                .then(|| interface.iter().sum::<f64>() / interface.len() as f64),
             max_movement_voxels: max_move,
             mean_movement_voxels: moved.iter().sum::<f64>() / moved.len() as f64,
         });
@@ -344,7 +397,18 @@ fn run(graph: &VoxelGraph, voxels: &Voxelization, field: Option<&[f32]>, mut at:
         snapshots.push((steps.len(), labels.clone()));
     }
     let distance = snap.distance.iter().map(|&d| d as f32 / 10.0).collect();
-    Ok(Run { labels, distance, modules: states, pairs, trajectory, snapshots, steps, converged: stop == StopReason::Equilibrium, settled_step, stop_reason: stop })
+    Ok(Run {
+        labels,
+        distance,
+        modules: states,
+        pairs,
+        trajectory,
+        snapshots,
+        steps,
+        converged: stop == StopReason::Equilibrium,
+        settled_step,
+        stop_reason: stop,
+    })
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even
@@ -356,10 +420,12 @@ pub fn auto_modules(voxels: &Voxelization, limits: &Limits, density_kg_m3: f64) 
     let lo = voxels.coords.iter().fold(glam::IVec3::MAX, |a, &c| a.min(c));
     let hi = voxels.coords.iter().fold(glam::IVec3::MIN, |a, &c| a.max(c));
     let extents = (hi - lo + 1).as_dvec3() * h;
-    let by_size: f64 = extents.to_array().iter().map(|e| (e / (0.7 * limits.max_dimension_m)).ceil().max(1.0)).product();
+    let by_size: f64 =
+        extents.to_array().iter().map(|e| (e / (0.7 * limits.max_dimension_m)).ceil().max(1.0)).product();
     let mass = voxels.volume() * density_kg_m3;
     let by_mass = (mass / (0.75 * limits.max_mass_kg)).ceil();
     // But not so many that an even split falls under 1.5 × the minimum mass.
-    let most = if limits.min_mass_kg > 0.0 { (mass / (2.0 * limits.min_mass_kg)).floor().max(1.0) } else { f64::INFINITY };
+    let most =
+        if limits.min_mass_kg > 0.0 { (mass / (2.0 * limits.min_mass_kg)).floor().max(1.0) } else { f64::INFINITY };
     by_size.max(by_mass).min(most).max(1.0) as usize
 }

@@ -3,8 +3,8 @@
 //! deflection and the largest agent movement, each in its own panel.
 
 use super::Run;
-use crate::foundation::render::{ensure_font, write_png};
 use crate::foundation::error::{Error, Result};
+use crate::foundation::render::{ensure_font, write_png};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -24,21 +24,48 @@ pub fn convergence_plot(path: &Path, run: &Run, title: &str) -> Result<()> {
         let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_error)?;
         let (head, body) = root.split_vertically(40);
-        let verdict = if run.converged { format!("settled at step {}", run.settled_step) } else { format!("step limit ({} steps)", run.steps.len()) };
+        let verdict = if run.converged {
+            format!("settled at step {}", run.settled_step)
+        } else {
+            format!("step limit ({} steps)", run.steps.len())
+        };
         head.draw(&Text::new(format!("{title}: {verdict}"), (20, 12), ("sans-serif", 18))).map_err(plot_error)?;
         let panels = body.split_evenly((2, 2));
         let series: [Series; 4] = [
-            ("modules outside their limits", run.steps.iter().map(|s| (s.step as f64, s.violations as f64)).collect(), RGBColor(200, 40, 40)),
-            ("total print path (fast estimate), m", run.steps.iter().map(|s| (s.step as f64, s.total_print_path_m)).collect(), RGBColor(30, 110, 220)),
-            ("mean interface deflection (mapped)", run.steps.iter().filter_map(|s| s.mean_interface_deflection.map(|d| (s.step as f64, d))).collect(), RGBColor(230, 140, 20)),
-            ("largest agent movement, voxels", run.steps.iter().map(|s| (s.step as f64, s.max_movement_voxels)).collect(), RGBColor(60, 60, 60)),
+            (
+                "modules outside their limits",
+                run.steps.iter().map(|s| (s.step as f64, s.violations as f64)).collect(),
+                RGBColor(200, 40, 40),
+            ),
+            (
+                "total print path (fast estimate), m",
+                run.steps.iter().map(|s| (s.step as f64, s.total_print_path_m)).collect(),
+                RGBColor(30, 110, 220),
+            ),
+            (
+                "mean interface deflection (mapped)",
+                run.steps.iter().filter_map(|s| s.mean_interface_deflection.map(|d| (s.step as f64, d))).collect(),
+                RGBColor(230, 140, 20),
+            ),
+            (
+                "largest agent movement, voxels",
+                run.steps.iter().map(|s| (s.step as f64, s.max_movement_voxels)).collect(),
+                RGBColor(60, 60, 60),
+            ),
         ];
         let last = run.steps.len().max(1) as f64;
         for (panel, (name, points, colour)) in panels.iter().zip(series) {
-            let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
+            let (lo, hi) =
+                points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| (lo.min(p.1), hi.max(p.1)));
             let (lo, hi) = if lo.is_finite() { (lo.min(0.0), hi.max(lo + 1e-9) * 1.05) } else { (0.0, 1.0) };
             let name = if points.is_empty() { format!("{name}: no field") } else { name.to_string() };
-            let mut chart = ChartBuilder::on(panel).caption(name, ("sans-serif", 16)).margin(12).x_label_area_size(35).y_label_area_size(60).build_cartesian_2d(0.0..last, lo..hi).map_err(plot_error)?;
+            let mut chart = ChartBuilder::on(panel)
+                .caption(name, ("sans-serif", 16))
+                .margin(12)
+                .x_label_area_size(35)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0.0..last, lo..hi)
+                .map_err(plot_error)?;
             chart.configure_mesh().x_desc("step").draw().map_err(plot_error)?;
             chart.draw_series(LineSeries::new(points, colour.stroke_width(2))).map_err(plot_error)?;
         }
@@ -68,7 +95,14 @@ pub fn module_colour(id: usize) -> [u8; 3] {
 /// by the cluster of its frontmost voxel, cluster boundaries dark, each
 /// agent a dot and each pair joined by a line. `positions` are voxel index
 /// coordinates.
-pub fn snapshot_png(path: &Path, voxels: &crate::stages::voxel::Voxelization, labels: &[i32], positions: &[glam::DVec3], pairs: &[[usize; 2]], title: &str) -> Result<()> {
+pub fn snapshot_png(
+    path: &Path,
+    voxels: &crate::stages::voxel::Voxelization,
+    labels: &[i32],
+    positions: &[glam::DVec3],
+    pairs: &[[usize; 2]],
+    title: &str,
+) -> Result<()> {
     ensure_font();
     let dims = voxels.dims;
     let scale = (900.0 / dims.x.max(dims.y).max(1) as f64).clamp(1.0, 24.0);
@@ -80,7 +114,13 @@ pub fn snapshot_png(path: &Path, voxels: &crate::stages::voxel::Voxelization, la
             *cell = (c.z, l);
         }
     }
-    let label_at = |i: i64, j: i64| if i < 0 || j < 0 || i >= dims.x as i64 || j >= dims.y as i64 { -1 } else { front[(i as u32 * dims.y + j as u32) as usize].1 };
+    let label_at = |i: i64, j: i64| {
+        if i < 0 || j < 0 || i >= dims.x as i64 || j >= dims.y as i64 {
+            -1
+        } else {
+            front[(i as u32 * dims.y + j as u32) as usize].1
+        }
+    };
     let mut pixels = vec![255u8; (w * h * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
@@ -94,7 +134,9 @@ pub fn snapshot_png(path: &Path, voxels: &crate::stages::voxel::Voxelization, la
                 if l < 0 {
                     continue;
                 }
-                let edge = [(1, 0), (-1, 0), (0, 1), (0, -1)].iter().any(|&(di, dj)| label_at(i + di, j + dj) != l && label_at(i + di, j + dj) >= 0);
+                let edge = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                    .iter()
+                    .any(|&(di, dj)| label_at(i + di, j + dj) != l && label_at(i + di, j + dj) >= 0);
                 let [r, g, b] = module_colour(l as usize);
                 let colour = if edge { RGBColor(r / 3, g / 3, b / 3) } else { RGBColor(r, g, b) };
                 let (x0, y0) = at(i as f64, j as f64 + 1.0);
@@ -103,7 +145,8 @@ pub fn snapshot_png(path: &Path, voxels: &crate::stages::voxel::Voxelization, la
             }
         }
         for &[a, b] in pairs {
-            let (pa, pb) = (at(positions[a].x + 0.5, positions[a].y + 0.5), at(positions[b].x + 0.5, positions[b].y + 0.5));
+            let (pa, pb) =
+                (at(positions[a].x + 0.5, positions[a].y + 0.5), at(positions[b].x + 0.5, positions[b].y + 0.5));
             root.draw(&PathElement::new(vec![pa, pb], BLACK.stroke_width(2))).map_err(plot_error)?;
             for p in [pa, pb] {
                 root.draw(&Circle::new(p, 4, BLACK.filled())).map_err(plot_error)?;

@@ -106,19 +106,35 @@ fn strength(violation: f64) -> f64 {
 
 /// A module's score: lower is better.
 fn score(state: &ModuleState, scale: f64, weights: &Steering) -> f64 {
-    state.print_path_m / state.mass_kg.max(1e-9) / scale.max(1e-12) + weights.deflection_weight * state.interface_deflection_mean.unwrap_or(0.0)
+    state.print_path_m / state.mass_kg.max(1e-9) / scale.max(1e-12)
+        + weights.deflection_weight * state.interface_deflection_mean.unwrap_or(0.0)
 }
 
 impl Agents {
     pub(super) fn new(n: usize) -> Self {
-        Agents { velocity: vec![DVec3::ZERO; n], best_position: Vec::new(), best_score: vec![f64::INFINITY; n], last_score: vec![f64::INFINITY; n], scale: Vec::new() }
+        Agents {
+            velocity: vec![DVec3::ZERO; n],
+            best_position: Vec::new(),
+            best_score: vec![f64::INFINITY; n],
+            last_score: vec![f64::INFINITY; n],
+            scale: Vec::new(),
+        }
     }
 
     /// One step: every agent steers on the current `states` and moves;
     /// returns how far each moved, voxels. Agents are visited in index
     /// order and see the others' positions from before the step.
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn step(&mut self, graph: &VoxelGraph, positions: &mut [DVec3], at: &mut [u32], pairs: &[[usize; 2]], states: &[ModuleState], limits: &Limits, w: &Steering) -> Vec<f64> {
+    pub(super) fn step(
+        &mut self,
+        graph: &VoxelGraph,
+        positions: &mut [DVec3],
+        at: &mut [u32],
+        pairs: &[[usize; 2]],
+        states: &[ModuleState],
+        limits: &Limits,
+        w: &Steering,
+    ) -> Vec<f64> {
         let n = positions.len();
         let mut pair_of = vec![0usize; n];
         let mut partner = vec![0usize; n];
@@ -146,7 +162,10 @@ impl Agents {
             let to_partner = before[partner[i]] - before[i];
             let u = to_partner.normalize_or_zero();
             force += u * (w.size_attraction * strength(state.oversize(limits)) * speed);
-            force -= u * (w.undersize_separation * if state.voxels == 0 { 1.0 } else { strength(state.undersize(limits)) } * speed);
+            force -= u
+                * (w.undersize_separation
+                    * if state.voxels == 0 { 1.0 } else { strength(state.undersize(limits)) }
+                    * speed);
             if state.voxels > 0 {
                 force += (state.centroid - before[i]) * (w.centring / w.cohesion_radius_voxels * speed);
             }
@@ -171,7 +190,8 @@ impl Agents {
             // Worse than a step ago: back toward the best position.
             let worsening = if s > last { s / self.best_score[i] - 1.0 } else { 0.0 };
             if worsening > 0.0 && self.best_score[i].is_finite() {
-                force += (self.best_position[i] - before[i]).normalize_or_zero() * (w.memory * (worsening / 0.1).min(1.0) * speed);
+                force += (self.best_position[i] - before[i]).normalize_or_zero()
+                    * (w.memory * (worsening / 0.1).min(1.0) * speed);
             }
             let keep = if improving { w.improving_damping } else { w.damping };
             let mut v = self.velocity[i] * keep + force;
@@ -228,13 +248,29 @@ mod tests {
 
     #[test]
     fn memory_returns_an_agent_to_its_better_position_when_the_print_path_worsens() {
-        let coords: Vec<glam::IVec3> = (0..20).flat_map(|x| (0..3).flat_map(move |y| (0..3).map(move |z| glam::IVec3::new(x, y, z)))).collect();
+        let coords: Vec<glam::IVec3> =
+            (0..20).flat_map(|x| (0..3).flat_map(move |y| (0..3).map(move |z| glam::IVec3::new(x, y, z)))).collect();
         let graph = VoxelGraph::new(&coords, glam::UVec3::new(20, 3, 3));
-        let w = Steering { size_attraction: 0.0, undersize_separation: 0.0, centring: 0.0, separation: 0.0, cohesion: 0.0, memory: 0.5, ..Default::default() };
+        let w = Steering {
+            size_attraction: 0.0,
+            undersize_separation: 0.0,
+            centring: 0.0,
+            separation: 0.0,
+            cohesion: 0.0,
+            memory: 0.5,
+            ..Default::default()
+        };
         let limits = Limits { max_dimension_m: 100.0, max_mass_kg: 1e9, min_mass_kg: 0.0 };
         let mut positions = vec![DVec3::new(5.0, 1.0, 1.0), DVec3::new(15.0, 1.0, 1.0)];
         let mut at: Vec<u32> = positions.iter().map(|p| graph.id(p.as_ivec3()).unwrap()).collect();
-        let state = |path: f64| ModuleState { voxels: 180, mass_kg: 100.0, dimension_m: 1.0, print_path_m: path, centroid: DVec3::new(10.0, 1.0, 1.0), ..Default::default() };
+        let state = |path: f64| ModuleState {
+            voxels: 180,
+            mass_kg: 100.0,
+            dimension_m: 1.0,
+            print_path_m: path,
+            centroid: DVec3::new(10.0, 1.0, 1.0),
+            ..Default::default()
+        };
         let mut agents = Agents::new(2);
         // The start is remembered as the best; nothing pushes, nothing moves.
         let moved = agents.step(&graph, &mut positions, &mut at, &[[0, 1]], &[state(10.0)], &limits, &w);

@@ -35,7 +35,13 @@ pub struct VariantMetrics {
 }
 
 /// Every variant's run and figures (in seed order) and the best one's index.
-pub fn run_variants(voxels: &Voxelization, field: Option<&[f32]>, params: &AgentParams, variants: usize, element: &str) -> Result<(Vec<Run>, Vec<VariantMetrics>, usize)> {
+pub fn run_variants(
+    voxels: &Voxelization,
+    field: Option<&[f32]>,
+    params: &AgentParams,
+    variants: usize,
+    element: &str,
+) -> Result<(Vec<Run>, Vec<VariantMetrics>, usize)> {
     let runs: Vec<Run> = (0..variants.max(1) as u64)
         .into_par_iter()
         .map(|v| modularize(voxels, field, &AgentParams { seed: params.seed + v, ..*params }, element))
@@ -58,7 +64,8 @@ pub fn run_variants(voxels: &Voxelization, field: Option<&[f32]>, params: &Agent
             }
         })
         .collect();
-    let key = |m: &VariantMetrics| (m.violations, m.total_print_path_m, m.interface_deflection_mean.unwrap_or(0.0), m.seed);
+    let key =
+        |m: &VariantMetrics| (m.violations, m.total_print_path_m, m.interface_deflection_mean.unwrap_or(0.0), m.seed);
     let mut order: Vec<usize> = (0..metrics.len()).collect();
     order.sort_by(|&a, &b| {
         let (x, y) = (key(&metrics[a]), key(&metrics[b]));

@@ -23,9 +23,9 @@
 //!   Sections are exact (Manifold slices), so `c` does not depend on the
 //!   tessellation beyond the geometry it describes.
 
+use crate::foundation::error::Result;
 use crate::foundation::mbb::symmetric_eigen;
 use crate::foundation::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
-use crate::foundation::error::Result;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
 use glam::{DAffine3, DMat3, DVec2, DVec3};
@@ -92,7 +92,11 @@ fn normal_deviation(mesh: &Mesh, axes: &DMat3) -> f64 {
         weighted += area2 * (1.0 - closest * closest).sqrt();
         total += area2;
     }
-    if total > 0.0 { weighted / total } else { 0.0 }
+    if total > 0.0 {
+        weighted / total
+    } else {
+        0.0
+    }
 }
 
 /// `c_k` of the module docs for MBB axis `k`.

@@ -30,7 +30,12 @@ fn plot_error(e: impl std::fmt::Display) -> Error {
 
 /// Draws the plot of `training` samples, the classified `elements` and the
 /// model's regions into a PNG at `path`.
-pub fn write_feature_plot(path: &Path, model: &GaussianNb, training: &[Sample], elements: &[ElementClass]) -> Result<()> {
+pub fn write_feature_plot(
+    path: &Path,
+    model: &GaussianNb,
+    training: &[Sample],
+    elements: &[ElementClass],
+) -> Result<()> {
     ensure_font();
     let (w, h) = (1800u32, 640u32);
     let mut pixels = vec![255u8; (w * h * 3) as usize];
@@ -43,7 +48,8 @@ pub fn write_feature_plot(path: &Path, model: &GaussianNb, training: &[Sample], 
             .map_err(plot_error)?;
         let panels = body.split_evenly((1, 3));
         let train_x: Vec<([f64; 3], Class)> = training.iter().map(|s| (model_input(&s.features), s.class)).collect();
-        let element_x: Vec<([f64; 3], Class, &str)> = elements.iter().map(|e| (model_input(&e.features), e.class, e.name.as_str())).collect();
+        let element_x: Vec<([f64; 3], Class, &str)> =
+            elements.iter().map(|e| (model_input(&e.features), e.class, e.name.as_str())).collect();
         for (panel, (ix, iy)) in panels.iter().zip([(0usize, 1usize), (0, 2), (1, 2)]) {
             let range = |k: usize| {
                 let values = train_x.iter().map(|t| t.0[k]).chain(element_x.iter().map(|e| e.0[k]));
@@ -86,7 +92,9 @@ pub fn write_feature_plot(path: &Path, model: &GaussianNb, training: &[Sample], 
                 .draw_series(train_x.iter().map(|(x, c)| Circle::new((x[ix], x[iy]), 2, class_colour(*c).filled())))
                 .map_err(plot_error)?;
             chart
-                .draw_series(element_x.iter().map(|(x, c, _)| Circle::new((x[ix], x[iy]), 7, class_colour(*c).stroke_width(3))))
+                .draw_series(
+                    element_x.iter().map(|(x, c, _)| Circle::new((x[ix], x[iy]), 7, class_colour(*c).stroke_width(3))),
+                )
                 .map_err(plot_error)?;
         }
         root.present().map_err(plot_error)?;

@@ -73,7 +73,14 @@ pub fn classify_model(model: &Model, nb: &GaussianNb, params: &FeatureParams) ->
         .map(|e| {
             let (features, mbb) = element_features(e.mesh(), params, e.name())?;
             let (class, probabilities) = classify_features(nb, &features);
-            Ok(ElementClass { name: e.name().to_string(), class, probabilities, features, mbb: (&mbb).into(), oriented_box: mbb })
+            Ok(ElementClass {
+                name: e.name().to_string(),
+                class,
+                probabilities,
+                features,
+                mbb: (&mbb).into(),
+                oriented_box: mbb,
+            })
         })
         .collect()
 }

@@ -66,8 +66,9 @@ pub fn training_set(params: &TrainingSetParams, features: &FeatureParams) -> Res
         .enumerate()
         .map(|(i, g)| {
             let name = format!("{}_{i}", g.family);
-            let element = prepare_element(&name, g.mesh, &HygieneParams::default())
-                .map_err(|d| crate::Error::InvalidElements { path: "generated training set".into(), elements: vec![d] })?;
+            let element = prepare_element(&name, g.mesh, &HygieneParams::default()).map_err(|d| {
+                crate::Error::InvalidElements { path: "generated training set".into(), elements: vec![d] }
+            })?;
             let (f, _) = element_features(element.mesh(), features, &name)?;
             Ok(Sample { class: class_of(g.class), family: g.family.to_string(), features: f })
         })

@@ -176,7 +176,13 @@ impl Search {
     fn new(graph: &VoxelGraph, keep_reached: bool) -> Search {
         let cells = graph.index.len();
         let dist = graph.index.iter().map(|&id| if id == NO_VOXEL { 0 } else { UNREACHED }).collect();
-        Search { graph: graph.key, label: vec![-1; cells], dist, via: vec![SEED; cells], reached: keep_reached.then(Vec::new) }
+        Search {
+            graph: graph.key,
+            label: vec![-1; cells],
+            dist,
+            via: vec![SEED; cells],
+            reached: keep_reached.then(Vec::new),
+        }
     }
     /// Back to unreached, the cells this search reached only.
     fn reset(&mut self) {
@@ -211,11 +217,16 @@ fn with_scratch<T>(graph: &VoxelGraph, query: impl FnOnce(&mut Search) -> T) -> 
 
 /// Dial's algorithm from every source voxel at once, into `search`
 /// (unreached on entry). Stops when the voxel `stop_at` is settled.
-fn multi_source(graph: &VoxelGraph, search: &mut Search, seeds: impl Iterator<Item = (u32, i32)>, stop_at: Option<u32>) {
+fn multi_source(
+    graph: &VoxelGraph,
+    search: &mut Search,
+    seeds: impl Iterator<Item = (u32, i32)>,
+    stop_at: Option<u32>,
+) {
     let Search { label, dist, via, reached, .. } = search;
     const RING: usize = 18; // > the largest step weight
-    // Every step costs at least 10, so nothing joins the bucket being
-    // settled: it is taken out whole and put back empty (keeping its memory).
+                            // Every step costs at least 10, so nothing joins the bucket being
+                            // settled: it is taken out whole and put back empty (keeping its memory).
     let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); RING];
     let (weights, offsets) = (graph.weights, graph.offsets);
     let stop_at = stop_at.map(|v| graph.cell_of[v as usize]);
@@ -270,7 +281,10 @@ fn multi_source(graph: &VoxelGraph, search: &mut Search, seeds: impl Iterator<It
 /// set) by chamfer distance through occupied voxels.
 pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clustering> {
     if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
-        return Err(Error::Clustering { element: "clustering".into(), reason: format!("source voxel {bad} does not exist") });
+        return Err(Error::Clustering {
+            element: "clustering".into(),
+            reason: format!("source voxel {bad} does not exist"),
+        });
     }
     if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
         return Err(Error::Clustering { element: "clustering".into(), reason: format!("source set {empty} is empty") });
@@ -360,7 +374,11 @@ pub fn make_face_connected(graph: &VoxelGraph, labels: &mut [i32]) -> usize {
                     let other = labels[u as usize];
                     if other >= 0 && other != *l {
                         let e = votes.entry(other).or_default();
-                        if w == 10 { e.0 += 1 } else { e.1 += 1 }
+                        if w == 10 {
+                            e.0 += 1
+                        } else {
+                            e.1 += 1
+                        }
                     }
                 }
             }

@@ -3,10 +3,10 @@
 //! exact extraction.
 
 use super::{cut_element, CutParams, Modules};
-use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
-use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::foundation::error::{Error, Result};
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::mesh::Mesh;
+use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::stages::voxel::{voxelize, VoxelParams, Voxelization};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -48,7 +48,12 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     if voxels.coords.len() < params.modules.max(1) * 2 {
         return Err(Error::Clustering {
             element: name.to_string(),
-            reason: format!("{} voxels at {} m are too few for {} modules; use a smaller --voxel", voxels.coords.len(), params.voxel.voxel_size, params.modules),
+            reason: format!(
+                "{} voxels at {} m are too few for {} modules; use a smaller --voxel",
+                voxels.coords.len(),
+                params.voxel.voxel_size,
+                params.modules
+            ),
         });
     }
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
@@ -59,7 +64,13 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     while sources.len() < params.modules {
         attempts += 1;
         if attempts > 1000 * params.modules {
-            return Err(Error::Clustering { element: name.to_string(), reason: format!("could not place {} distinct source paths; use fewer --modules or a smaller --voxel", params.modules) });
+            return Err(Error::Clustering {
+                element: name.to_string(),
+                reason: format!(
+                    "could not place {} distinct source paths; use fewer --modules or a smaller --voxel",
+                    params.modules
+                ),
+            });
         }
         let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
         // Pieces of an element that are not connected through voxels cannot
@@ -85,5 +96,11 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     make_face_connected(&graph, &mut labels);
     let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
     let cut = cut_element(element, &voxels, &labels, &distance, params.modules, &params.cut, name)?;
-    Ok(Clustered { voxels, labels: cut.labels, modules: cut.modules, cutter_triangles: cut.cutter_triangles, refined_cells: cut.refined_cells })
+    Ok(Clustered {
+        voxels,
+        labels: cut.labels,
+        modules: cut.modules,
+        cutter_triangles: cut.cutter_triangles,
+        refined_cells: cut.refined_cells,
+    })
 }

@@ -123,7 +123,10 @@ fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &m
                         local[va] = t;
                         let mut next = local;
                         next[axis] = i + 1;
-                        let (a, b) = (block[fine_index(IVec3::from_array(local), r)], block[fine_index(IVec3::from_array(next), r)]);
+                        let (a, b) = (
+                            block[fine_index(IVec3::from_array(local), r)],
+                            block[fine_index(IVec3::from_array(next), r)],
+                        );
                         if a != b {
                             let f = c * r + IVec3::from_array(local);
                             fine.push(((axis, f[axis] + 1, a, b), f[ua], f[va]));
@@ -148,7 +151,17 @@ fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> 
             let interface = back >= 0 && back != NONE && front >= 0 && front != NONE;
             if interface && !merge_interfaces {
                 let s = scale;
-                return group.iter().map(|&(_, u, v)| Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + 1) * s, (v + 1) * s], back, front }).collect();
+                return group
+                    .iter()
+                    .map(|&(_, u, v)| Rect {
+                        axis,
+                        plane: plane * s,
+                        lo: [u * s, v * s],
+                        hi: [(u + 1) * s, (v + 1) * s],
+                        back,
+                        front,
+                    })
+                    .collect();
             }
             let mut left: HashSet<(i32, i32)> = group.iter().map(|&(_, u, v)| (u, v)).collect();
             let mut out = Vec::new();
@@ -170,7 +183,14 @@ fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> 
                     }
                 }
                 let s = scale;
-                out.push(Rect { axis, plane: plane * s, lo: [u * s, v * s], hi: [(u + w) * s, (v + h) * s], back, front });
+                out.push(Rect {
+                    axis,
+                    plane: plane * s,
+                    lo: [u * s, v * s],
+                    hi: [(u + w) * s, (v + h) * s],
+                    back,
+                    front,
+                });
             }
             out
         })
@@ -199,12 +219,16 @@ fn line_point(p: IVec3, d: usize) -> u64 {
         assert!((0..1 << COORD_BITS).contains(&x), "fine lattice coordinate {x} out of range");
         x as u64
     };
-    (((d as u64) << COORD_BITS | field(p[(d + 1) % 3])) << COORD_BITS | field(p[(d + 2) % 3])) << COORD_BITS | field(p[d])
+    (((d as u64) << COORD_BITS | field(p[(d + 1) % 3])) << COORD_BITS | field(p[(d + 2) % 3])) << COORD_BITS
+        | field(p[d])
 }
 
 impl Lines {
     fn new(rects: &[Rect]) -> Lines {
-        let mut points: Vec<u64> = rects.par_iter().flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| line_point(p, d)))).collect();
+        let mut points: Vec<u64> = rects
+            .par_iter()
+            .flat_map_iter(|rect| corners(rect).into_iter().flat_map(|p| (0..3).map(move |d| line_point(p, d))))
+            .collect();
         points.par_sort_unstable();
         points.dedup();
         Lines { points }
@@ -261,7 +285,12 @@ fn triangulate(rect: &Rect, lines: &Lines) -> Vec<[IVec3; 3]> {
         ring.push(c[k] * 2);
         ring.extend(edges[k].iter().map(|p| *p * 2));
     }
-    let starts = [0, 1 + edges[0].len(), 2 + edges[0].len() + edges[1].len(), 3 + edges[0].len() + edges[1].len() + edges[2].len()];
+    let starts = [
+        0,
+        1 + edges[0].len(),
+        2 + edges[0].len() + edges[1].len(),
+        3 + edges[0].len() + edges[1].len() + edges[2].len(),
+    ];
     let free = |k: usize| edges[k].is_empty() && edges[(k + 3) % 4].is_empty();
     let n = ring.len();
     match (0..4).find(|&k| free(k)) {

@@ -37,7 +37,12 @@ pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], n
     copies
         .into_par_iter()
         .zip(which.par_iter())
-        .map(|(element, &i)| element.intersection(&Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?, &format!("{name}: module {i}")))
+        .map(|(element, &i)| {
+            element.intersection(
+                &Solid::from_mesh(&cutters[i], &format!("{name}: module {i} cutter"))?,
+                &format!("{name}: module {i}"),
+            )
+        })
         .collect()
 }
 
@@ -64,14 +69,21 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules>
 fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Solid>, usize)> {
     let key = |p: &DVec3| p.as_vec3().to_array().map(f32::to_bits);
     let originals: HashSet<[u64; 3]> = element.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect();
-    let (solids, meshes): (Vec<Solid>, Vec<Result<Mesh>>) = solids.into_par_iter().map(|s| {
-        let m = s.to_mesh();
-        (s, m)
-    }).unzip();
+    let (solids, meshes): (Vec<Solid>, Vec<Result<Mesh>>) = solids
+        .into_par_iter()
+        .map(|s| {
+            let m = s.to_mesh();
+            (s, m)
+        })
+        .unzip();
     let meshes = meshes.into_iter().collect::<Result<Vec<_>>>()?;
     // Every vertex by its single-precision key, in order of modules and
     // vertices (canonical order) within a key.
-    let mut entries: Vec<([u32; 3], u32, u32)> = meshes.iter().enumerate().flat_map(|(m, mesh)| mesh.positions.iter().enumerate().map(move |(v, p)| (key(p), m as u32, v as u32))).collect();
+    let mut entries: Vec<([u32; 3], u32, u32)> = meshes
+        .iter()
+        .enumerate()
+        .flat_map(|(m, mesh)| mesh.positions.iter().enumerate().map(move |(v, p)| (key(p), m as u32, v as u32)))
+        .collect();
     entries.par_sort_unstable();
     let position = |&(_, m, v): &([u32; 3], u32, u32)| meshes[m as usize].positions[v as usize];
     // Keys whose vertices do not all coincide, or that one module has twice,
@@ -169,10 +181,8 @@ fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
         let before = fragments.len();
         for (owner, fragment) in fragments {
             let own = vertex_keys(&fragment)?;
-            let mut ranked: Vec<(usize, usize)> = (0..keep.len())
-                .filter(|&j| j != owner)
-                .map(|j| (own.intersection(&keys[j]).count(), j))
-                .collect();
+            let mut ranked: Vec<(usize, usize)> =
+                (0..keep.len()).filter(|&j| j != owner).map(|j| (own.intersection(&keys[j]).count(), j)).collect();
             ranked.retain(|&(shared, _)| shared > 0);
             ranked.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
             let mut placed = false;
@@ -238,6 +248,10 @@ mod tests {
             p
         };
         assert_eq!(sorted(&ma), sorted(&a), "the first module keeps its vertices");
-        assert!(mb.positions.contains(&DVec3::ONE) && !mb.positions.iter().any(|p| p.x > 1.0 && p.x < 1.0 + 1e-6), "{:?}", mb.positions);
+        assert!(
+            mb.positions.contains(&DVec3::ONE) && !mb.positions.iter().any(|p| p.x > 1.0 && p.x < 1.0 + 1e-6),
+            "{:?}",
+            mb.positions
+        );
     }
 }

@@ -49,10 +49,17 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
         let q = c + IVec3::splat(pad);
         (q.x as usize * dims.y as usize + q.y as usize) * dims.z as usize + q.z as usize
     };
-    let inside = |q: IVec3| !(q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any());
+    let inside = |q: IVec3| {
+        !(q.cmplt(IVec3::splat(-pad + 1)).any() || q.cmpge(voxels.dims.as_ivec3() + IVec3::splat(pad - 1)).any())
+    };
     // Slot in `out` of each labelled cell.
     let mut slot = vec![u32::MAX; (dims.x * dims.y * dims.z) as usize];
-    let mut out = LabelledCells { coords: voxels.coords.clone(), labels: labels.to_vec(), distance: distance.to_vec(), source: (0..voxels.coords.len() as u32).collect() };
+    let mut out = LabelledCells {
+        coords: voxels.coords.clone(),
+        labels: labels.to_vec(),
+        distance: distance.to_vec(),
+        source: (0..voxels.coords.len() as u32).collect(),
+    };
     for (i, c) in voxels.coords.iter().enumerate() {
         slot[cell(*c)] = i as u32;
     }
@@ -74,30 +81,33 @@ pub fn extend_labels(voxels: &Voxelization, labels: &[i32], distance: &[f32], ba
             }
         }
         let start = out.coords.len();
-        let picks: Vec<(i32, i32, u32, usize)> = fresh.par_iter().map(|&q| {
-            let mut best: Option<(i32, i32, u32, usize)> = None;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let n = q + IVec3::new(dx, dy, dz);
-                        if !inside(n) {
-                            continue;
-                        }
-                        let s = slot[cell(n)];
-                        if s >= u32::MAX - 1 {
-                            continue;
-                        }
-                        let src = out.source[s as usize];
-                        let d2 = (q - voxels.coords[src as usize]).length_squared();
-                        let key = (d2, out.labels[s as usize], src, s as usize);
-                        if best.is_none_or(|b| (key.0, key.1, key.2) < (b.0, b.1, b.2)) {
-                            best = Some(key);
+        let picks: Vec<(i32, i32, u32, usize)> = fresh
+            .par_iter()
+            .map(|&q| {
+                let mut best: Option<(i32, i32, u32, usize)> = None;
+                for dz in -1..=1 {
+                    for dy in -1..=1 {
+                        for dx in -1..=1 {
+                            let n = q + IVec3::new(dx, dy, dz);
+                            if !inside(n) {
+                                continue;
+                            }
+                            let s = slot[cell(n)];
+                            if s >= u32::MAX - 1 {
+                                continue;
+                            }
+                            let src = out.source[s as usize];
+                            let d2 = (q - voxels.coords[src as usize]).length_squared();
+                            let key = (d2, out.labels[s as usize], src, s as usize);
+                            if best.is_none_or(|b| (key.0, key.1, key.2) < (b.0, b.1, b.2)) {
+                                best = Some(key);
+                            }
                         }
                     }
                 }
-            }
-            best.expect("a fresh cell has a labelled neighbour")
-        }).collect();
+                best.expect("a fresh cell has a labelled neighbour")
+            })
+            .collect();
         for (&q, (d2, l, src, _)) in fresh.iter().zip(picks) {
             slot[cell(q)] = out.coords.len() as u32;
             out.coords.push(q);
@@ -142,7 +152,12 @@ impl DenseLabels {
         let lo = cells.coords.iter().fold(IVec3::splat(i32::MAX), |a, c| a.min(*c)) - IVec3::splat(margin);
         let hi = cells.coords.iter().fold(IVec3::splat(i32::MIN), |a, c| a.max(*c)) + IVec3::splat(margin + 1);
         let dims = hi - lo;
-        let mut dense = DenseLabels { lo, dims, label: vec![NONE; (dims.x * dims.y * dims.z) as usize], slot: vec![u32::MAX; (dims.x * dims.y * dims.z) as usize] };
+        let mut dense = DenseLabels {
+            lo,
+            dims,
+            label: vec![NONE; (dims.x * dims.y * dims.z) as usize],
+            slot: vec![u32::MAX; (dims.x * dims.y * dims.z) as usize],
+        };
         for (i, (c, &l)) in cells.coords.iter().zip(&cells.labels).enumerate() {
             let at = dense.at(*c).expect("inside its own box");
             // Cells of no cluster (negative labels) count as empty.
@@ -174,7 +189,10 @@ impl LabelStore for CoarseStore<'_> {
         self.dense.at(c).map_or(NONE, |i| self.dense.label[i])
     }
     fn set_label(&mut self, c: IVec3, l: i32) -> Result<()> {
-        let at = self.dense.at(c).ok_or_else(|| Error::Clustering { element: "label repair".into(), reason: format!("a repair reached cell {c}, outside the labelled box") })?;
+        let at = self.dense.at(c).ok_or_else(|| Error::Clustering {
+            element: "label repair".into(),
+            reason: format!("a repair reached cell {c}, outside the labelled box"),
+        })?;
         self.dense.label[at] = l;
         match self.dense.slot(c) {
             Some(s) => self.cells.labels[s] = l,
@@ -211,7 +229,10 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
                 for dx in -1..=1 {
                     let step = IVec3::new(dx, dy, dz);
                     if let Some(s) = dense.slot(c + step) {
-                        if step != IVec3::ZERO && cells.labels[s] == cells.labels[i] && before.get(s) == Some(&cells.labels[s]) {
+                        if step != IVec3::ZERO
+                            && cells.labels[s] == cells.labels[i]
+                            && before.get(s) == Some(&cells.labels[s])
+                        {
                             best = best.min(cells.distance[s] + (step.length_squared() as f32).sqrt());
                         }
                     }
@@ -245,7 +266,10 @@ pub fn repair_checkerboards(cells: &mut LabelledCells) -> Result<usize> {
 /// The repair moves single cells between neighbouring clusters, so a
 /// cluster can lose its connectivity where it touched itself only across
 /// such an edge; extraction reassigns the fragments that follow.
-pub(crate) fn repair_manifold<S: LabelStore + Sync>(store: &mut S, anchors: impl FnOnce(&S) -> Vec<(IVec3, IVec3)>) -> Result<usize> {
+pub(crate) fn repair_manifold<S: LabelStore + Sync>(
+    store: &mut S,
+    anchors: impl FnOnce(&S) -> Vec<(IVec3, IVec3)>,
+) -> Result<usize> {
     let mut changed = 0;
     let mut boxes = anchors(store);
     loop {
@@ -283,7 +307,9 @@ const SQUARES: [[usize; 4]; 3] = [[0, 2, 6, 4], [0, 4, 5, 1], [0, 1, 3, 2]];
 const SLAB: i32 = 8;
 
 fn slabs(lo: IVec3, hi: IVec3) -> impl Iterator<Item = (IVec3, IVec3)> {
-    (lo.x..hi.x).step_by(SLAB as usize).map(move |x| (IVec3::new(x, lo.y, lo.z), IVec3::new((x + SLAB).min(hi.x), hi.y, hi.z)))
+    (lo.x..hi.x)
+        .step_by(SLAB as usize)
+        .map(move |x| (IVec3::new(x, lo.y, lo.z), IVec3::new((x + SLAB).min(hi.x), hi.y, hi.z)))
 }
 
 /// Whether a square of a block's labels is a checkerboard with cluster X
@@ -308,7 +334,8 @@ fn bad_blocks<S: LabelStore>(store: &S, lo: IVec3, hi: IVec3) -> Vec<IVec3> {
                 if l.iter().all(|&v| v == l[0]) {
                     continue;
                 }
-                let squares = SQUARES.iter().any(|&square| checkerboard(&l, square, 0, 1) || checkerboard(&l, square, 1, 0));
+                let squares =
+                    SQUARES.iter().any(|&square| checkerboard(&l, square, 0, 1) || checkerboard(&l, square, 1, 0));
                 if squares || pinch_fix(&l).is_some() {
                     bad.push(lo + q);
                 }

@@ -27,8 +27,8 @@ mod extract;
 mod fragments;
 mod labels;
 mod refine;
-mod surface;
 pub mod report;
+mod surface;
 
 pub use baseline::{random_line_modules, BaselineParams, Clustered};
 pub use cutter::cutters;
@@ -93,7 +93,15 @@ pub struct Cut {
 /// Cuts `element` into `clusters` modules along the voxel clusters
 /// `labels` (one per voxel of `voxels`, with `distance` to the cluster's
 /// source in voxels).
-pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], clusters: usize, params: &CutParams, name: &str) -> Result<Cut> {
+pub fn cut_element(
+    element: &Mesh,
+    voxels: &Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+    name: &str,
+) -> Result<Cut> {
     let frame = &voxels.frame;
     let smoothing = smoothing_steps(params);
     let mut refined = cut_labels(element, voxels, labels, distance, params)?;
@@ -114,7 +122,12 @@ pub fn cut_element(element: &Mesh, voxels: &Voxelization, labels: &[i32], distan
     }
     let modules = finish_modules(element, solids)?;
     let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
-    Ok(Cut { labels, modules, cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(), refined_cells: refined.refined_cells() })
+    Ok(Cut {
+        labels,
+        modules,
+        cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(),
+        refined_cells: refined.refined_cells(),
+    })
 }
 
 /// Passes that conform the fine labels to the element (see `surface`):
@@ -123,12 +136,30 @@ const CONFORM_PASSES: usize = 2;
 
 /// The cutters [`cut_element`] intersects the element with first, before
 /// any fragment pass (the benchmark's reference intersects these).
-pub fn first_cutters(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], clusters: usize, params: &CutParams) -> Result<Vec<Mesh>> {
-    Ok(cutters(&cut_labels(element, voxels, labels, distance, params)?, clusters, &voxels.frame, smoothing_steps(params)))
+pub fn first_cutters(
+    element: &Mesh,
+    voxels: &Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+) -> Result<Vec<Mesh>> {
+    Ok(cutters(
+        &cut_labels(element, voxels, labels, distance, params)?,
+        clusters,
+        &voxels.frame,
+        smoothing_steps(params),
+    ))
 }
 
 /// Labelled cells, refined near interfaces and conformed to the element.
-fn cut_labels(element: &Mesh, voxels: &Voxelization, labels: &[i32], distance: &[f32], params: &CutParams) -> Result<RefinedLabels> {
+fn cut_labels(
+    element: &Mesh,
+    voxels: &Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    params: &CutParams,
+) -> Result<RefinedLabels> {
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
     let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
@@ -148,4 +179,3 @@ fn smoothing_steps(params: &CutParams) -> u32 {
 /// Label passes that hand module pieces to neighbours; pieces left after
 /// them are joined as solids.
 const FRAGMENT_PASSES: usize = 4;
-

@@ -54,7 +54,8 @@ impl RefinedLabels {
     pub fn refined(cells: &LabelledCells, refine: u32) -> Result<Self> {
         let mut out = Self::uniform(cells);
         // Cutters pack lattice coordinates into fixed-width fields.
-        let extent = (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * refine.max(1) as i64;
+        let extent =
+            (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * refine.max(1) as i64;
         if extent >= 1 << (super::cutter::COORD_BITS - 1) {
             return Err(Error::Clustering { element: "fine labels".into(), reason: format!("{extent} lattice cells along an axis is beyond the cutters' lattice; use a larger voxel size or a smaller refine") });
         }
@@ -77,7 +78,8 @@ impl RefinedLabels {
         let is_voxel = |q: IVec3| coarse.slot(q).is_some_and(|i| cells.source[i] == i as u32);
         let added = |q: IVec3| coarse.slot(q).is_some_and(|i| cells.source[i] == NO_SOURCE);
         let near_material = |c: IVec3| added(c) || neighbourhood(c).any(is_voxel);
-        let mut candidates: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && near_material(c)).collect();
+        let mut candidates: Vec<IVec3> =
+            cells.coords.iter().copied().filter(|&c| label(c) != NONE && near_material(c)).collect();
         candidates.sort_unstable_by_key(|c| c.to_array());
         let mut split: Vec<IVec3> = candidates
             .into_par_iter()
@@ -92,15 +94,28 @@ impl RefinedLabels {
         };
         let mut is_split = vec![false; coarse.label.len()];
         split.iter().for_each(|&c| is_split[coarse.at(c).expect("cell inside its box")] = true);
-        let split_source = |c: IVec3| source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("cell inside its box")]);
-        let extra: Vec<IVec3> = cells.coords.iter().copied().filter(|&c| label(c) != NONE && !is_split[coarse.at(c).expect("cell inside its box")] && split_source(c) && near_material(c)).collect();
+        let split_source =
+            |c: IVec3| source_of(c).is_some_and(|s| is_split[coarse.at(s).expect("cell inside its box")]);
+        let extra: Vec<IVec3> = cells
+            .coords
+            .iter()
+            .copied()
+            .filter(|&c| {
+                label(c) != NONE
+                    && !is_split[coarse.at(c).expect("cell inside its box")]
+                    && split_source(c)
+                    && near_material(c)
+            })
+            .collect();
         split.extend(extra);
         split.sort_unstable_by_key(|c| c.to_array());
         // Per neighbour offset (of `neighbourhood`) and fine cell, the
         // distance from the fine cell's centre to the neighbour's.
         let r3 = (r * r * r) as usize;
         let local = |i: usize| IVec3::new(i as i32 / (r * r), i as i32 / r % r, i as i32 % r);
-        let centre_distance: Vec<f32> = neighbourhood(IVec3::ZERO).flat_map(|o| (0..r3).map(move |i| ((local(i).as_vec3() + 0.5) / r as f32 - 0.5).distance(o.as_vec3()))).collect();
+        let centre_distance: Vec<f32> = neighbourhood(IVec3::ZERO)
+            .flat_map(|o| (0..r3).map(move |i| ((local(i).as_vec3() + 0.5) / r as f32 - 0.5).distance(o.as_vec3())))
+            .collect();
         let by_distance = |c: IVec3| -> Vec<i32> {
             let mut near: Vec<(i32, usize, f32)> = neighbourhood(c)
                 .enumerate()
@@ -314,7 +329,10 @@ impl LabelStore for RefinedLabels {
     fn set_label(&mut self, f: IVec3, l: i32) -> Result<()> {
         let r = self.refine;
         let c = f.div_euclid(IVec3::splat(r));
-        let at = self.coarse.at(c).ok_or_else(|| Error::Clustering { element: "fine label repair".into(), reason: format!("a repair reached cell {c}, outside the labelled box") })?;
+        let at = self.coarse.at(c).ok_or_else(|| Error::Clustering {
+            element: "fine label repair".into(),
+            reason: format!("a repair reached cell {c}, outside the labelled box"),
+        })?;
         if r == 1 {
             self.coarse.label[at] = l;
             return Ok(());

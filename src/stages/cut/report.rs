@@ -75,7 +75,14 @@ pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result
 
 /// [`measure`] for any modules of an element: `labels` are their voxels'
 /// cluster ids (empty for modules not cut from voxels).
-pub fn measure_solids(name: &str, element_volume: f64, solids: &[Solid], labels: &[i32], reassigned_fragments: usize, welded_vertices: usize) -> Result<(Vec<ModuleReport>, ElementReport)> {
+pub fn measure_solids(
+    name: &str,
+    element_volume: f64,
+    solids: &[Solid],
+    labels: &[i32],
+    reassigned_fragments: usize,
+    welded_vertices: usize,
+) -> Result<(Vec<ModuleReport>, ElementReport)> {
     let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
     let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
     let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;

@@ -51,12 +51,22 @@ const SMALL_ISLAND: u64 = 4096;
 /// Joins islands and relabels clipped cells (see the module doc), up to
 /// `passes` times: the repair after a pass can leave a few new islands.
 /// Returns how many fine cells changed label, the repairs' included.
-pub(crate) fn conform_to_surface(labels: &mut RefinedLabels, cells: &LabelledCells, element: &Mesh, frame: &GridFrame, passes: usize) -> Result<usize> {
+pub(crate) fn conform_to_surface(
+    labels: &mut RefinedLabels,
+    cells: &LabelledCells,
+    element: &Mesh,
+    frame: &GridFrame,
+    passes: usize,
+) -> Result<usize> {
     if labels.refine <= 1 || labels.block_count() == 0 {
         return Ok(0);
     }
     // Fine centres are classified by vertical lines in index space.
-    let index_space = Mesh { positions: element.positions.iter().map(|&p| frame.to_index(p)).collect(), triangles: element.triangles.clone(), ..Default::default() };
+    let index_space = Mesh {
+        positions: element.positions.iter().map(|&p| frame.to_index(p)).collect(),
+        triangles: element.triangles.clone(),
+        ..Default::default()
+    };
     let bvh = TriangleBvh::new(&index_space);
     let mut graph = Graph::new(labels, cells, &bvh, None);
     // Nodes changed since the outside cells were last labelled; `None`: all.
@@ -97,7 +107,8 @@ pub(crate) fn conform_to_surface(labels: &mut RefinedLabels, cells: &LabelledCel
 fn write_changes(graph: &Graph, before: &[i32], labels: &mut RefinedLabels) -> Result<(usize, usize)> {
     let r = labels.refine;
     let fine = graph.inside.len();
-    let changes: Vec<usize> = (0..graph.label.len()).into_par_iter().filter(|&id| graph.label[id] != before[id]).collect();
+    let changes: Vec<usize> =
+        (0..graph.label.len()).into_par_iter().filter(|&id| graph.label[id] != before[id]).collect();
     let mut boxes: Vec<(IVec3, IVec3)> = Vec::with_capacity(changes.len());
     // Voxels first: the repair fixes blocks in the order of their boxes.
     let split = changes.partition_point(|&id| id < fine);
@@ -161,7 +172,11 @@ impl Graph {
         let r = labels.refine;
         let r3 = (r * r * r) as usize;
         let blocks = labels.block_cells();
-        let voxels: Vec<IVec3> = (0..cells.coords.len()).filter(|&i| cells.source[i] == i as u32).map(|i| cells.coords[i]).filter(|&c| !labels.is_refined(c)).collect();
+        let voxels: Vec<IVec3> = (0..cells.coords.len())
+            .filter(|&i| cells.source[i] == i as u32)
+            .map(|i| cells.coords[i])
+            .filter(|&c| !labels.is_refined(c))
+            .collect();
         let (lo, dims) = labels.dense_box();
         let mut node_of = vec![NO_NODE; (dims.x * dims.y * dims.z) as usize];
         let dense = |c: IVec3| {
@@ -181,17 +196,22 @@ impl Graph {
         let known = previous.map_or(0, |g| g.blocks.len());
         let mut order: Vec<usize> = (known..blocks.len()).collect();
         order.sort_unstable_by_key(|&b| blocks[b].to_array());
-        let columns: Vec<&[usize]> = order.chunk_by(|&a, &b| blocks[a].x == blocks[b].x && blocks[a].y == blocks[b].y).collect();
+        let columns: Vec<&[usize]> =
+            order.chunk_by(|&a, &b| blocks[a].x == blocks[b].x && blocks[a].y == blocks[b].y).collect();
         let centre = |f: i32| (f as f64 + 0.5) / r as f64 - 0.5;
         let blocks_ref = &blocks;
         let flags: Vec<(usize, Vec<bool>)> = columns
             .par_iter()
             .flat_map_iter(|column| {
                 let c = blocks_ref[column[0]];
-                let lines: Vec<Vec<f64>> = (0..r * r).map(|k| bvh.z_line_crossings(centre(c.x * r + k / r), centre(c.y * r + k % r))).collect();
+                let lines: Vec<Vec<f64>> = (0..r * r)
+                    .map(|k| bvh.z_line_crossings(centre(c.x * r + k / r), centre(c.y * r + k % r)))
+                    .collect();
                 column.iter().map(move |&b| {
                     let z0 = blocks_ref[b].z * r;
-                    let flags = (0..r3 as i32).map(|i| lines[(i / r) as usize].partition_point(|&h| h < centre(z0 + i % r)) % 2 == 1).collect();
+                    let flags = (0..r3 as i32)
+                        .map(|i| lines[(i / r) as usize].partition_point(|&h| h < centre(z0 + i % r)) % 2 == 1)
+                        .collect();
                     (b, flags)
                 })
             })
@@ -217,8 +237,26 @@ impl Graph {
                 })
             })
             .collect();
-        let wrap = local.iter().map(|&l| std::array::from_fn(|k| fine_index((l + FACES[k]).rem_euclid(IVec3::splat(r)), r) as u32)).collect();
-        let mut graph = Graph { r, blocks, inside, voxels, label, node_of, lo, dims, local, within, wrap, across: Vec::new(), layer: Vec::new(), largest: BTreeMap::new() };
+        let wrap = local
+            .iter()
+            .map(|&l| std::array::from_fn(|k| fine_index((l + FACES[k]).rem_euclid(IVec3::splat(r)), r) as u32))
+            .collect();
+        let mut graph = Graph {
+            r,
+            blocks,
+            inside,
+            voxels,
+            label,
+            node_of,
+            lo,
+            dims,
+            local,
+            within,
+            wrap,
+            across: Vec::new(),
+            layer: Vec::new(),
+            largest: BTreeMap::new(),
+        };
         graph.across = graph.blocks.iter().map(|&c| std::array::from_fn(|k| graph.first_node(c + FACES[k]))).collect();
         graph
     }
@@ -280,7 +318,13 @@ impl Graph {
                 out.push(first as usize);
                 continue;
             }
-            let axis = if e.x != 0 { 0 } else if e.y != 0 { 1 } else { 2 };
+            let axis = if e.x != 0 {
+                0
+            } else if e.y != 0 {
+                1
+            } else {
+                2
+            };
             let (ua, va) = ((axis + 1) % 3, (axis + 2) % 3);
             for s in 0..r {
                 for t in 0..r {
@@ -381,7 +425,8 @@ impl Graph {
                 out.push(p);
             }
         };
-        let face_cells: Vec<Vec<usize>> = [0, 2, 4].iter().map(|&k| (0..r3).filter(|&i| this.within[i][k] == 0).collect()).collect();
+        let face_cells: Vec<Vec<usize>> =
+            [0, 2, 4].iter().map(|&k| (0..r3).filter(|&i| this.within[i][k] == 0).collect()).collect();
         let mut pairs: Vec<(u32, u32)> = (0..this.blocks.len())
             .into_par_iter()
             .flat_map_iter(|b| {
@@ -407,13 +452,17 @@ impl Graph {
                 out
             })
             .collect();
-        pairs.par_extend((fine..this.label.len()).into_par_iter().filter(|&id| voxel_ref[id - fine] != NO_NODE).flat_map_iter(|id| {
-            let mut near = Vec::new();
-            this.neighbours(id, true, &mut near);
-            let mut out = Vec::new();
-            near.into_iter().filter_map(|j| link(id, j)).for_each(|p| push(&mut out, p));
-            out
-        }));
+        pairs.par_extend(
+            (fine..this.label.len()).into_par_iter().filter(|&id| voxel_ref[id - fine] != NO_NODE).flat_map_iter(
+                |id| {
+                    let mut near = Vec::new();
+                    this.neighbours(id, true, &mut near);
+                    let mut out = Vec::new();
+                    near.into_iter().filter_map(|j| link(id, j)).for_each(|p| push(&mut out, p));
+                    out
+                },
+            ),
+        );
         let mut parent: Vec<u32> = (0..size.len() as u32).collect();
         for (a, b) in pairs {
             let (a, b) = (root(&mut parent, a), root(&mut parent, b));
@@ -565,10 +614,15 @@ impl Graph {
     /// each node's layer (inside: 0; never reached: [`UNREACHED`]).
     fn label_outside(&mut self) {
         let fine = self.inside.len();
-        let mut layer: Vec<u32> = (0..self.label.len()).map(|id| if self.is_inside(id) { 0 } else { UNREACHED }).collect();
+        let mut layer: Vec<u32> =
+            (0..self.label.len()).map(|id| if self.is_inside(id) { 0 } else { UNREACHED }).collect();
         let this = &*self;
-        let mut current: Vec<usize> =
-            (0..fine).into_par_iter().filter(|&id| !this.inside[id] && (0..6).filter_map(|k| this.step(id, k)).any(|j| j < fine && this.inside[j])).collect();
+        let mut current: Vec<usize> = (0..fine)
+            .into_par_iter()
+            .filter(|&id| {
+                !this.inside[id] && (0..6).filter_map(|k| this.step(id, k)).any(|j| j < fine && this.inside[j])
+            })
+            .collect();
         let mut depth = 1;
         while !current.is_empty() {
             current.iter().for_each(|&id| layer[id] = depth);
@@ -579,7 +633,12 @@ impl Graph {
                 }
             }
             let (this, layer_ref) = (&*self, &layer);
-            let mut next: Vec<usize> = current.par_iter().flat_map_iter(|&id| (0..6).filter_map(move |k| this.step(id, k)).filter(|&j| layer_ref[j] == UNREACHED)).collect();
+            let mut next: Vec<usize> = current
+                .par_iter()
+                .flat_map_iter(|&id| {
+                    (0..6).filter_map(move |k| this.step(id, k)).filter(|&j| layer_ref[j] == UNREACHED)
+                })
+                .collect();
             next.par_sort_unstable();
             next.dedup();
             current = next;
@@ -636,7 +695,8 @@ impl Graph {
         next.largest = self.largest.clone();
         let known = self.inside.len();
         let fresh = known..next.inside.len();
-        let mut changed: Vec<usize> = (0..known).into_par_iter().filter(|&id| next.label[id] != self.label[id]).collect();
+        let mut changed: Vec<usize> =
+            (0..known).into_par_iter().filter(|&id| next.label[id] != self.label[id]).collect();
         changed.extend(fresh.clone());
         let mut layer = vec![0; next.label.len()];
         layer[..known].copy_from_slice(&self.layer[..known]);
@@ -686,8 +746,8 @@ impl Graph {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::stages::cut::{extend_labels, repair_checkerboards};
     use crate::foundation::shapes::box_mesh;
+    use crate::stages::cut::{extend_labels, repair_checkerboards};
     use crate::stages::voxel::{voxelize, VoxelParams};
     use glam::DVec3;
 
@@ -697,15 +757,25 @@ mod tests {
         let element = box_mesh(DVec3::ZERO, DVec3::ONE);
         let voxels = voxelize(&element, None, &VoxelParams { voxel_size: 0.1, ..Default::default() }).unwrap();
         let labels: Vec<i32> = voxels.coords.iter().map(|c| i32::from(c.x >= 5)).collect();
-        let distance: Vec<f32> = voxels.coords.iter().map(|c| (c.x - if c.x >= 5 { 7 } else { 2 }).abs() as f32).collect();
+        let distance: Vec<f32> =
+            voxels.coords.iter().map(|c| (c.x - if c.x >= 5 { 7 } else { 2 }).abs() as f32).collect();
         let mut cells = extend_labels(&voxels, &labels, &distance, 2);
         repair_checkerboards(&mut cells).unwrap();
         let refined = RefinedLabels::refined(&cells, 4).unwrap();
         (element, voxels, cells, refined)
     }
 
-    fn graph_of(element: &Mesh, voxels: &crate::stages::voxel::Voxelization, cells: &LabelledCells, refined: &RefinedLabels) -> Graph {
-        let index_space = Mesh { positions: element.positions.iter().map(|&p| voxels.frame.to_index(p)).collect(), triangles: element.triangles.clone(), ..Default::default() };
+    fn graph_of(
+        element: &Mesh,
+        voxels: &crate::stages::voxel::Voxelization,
+        cells: &LabelledCells,
+        refined: &RefinedLabels,
+    ) -> Graph {
+        let index_space = Mesh {
+            positions: element.positions.iter().map(|&p| voxels.frame.to_index(p)).collect(),
+            triangles: element.triangles.clone(),
+            ..Default::default()
+        };
         Graph::new(refined, cells, &TriangleBvh::new(&index_space), None)
     }
 
@@ -716,7 +786,9 @@ mod tests {
         graph.label_outside();
         let before = graph.label.clone();
         // The bottom layer of inside fine cells of cluster 0 goes to 1.
-        let dirty: Vec<usize> = (0..graph.inside.len()).filter(|&id| graph.inside[id] && graph.fine_cell(id).z == 0 && graph.label[id] == 0).collect();
+        let dirty: Vec<usize> = (0..graph.inside.len())
+            .filter(|&id| graph.inside[id] && graph.fine_cell(id).z == 0 && graph.label[id] == 0)
+            .collect();
         assert!(!dirty.is_empty());
         dirty.iter().for_each(|&id| graph.label[id] = 1);
         let mut all = graph.clone();
@@ -732,13 +804,21 @@ mod tests {
         let (element, voxels, cells, refined) = split_cube();
         let mut graph = graph_of(&element, &voxels, &cells, &refined);
         assert!(graph.join_islands().is_empty());
-        let inner = |g: &Graph, id: usize| g.inside[id] && (0..6).all(|k| g.step(id, k).is_some_and(|j| g.is_inside(j) && g.label[j] == g.label[id]));
-        let deep = (0..graph.inside.len()).find(|&id| graph.label[id] == 0 && inner(&graph, id)).expect("a fine cell inside cluster 0");
+        let inner = |g: &Graph, id: usize| {
+            g.inside[id] && (0..6).all(|k| g.step(id, k).is_some_and(|j| g.is_inside(j) && g.label[j] == g.label[id]))
+        };
+        let deep = (0..graph.inside.len())
+            .find(|&id| graph.label[id] == 0 && inner(&graph, id))
+            .expect("a fine cell inside cluster 0");
         graph.label[deep] = 1;
         assert_eq!(graph.join_islands_near(&[deep]), vec![deep]);
         assert_eq!(graph.label[deep], 0);
         let edge = (0..graph.inside.len())
-            .find(|&id| graph.inside[id] && graph.label[id] == 0 && (0..6).any(|k| graph.step(id, k).is_some_and(|j| graph.is_inside(j) && graph.label[j] == 1)))
+            .find(|&id| {
+                graph.inside[id]
+                    && graph.label[id] == 0
+                    && (0..6).any(|k| graph.step(id, k).is_some_and(|j| graph.is_inside(j) && graph.label[j] == 1))
+            })
             .expect("a fine cell of cluster 0 at the interface");
         graph.label[edge] = 1;
         assert!(graph.join_islands_near(&[edge]).is_empty());

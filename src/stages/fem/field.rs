@@ -94,7 +94,12 @@ pub fn colour(mapped: f32) -> [u8; 3] {
 /// Per cluster `0..clusters`: the mean of `values` over its voxels, and over
 /// those of its voxels with a face neighbour in another cluster (None
 /// where there are none).
-pub fn cluster_means(voxels: &Voxelization, labels: &[i32], values: &[f32], clusters: usize) -> Vec<(Option<f64>, Option<f64>)> {
+pub fn cluster_means(
+    voxels: &Voxelization,
+    labels: &[i32],
+    values: &[f32],
+    clusters: usize,
+) -> Vec<(Option<f64>, Option<f64>)> {
     let index: HashMap<IVec3, usize> = voxels.coords.iter().enumerate().map(|(i, &c)| (c, i)).collect();
     let mut sums = vec![[0.0f64; 4]; clusters];
     for (i, &c) in voxels.coords.iter().enumerate() {

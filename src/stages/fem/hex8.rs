@@ -85,7 +85,11 @@ pub fn stiffness(material: &Material, h: f64) -> ElementMatrix {
     let g = 0.5 / 3f64.sqrt();
     let mut k = [0.0; 576];
     for q in 0..8 {
-        let xi = DVec3::new(0.5 + if q & 1 == 1 { g } else { -g }, 0.5 + if q & 2 == 2 { g } else { -g }, 0.5 + if q & 4 == 4 { g } else { -g });
+        let xi = DVec3::new(
+            0.5 + if q & 1 == 1 { g } else { -g },
+            0.5 + if q & 2 == 2 { g } else { -g },
+            0.5 + if q & 4 == 4 { g } else { -g },
+        );
         let b = strain_matrix(xi);
         // D·B, then Bᵀ·(D·B), weight 1/8 per point.
         let mut db = [[0.0; 24]; 6];
@@ -134,7 +138,9 @@ pub fn von_mises(material: &Material, h: f64, u: &[f64; 24]) -> f64 {
     let d = material.elasticity();
     let strain: [f64; 6] = std::array::from_fn(|i| (0..24).map(|j| b[i][j] * u[j]).sum::<f64>() / h);
     let s: [f64; 6] = std::array::from_fn(|i| (0..6).map(|j| d[i][j] * strain[j]).sum());
-    (0.5 * ((s[0] - s[1]).powi(2) + (s[1] - s[2]).powi(2) + (s[2] - s[0]).powi(2)) + 3.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5])).sqrt()
+    (0.5 * ((s[0] - s[1]).powi(2) + (s[1] - s[2]).powi(2) + (s[2] - s[0]).powi(2))
+        + 3.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5]))
+        .sqrt()
 }
 
 #[cfg(test)]

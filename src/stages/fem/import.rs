@@ -67,7 +67,8 @@ pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
     let pv = match ext.as_deref() {
         Some("ply") => {
             let mesh = crate::foundation::mesh::io::read_ply_points(path)?;
-            let available: Vec<&str> = mesh.scalars.iter().map(|s| s.name.as_str()).filter(|n| !NOT_RESULTS.contains(n)).collect();
+            let available: Vec<&str> =
+                mesh.scalars.iter().map(|s| s.name.as_str()).filter(|n| !NOT_RESULTS.contains(n)).collect();
             let name = match property {
                 Some(p) => p.to_string(),
                 None => NAMES
@@ -75,9 +76,18 @@ pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
                     .find(|n| available.contains(n))
                     .map(|n| n.to_string())
                     .or_else(|| (available.len() == 1).then(|| available[0].to_string()))
-                    .ok_or_else(|| fail(format!("which vertex property holds the result? found {:?}; name one with --deflection-property", available)))?,
+                    .ok_or_else(|| {
+                        fail(format!(
+                            "which vertex property holds the result? found {:?}; name one with --deflection-property",
+                            available
+                        ))
+                    })?,
             };
-            let s = mesh.scalars.iter().find(|s| s.name == name).ok_or_else(|| fail(format!("no vertex property '{name}' (found {available:?})")))?;
+            let s = mesh
+                .scalars
+                .iter()
+                .find(|s| s.name == name)
+                .ok_or_else(|| fail(format!("no vertex property '{name}' (found {available:?})")))?;
             let valid = mesh.triangles.iter().all(|t| t.iter().all(|&i| (i as usize) < mesh.positions.len()));
             if !valid {
                 return Err(fail("a face refers to a vertex that does not exist".into()));
@@ -146,14 +156,18 @@ pub fn voxel_values(voxels: &Voxelization, pv: &PointValues, path: &Path, elemen
         .map(|&c| {
             let p = voxels.frame.to_world(c.as_dvec3());
             let near = tree.nearest_n::<SquaredEuclidean>(&p.to_array(), NEIGHBOURS);
-            let on_surface = [IVec3::X, IVec3::NEG_X, IVec3::Y, IVec3::NEG_Y, IVec3::Z, IVec3::NEG_Z].iter().any(|&d| !occupied.contains(&(c + d)));
+            let on_surface = [IVec3::X, IVec3::NEG_X, IVec3::Y, IVec3::NEG_Y, IVec3::Z, IVec3::NEG_Z]
+                .iter()
+                .any(|&d| !occupied.contains(&(c + d)));
             if on_surface && near[0].distance.sqrt() > limit {
                 uncovered.push(p);
             }
             if near[0].distance == 0.0 {
                 return point_values[near[0].item as usize] as f32;
             }
-            let (sum, weight) = near.iter().fold((0.0, 0.0), |(s, w), n| (s + point_values[n.item as usize] / n.distance, w + 1.0 / n.distance));
+            let (sum, weight) = near
+                .iter()
+                .fold((0.0, 0.0), |(s, w), n| (s + point_values[n.item as usize] / n.distance, w + 1.0 / n.distance));
             (sum / weight) as f32
         })
         .collect();

@@ -92,7 +92,9 @@ impl fmt::Display for Region {
         match self {
             Region::Lowest { axis, within: w } => write!(f, "lowest along {axis:?}{}", within(w)),
             Region::Highest { axis, within: w } => write!(f, "highest along {axis:?}{}", within(w)),
-            Region::Box { min, max } => write!(f, "box ({:.3}, {:.3}, {:.3})…({:.3}, {:.3}, {:.3})", min.x, min.y, min.z, max.x, max.y, max.z),
+            Region::Box { min, max } => {
+                write!(f, "box ({:.3}, {:.3}, {:.3})…({:.3}, {:.3}, {:.3})", min.x, min.y, min.z, max.x, max.y, max.z)
+            }
         }
     }
 }
@@ -104,12 +106,15 @@ pub struct Components(pub String);
 
 impl Components {
     fn mask(&self) -> u8 {
-        self.0.chars().map(|c| match c {
-            'x' => 1,
-            'y' => 2,
-            'z' => 4,
-            _ => 0,
-        }).fold(0, |a, b| a | b)
+        self.0
+            .chars()
+            .map(|c| match c {
+                'x' => 1,
+                'y' => 2,
+                'z' => 4,
+                _ => 0,
+            })
+            .fold(0, |a, b| a | b)
     }
 }
 
@@ -186,7 +191,10 @@ impl std::str::FromStr for Load {
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         let parts: Vec<&str> = s.split(':').collect();
         let vec = |t: &str| -> std::result::Result<DVec3, String> {
-            let v: Vec<f64> = t.split(',').map(|x| x.trim().parse::<f64>().map_err(|_| format!("'{t}' in '{s}': not a number"))).collect::<std::result::Result<_, _>>()?;
+            let v: Vec<f64> = t
+                .split(',')
+                .map(|x| x.trim().parse::<f64>().map_err(|_| format!("'{t}' in '{s}': not a number")))
+                .collect::<std::result::Result<_, _>>()?;
             match v[..] {
                 [x, y, z] if v.iter().all(|x| x.is_finite()) => Ok(DVec3::new(x, y, z)),
                 _ => Err(format!("'{t}' in '{s}': expected three numbers x,y,z")),
@@ -197,10 +205,13 @@ impl std::str::FromStr for Load {
             ["line", a, b, f] => Ok(Load::Line { from: vec(a)?, to: vec(b)?, force_per_m: vec(f)? }),
             ["area", side, t] => {
                 let (axis, high) = parse_side(side)?;
-                let region = if high { Region::Highest { axis, within: None } } else { Region::Lowest { axis, within: None } };
+                let region =
+                    if high { Region::Highest { axis, within: None } } else { Region::Lowest { axis, within: None } };
                 Ok(Load::Area { region, traction: vec(t)? })
             }
-            _ => Err(format!("'{s}': expected point:X,Y,Z:FX,FY,FZ, line:X1,Y1,Z1:X2,Y2,Z2:FX,FY,FZ or area:z+:TX,TY,TZ")),
+            _ => Err(format!(
+                "'{s}': expected point:X,Y,Z:FX,FY,FZ, line:X1,Y1,Z1:X2,Y2,Z2:FX,FY,FZ or area:z+:TX,TY,TZ"
+            )),
         }
     }
 }
@@ -225,7 +236,14 @@ pub struct FemParams {
 
 impl Default for FemParams {
     fn default() -> Self {
-        FemParams { material: Material::default(), gravity: DVec3::new(0.0, 0.0, -9.81), self_weight: true, supports: Vec::new(), loads: Vec::new(), solver: SolverParams::default() }
+        FemParams {
+            material: Material::default(),
+            gravity: DVec3::new(0.0, 0.0, -9.81),
+            self_weight: true,
+            supports: Vec::new(),
+            loads: Vec::new(),
+            solver: SolverParams::default(),
+        }
     }
 }
 
@@ -252,7 +270,12 @@ impl Problem {
     /// `tests/fem_reference.py` (scikit-fem): nodes, elements, material,
     /// fixed (node, component) pairs and nodal forces.
     pub fn reference_json(&self, material: &Material) -> String {
-        let fixed: Vec<[usize; 2]> = self.fixed.iter().enumerate().flat_map(|(n, &f)| (0..3).filter(move |c| f >> c & 1 == 1).map(move |c| [n, c])).collect();
+        let fixed: Vec<[usize; 2]> = self
+            .fixed
+            .iter()
+            .enumerate()
+            .flat_map(|(n, &f)| (0..3).filter(move |c| f >> c & 1 == 1).map(move |c| [n, c]))
+            .collect();
         serde_json::json!({
             "nodes": self.nodes.iter().map(|x| x.to_array()).collect::<Vec<_>>(),
             "elements": self.elements,
@@ -277,7 +300,10 @@ pub struct Solution {
 /// Sets up the system for `voxels` of `element` (named in errors).
 pub fn problem(voxels: &Voxelization, params: &FemParams, element: &str) -> Result<Problem> {
     if voxels.coords.is_empty() {
-        return Err(Error::Analysis { element: element.into(), reason: "no voxels: the element is thinner than the voxel size".into() });
+        return Err(Error::Analysis {
+            element: element.into(),
+            reason: "no voxels: the element is thinner than the voxel size".into(),
+        });
     }
     let level = multigrid::Level::with_elements(voxels.coords.clone());
     let nodes = model::Nodes::new(&level.nodes, &voxels.frame);
@@ -303,7 +329,14 @@ pub fn problem(voxels: &Voxelization, params: &FemParams, element: &str) -> Resu
         }
     }
     let positions = (0..level.nodes.len()).map(|n| nodes.position(n)).collect();
-    Ok(Problem { node_coords: level.nodes.clone(), nodes: positions, elements: level.corners, fixed, forces, voxel_size: voxels.frame.voxel_size })
+    Ok(Problem {
+        node_coords: level.nodes.clone(),
+        nodes: positions,
+        elements: level.corners,
+        fixed,
+        forces,
+        voxel_size: voxels.frame.voxel_size,
+    })
 }
 
 /// Solves `problem` for the voxels it was set up from.
@@ -311,11 +344,18 @@ pub fn solve(voxels: &Voxelization, problem: &Problem, params: &FemParams, eleme
     let k = hex8::rotated(&hex8::stiffness(&params.material, voxels.frame.voxel_size), voxels.frame.rotation);
     assert_eq!(problem.elements.len(), voxels.coords.len(), "the problem was set up from these voxels");
     // The problem's own connectivity: no second pass over the voxels.
-    let connectivity = multigrid::Level::with_connectivity(voxels.coords.clone(), problem.node_coords.clone(), problem.elements.clone());
+    let connectivity = multigrid::Level::with_connectivity(
+        voxels.coords.clone(),
+        problem.node_coords.clone(),
+        problem.elements.clone(),
+    );
     let finest = multigrid::Level::finest(connectivity, &k, &problem.fixed);
     let hierarchy = solve::Hierarchy::new(finest, &params.solver);
     if !hierarchy.is_definite() {
-        return Err(Error::Analysis { element: element.into(), reason: "the stiffness matrix is singular: the supports do not hold the element".into() });
+        return Err(Error::Analysis {
+            element: element.into(),
+            reason: "the stiffness matrix is singular: the supports do not hold the element".into(),
+        });
     }
     let (u, convergence) = hierarchy.solve(&problem.forces, &params.solver);
     if !convergence.converged {

@@ -48,7 +48,9 @@ impl<'a> Nodes<'a> {
 
     /// Extent of the nodes along world axis `axis`.
     fn extent(&self, axis: usize) -> (f64, f64) {
-        (0..self.coords.len()).map(|n| self.position(n)[axis]).fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
+        (0..self.coords.len())
+            .map(|n| self.position(n)[axis])
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)))
     }
 
     /// Whether node `n` lies in `region`.
@@ -95,7 +97,15 @@ pub(crate) fn fixed_dofs(nodes: &Nodes, supports: &[Support], element: &str) -> 
             }
         }
         if count == 0 || s.fixed.mask() == 0 {
-            return Err(Error::Analysis { element: element.into(), reason: format!("support {} ({}) holds no node of the element: {}", i + 1, s.region, nodes.describe_bounds()) });
+            return Err(Error::Analysis {
+                element: element.into(),
+                reason: format!(
+                    "support {} ({}) holds no node of the element: {}",
+                    i + 1,
+                    s.region,
+                    nodes.describe_bounds()
+                ),
+            });
         }
     }
     Ok(fixed)
@@ -104,7 +114,10 @@ pub(crate) fn fixed_dofs(nodes: &Nodes, supports: &[Support], element: &str) -> 
 impl Nodes<'_> {
     fn describe_bounds(&self) -> String {
         let e: Vec<(f64, f64)> = (0..3).map(|a| self.extent(a)).collect();
-        format!("the element spans x {:.3}…{:.3}, y {:.3}…{:.3}, z {:.3}…{:.3} m", e[0].0, e[0].1, e[1].0, e[1].1, e[2].0, e[2].1)
+        format!(
+            "the element spans x {:.3}…{:.3}, y {:.3}…{:.3}, z {:.3}…{:.3} m",
+            e[0].0, e[0].1, e[1].0, e[1].1, e[2].0, e[2].1
+        )
     }
 }
 
@@ -113,7 +126,14 @@ pub(crate) fn apply_loads(nodes: &Nodes, voxels: &[IVec3], loads: &[Load], f: &m
     let h = nodes.frame.voxel_size;
     let outside = |i: usize, p: DVec3| Error::Analysis {
         element: element.into(),
-        reason: format!("load {} acts at ({:.3}, {:.3}, {:.3}), more than one voxel ({h} m) from the material; {}", i + 1, p.x, p.y, p.z, nodes.describe_bounds()),
+        reason: format!(
+            "load {} acts at ({:.3}, {:.3}, {:.3}), more than one voxel ({h} m) from the material; {}",
+            i + 1,
+            p.x,
+            p.y,
+            p.z,
+            nodes.describe_bounds()
+        ),
     };
     let mut add = |n: usize, force: DVec3| {
         for c in 0..3 {
@@ -149,7 +169,10 @@ pub(crate) fn apply_loads(nodes: &Nodes, voxels: &[IVec3], loads: &[Load], f: &m
                             if !region_side_matches(&region, normal, traction) {
                                 continue;
                             }
-                            let corners: Vec<usize> = face_corners(v, axis, side).iter().filter_map(|c| nodes.index.get(c).map(|&n| n as usize)).collect();
+                            let corners: Vec<usize> = face_corners(v, axis, side)
+                                .iter()
+                                .filter_map(|c| nodes.index.get(c).map(|&n| n as usize))
+                                .collect();
                             if corners.len() != 4 || !corners.iter().all(|&n| inside(n)) {
                                 continue;
                             }
@@ -161,7 +184,14 @@ pub(crate) fn apply_loads(nodes: &Nodes, voxels: &[IVec3], loads: &[Load], f: &m
                     }
                 }
                 if faces == 0 {
-                    return Err(Error::Analysis { element: element.into(), reason: format!("load {} ({region}) finds no surface of the element to act on: {}", i + 1, nodes.describe_bounds()) });
+                    return Err(Error::Analysis {
+                        element: element.into(),
+                        reason: format!(
+                            "load {} ({region}) finds no surface of the element to act on: {}",
+                            i + 1,
+                            nodes.describe_bounds()
+                        ),
+                    });
                 }
             }
         }
@@ -222,7 +252,8 @@ pub(crate) fn check_supported(nodes: &Nodes, elements: &[[u32; 8]], fixed: &[u8]
     parts.sort_by_key(|p| p[0]);
     for part in &parts {
         let centre = part.iter().map(|&n| nodes.position(n)).sum::<DVec3>() / part.len() as f64;
-        let size = part.iter().map(|&n| nodes.position(n).distance(centre)).fold(0.0, f64::max).max(nodes.frame.voxel_size);
+        let size =
+            part.iter().map(|&n| nodes.position(n).distance(centre)).fold(0.0, f64::max).max(nodes.frame.voxel_size);
         // Each fixed component e at p forbids e·(a + ω × p) ≠ 0: the row
         // [e, p × e]; the part is held when these rows have rank 6.
         let mut normal = [[0.0f64; 6]; 6];
@@ -243,7 +274,11 @@ pub(crate) fn check_supported(nodes: &Nodes, elements: &[[u32; 8]], fixed: &[u8]
         }
         if !positive_definite(normal) {
             let held = part.iter().any(|&n| fixed[n] != 0);
-            let what = if held { "its supports leave it free to slide or turn (add supports that are not all on one line, or fix more directions)" } else { "no support reaches it" };
+            let what = if held {
+                "its supports leave it free to slide or turn (add supports that are not all on one line, or fix more directions)"
+            } else {
+                "no support reaches it"
+            };
             return Err(Error::Analysis {
                 element: element.into(),
                 reason: format!(

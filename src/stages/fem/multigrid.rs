@@ -66,7 +66,8 @@ impl Level {
     pub fn with_elements(elements: Vec<IVec3>) -> Level {
         let node_keys = sorted_unique(elements.iter().flat_map(|&e| (0..8).map(move |a| key(e + corner(a)))).collect());
         let find = |k: u64| node_keys.binary_search(&k).expect("corner is a node") as u32;
-        let corners: Vec<[u32; 8]> = elements.par_iter().map(|&e| std::array::from_fn(|a| find(key(e + corner(a))))).collect();
+        let corners: Vec<[u32; 8]> =
+            elements.par_iter().map(|&e| std::array::from_fn(|a| find(key(e + corner(a))))).collect();
         let nodes = node_keys.into_par_iter().map(unkey).collect();
         Level::with_connectivity(elements, nodes, corners)
     }
@@ -79,7 +80,16 @@ impl Level {
                 incident[c[a] as usize][a] = e as u32;
             }
         }
-        Level { elements, nodes, corners, incident, matrix: Vec::new(), matrices: Vec::new(), fixed: Vec::new(), inv_diag: Vec::new() }
+        Level {
+            elements,
+            nodes,
+            corners,
+            incident,
+            matrix: Vec::new(),
+            matrices: Vec::new(),
+            fixed: Vec::new(),
+            inv_diag: Vec::new(),
+        }
     }
 
     /// The finest level of `connectivity` (one element per voxel), all
@@ -89,7 +99,8 @@ impl Level {
         let mut level = connectivity;
         assert_eq!(fixed_mask.len(), level.nodes.len());
         // One matrix per pattern of fixed dofs among an element's 24.
-        let pattern = |c: &[u32; 8]| -> u32 { (0..8).fold(0u32, |m, a| m | (fixed_mask[c[a] as usize] as u32 & 7) << (3 * a)) };
+        let pattern =
+            |c: &[u32; 8]| -> u32 { (0..8).fold(0u32, |m, a| m | (fixed_mask[c[a] as usize] as u32 & 7) << (3 * a)) };
         let mut ids: HashMap<u32, u32> = HashMap::new();
         let mut matrices = Vec::new();
         level.matrix = level
@@ -125,7 +136,11 @@ impl Level {
         let children: Vec<[u32; 8]> = coarse
             .elements
             .par_iter()
-            .map(|&c| std::array::from_fn(|o| fine_keys.binary_search(&key(2 * c + corner(o))).map_or(NONE, |i| self.matrix[i])))
+            .map(|&c| {
+                std::array::from_fn(|o| {
+                    fine_keys.binary_search(&key(2 * c + corner(o))).map_or(NONE, |i| self.matrix[i])
+                })
+            })
             .collect();
         let mut ids: HashMap<[u32; 8], u32> = HashMap::new();
         let mut unique: Vec<[u32; 8]> = Vec::new();
@@ -158,7 +173,12 @@ impl Level {
             .into_par_iter()
             .flat_map_iter(|n| {
                 let inc = incident[n];
-                (0..3).map(move |c| -> f64 { (0..8).filter(|&a| inc[a] != NONE).map(|a| matrices[matrix[inc[a] as usize] as usize][25 * (3 * a + c)]).sum() })
+                (0..3).map(move |c| -> f64 {
+                    (0..8)
+                        .filter(|&a| inc[a] != NONE)
+                        .map(|a| matrices[matrix[inc[a] as usize] as usize][25 * (3 * a + c)])
+                        .sum()
+                })
             })
             .collect::<Vec<f64>>()
             .into_iter()
@@ -255,14 +275,16 @@ fn galerkin(children: &[u32; 8], fine: &[ElementMatrix]) -> ElementMatrix {
         for i in 0..24 {
             for b in 0..8 {
                 for c in 0..3 {
-                    kp[24 * i + 3 * b + c] = (0..8).filter(|&a| s[a][b] != 0.0).map(|a| k[24 * i + 3 * a + c] * s[a][b]).sum();
+                    kp[24 * i + 3 * b + c] =
+                        (0..8).filter(|&a| s[a][b] != 0.0).map(|a| k[24 * i + 3 * a + c] * s[a][b]).sum();
                 }
             }
         }
         for b in 0..8 {
             for c in 0..3 {
                 for j in 0..24 {
-                    out[24 * (3 * b + c) + j] += (0..8).filter(|&a| s[a][b] != 0.0).map(|a| s[a][b] * kp[24 * (3 * a + c) + j]).sum::<f64>();
+                    out[24 * (3 * b + c) + j] +=
+                        (0..8).filter(|&a| s[a][b] != 0.0).map(|a| s[a][b] * kp[24 * (3 * a + c) + j]).sum::<f64>();
                 }
             }
         }
@@ -303,7 +325,11 @@ impl Prolongation {
                 out
             })
             .collect();
-        let mut pairs: Vec<(u32, u32, f64)> = from.iter().enumerate().flat_map(|(f, ws)| ws.iter().filter(|w| w.0 != NONE).map(move |&(c, w)| (c, f as u32, w))).collect();
+        let mut pairs: Vec<(u32, u32, f64)> = from
+            .iter()
+            .enumerate()
+            .flat_map(|(f, ws)| ws.iter().filter(|w| w.0 != NONE).map(move |&(c, w)| (c, f as u32, w)))
+            .collect();
         pairs.par_sort_unstable_by_key(|p| (p.0, p.1));
         let mut to_start = vec![0u32; coarse.nodes.len() + 1];
         for p in &pairs {

@@ -27,7 +27,13 @@ pub struct SolverParams {
 
 impl Default for SolverParams {
     fn default() -> Self {
-        SolverParams { tolerance: 1e-8, max_iterations: 500, smoothing_sweeps: 2, jacobi_damping: 0.6, coarsest_nodes: 400 }
+        SolverParams {
+            tolerance: 1e-8,
+            max_iterations: 500,
+            smoothing_sweeps: 2,
+            jacobi_damping: 0.6,
+            coarsest_nodes: 400,
+        }
     }
 }
 
@@ -47,7 +53,8 @@ pub struct Convergence {
 const CHUNK: usize = 4096;
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let parts: Vec<f64> = a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum()).collect();
+    let parts: Vec<f64> =
+        a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum()).collect();
     parts.iter().sum()
 }
 
@@ -119,7 +126,8 @@ impl Hierarchy {
         let mut scratch = Vec::new();
         let norm_b = dot(b, b).sqrt();
         let mut x = vec![0.0; b.len()];
-        let mut conv = Convergence { iterations: 0, relative_residual: 0.0, levels: self.levels.len(), converged: true };
+        let mut conv =
+            Convergence { iterations: 0, relative_residual: 0.0, levels: self.levels.len(), converged: true };
         if norm_b == 0.0 {
             return (x, conv);
         }

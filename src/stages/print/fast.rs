@@ -108,8 +108,16 @@ pub fn fast_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterParam
             let support = support_cells as f64 * h.powi(3);
             let support_path = support * printer.support_density / (printer.extrusion_width_m * printer.layer_height_m);
             let height = (highest - lowest + 1) as f64 * h;
-            let candidate = FastPrint { down_axis: (axis, side), support_volume_m3: support, wall_path_m: wall, print_path_m: wall + support_path, height_m: height };
-            if best.is_none_or(|b| (candidate.support_volume_m3, candidate.height_m) < (b.support_volume_m3, b.height_m)) {
+            let candidate = FastPrint {
+                down_axis: (axis, side),
+                support_volume_m3: support,
+                wall_path_m: wall,
+                print_path_m: wall + support_path,
+                height_m: height,
+            };
+            if best
+                .is_none_or(|b| (candidate.support_volume_m3, candidate.height_m) < (b.support_volume_m3, b.height_m))
+            {
                 best = Some(candidate);
             }
         }

@@ -132,10 +132,18 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
     let mut finalists = orient::finalists(module, params)?;
     // Sorted, a direction found twice (refined onto a box face) is adjacent to itself.
-    finalists.sort_by(|(_, a), (_, b)| a.support_volume_m3.total_cmp(&b.support_volume_m3).then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2)).then(a.height_m.total_cmp(&b.height_m)));
+    finalists.sort_by(|(_, a), (_, b)| {
+        a.support_volume_m3
+            .total_cmp(&b.support_volume_m3)
+            .then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2))
+            .then(a.height_m.total_cmp(&b.height_m))
+    });
     finalists.dedup_by(|a, b| a.0.distance(b.0) < 1e-9);
     finalists.truncate(params.formwork_candidates.max(1));
-    let placed: Vec<Result<(Orientation, Mesh, SupportEstimate)>> = finalists.into_par_iter().map(|(down, support)| place_formwork(module, &closed, Orientation::new(module, down, support), params)).collect();
+    let placed: Vec<Result<(Orientation, Mesh, SupportEstimate)>> = finalists
+        .into_par_iter()
+        .map(|(down, support)| place_formwork(module, &closed, Orientation::new(module, down, support), params))
+        .collect();
     let mut best: Option<(Orientation, Mesh, SupportEstimate)> = None;
     for p in placed {
         let p = p?;
@@ -146,18 +154,35 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     let (orientation, shell, support) = best.expect("the search has finalists");
     let solid = Solid::from_mesh(&shell, "formwork shell")?;
     let path = print_path(&solid, support.support_volume_m3, &params.printer)?;
-    Ok(PrintedModule { orientation, module: orientation.apply(module), shell_volume_m3: solid.volume(), shell, support, path })
+    Ok(PrintedModule {
+        orientation,
+        module: orientation.apply(module),
+        shell_volume_m3: solid.volume(),
+        shell,
+        support,
+        path,
+    })
 }
 
 /// The formwork `closed` of `module` placed in `orientation` with its floor
 /// on the plate, opened, and its supports.
-fn place_formwork(module: &Mesh, closed: &Mesh, orientation: Orientation, params: &PrintParams) -> Result<(Orientation, Mesh, SupportEstimate)> {
+fn place_formwork(
+    module: &Mesh,
+    closed: &Mesh,
+    orientation: Orientation,
+    params: &PrintParams,
+) -> Result<(Orientation, Mesh, SupportEstimate)> {
     let placed = orientation.apply(module);
     let b = placed.bounds().expect("non-empty module");
     // On the plate under the formwork's floor.
     let lift = DVec3::new(0.0, 0.0, params.shell.wall_thickness_m) - DVec3::new(0.0, 0.0, b.min.z);
     let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation + lift };
-    let shell = opened(&Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?, b.max.z + lift.z, &params.shell)?.to_mesh()?;
+    let shell = opened(
+        &Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?,
+        b.max.z + lift.z,
+        &params.shell,
+    )?
+    .to_mesh()?;
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
     let floor = shell.bounds().map_or(0.0, |s| s.min.z);
     let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
@@ -165,6 +190,7 @@ fn place_formwork(module: &Mesh, closed: &Mesh, orientation: Orientation, params
     // are merged here, so the file is as closed and manifold as the mesh.
     let shell = shell.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or(shell);
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
-    let support = params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
+    let support =
+        params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
     Ok((orientation, shell, support))
 }

@@ -13,8 +13,8 @@
 
 use super::support::SupportEstimate;
 use super::PrintParams;
-use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::error::Result;
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
 use glam::{DMat3, DQuat, DVec3};
@@ -98,7 +98,10 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
 /// Chooses the print orientation of `mesh` (closed, outward).
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
     let tol = 1e-3;
-    let (down, support) = finalists(mesh, params)?.into_iter().reduce(|x, y| if better(&y.1, &x.1, tol) { y } else { x }).expect("candidates");
+    let (down, support) = finalists(mesh, params)?
+        .into_iter()
+        .reduce(|x, y| if better(&y.1, &x.1, tol) { y } else { x })
+        .expect("candidates");
     Ok(Orientation::new(mesh, down, support))
 }
 
@@ -125,7 +128,9 @@ pub fn finalists(mesh: &Mesh, params: &PrintParams) -> Result<Vec<(DVec3, Suppor
     let mut candidates = boxes.clone();
     // Largest hull faces first: a part often prints best on one of them.
     let hull = Solid::from_mesh(mesh, "module")?.hull()?.to_mesh()?;
-    let mut faces: Vec<(f64, DVec3)> = (0..hull.triangles.len()).map(|t| (hull.triangle_area(t), hull.triangle_normal(t).normalize_or_zero())).collect();
+    let mut faces: Vec<(f64, DVec3)> = (0..hull.triangles.len())
+        .map(|t| (hull.triangle_area(t), hull.triangle_normal(t).normalize_or_zero()))
+        .collect();
     faces.sort_by(|a, b| b.0.total_cmp(&a.0));
     candidates.extend(faces.iter().filter(|f| f.1 != DVec3::ZERO).take(params.hull_candidates).map(|f| f.1));
     candidates.extend(fibonacci_sphere(params.sphere_candidates));
@@ -136,7 +141,11 @@ pub fn finalists(mesh: &Mesh, params: &PrintParams) -> Result<Vec<(DVec3, Suppor
     // A total order for ranking (the tolerant comparison is not transitive).
     order.sort_by(|&i, &j| {
         let (a, b) = (&scored[i].1, &scored[j].1);
-        a.support_volume_m3.total_cmp(&b.support_volume_m3).then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2)).then(a.height_m.total_cmp(&b.height_m)).then(i.cmp(&j))
+        a.support_volume_m3
+            .total_cmp(&b.support_volume_m3)
+            .then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2))
+            .then(a.height_m.total_cmp(&b.height_m))
+            .then(i.cmp(&j))
     });
     let refined: Vec<DVec3> = order
         .iter()
@@ -146,12 +155,20 @@ pub fn finalists(mesh: &Mesh, params: &PrintParams) -> Result<Vec<(DVec3, Suppor
             let mut step = params.refine_start_deg.to_radians();
             while step >= params.refine_end_deg.to_radians() {
                 let (a, b) = perpendiculars(d);
-                let ring: Vec<DVec3> = (0..8).map(|k| {
-                    let phi = k as f64 * std::f64::consts::FRAC_PI_4;
-                    (d * step.cos() + (a * phi.cos() + b * phi.sin()) * step.sin()).normalize()
-                }).collect();
+                let ring: Vec<DVec3> = (0..8)
+                    .map(|k| {
+                        let phi = k as f64 * std::f64::consts::FRAC_PI_4;
+                        (d * step.cos() + (a * phi.cos() + b * phi.sin()) * step.sin()).normalize()
+                    })
+                    .collect();
                 let tried: Vec<(DVec3, SupportEstimate)> = ring.par_iter().map(|&r| (r, coarse(r))).collect();
-                match tried.into_iter().filter(|t| better(&t.1, &s, tol)).reduce(|x, y| if better(&y.1, &x.1, tol) { y } else { x }) {
+                match tried.into_iter().filter(|t| better(&t.1, &s, tol)).reduce(|x, y| {
+                    if better(&y.1, &x.1, tol) {
+                        y
+                    } else {
+                        x
+                    }
+                }) {
                     Some(t) => (d, s) = t,
                     None => step *= 0.5,
                 }

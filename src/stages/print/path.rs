@@ -36,7 +36,15 @@ pub struct PrinterParams {
 
 impl Default for PrinterParams {
     fn default() -> Self {
-        PrinterParams { extrusion_width_m: 0.0015, layer_height_m: 0.0006, walls: 1, support_density: 0.15, support_margin_m: 0.0015, speed_m_s: 0.05, material_density_kg_m3: 1240.0 }
+        PrinterParams {
+            extrusion_width_m: 0.0015,
+            layer_height_m: 0.0006,
+            walls: 1,
+            support_density: 0.15,
+            support_margin_m: 0.0015,
+            speed_m_s: 0.05,
+            material_density_kg_m3: 1240.0,
+        }
     }
 }
 

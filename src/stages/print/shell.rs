@@ -44,10 +44,15 @@ impl Default for ShellParams {
 pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     let t = params.wall_thickness_m;
     if !(t > 0.0 && params.voxel_fraction > 0.0) {
-        return Err(Error::Engine { context: "formwork shell".into(), message: format!("wall thickness {t} m and voxel fraction {} must be positive", params.voxel_fraction) });
+        return Err(Error::Engine {
+            context: "formwork shell".into(),
+            message: format!("wall thickness {t} m and voxel fraction {} must be positive", params.voxel_fraction),
+        });
     }
     let h = t * params.voxel_fraction;
-    let b = module.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell: module has no vertices".into() })?;
+    let b = module
+        .bounds()
+        .ok_or_else(|| Error::EmptyResult { context: "formwork shell: module has no vertices".into() })?;
     let frame = GridFrame::axis_aligned(h, b.min - DVec3::splat(2.0 * t));
     // The band must reach past the offset surface.
     let band = (t / h).ceil() as f32 + 3.0;
@@ -73,7 +78,10 @@ pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<
         return shell.try_clone();
     }
     let pad = DVec3::splat(1.0 + b.diagonal());
-    let lid = crate::foundation::shapes::box_mesh(DVec3::new(b.min.x, b.min.y, cut) - pad * DVec3::new(1.0, 1.0, 0.0), b.max + pad);
+    let lid = crate::foundation::shapes::box_mesh(
+        DVec3::new(b.min.x, b.min.y, cut) - pad * DVec3::new(1.0, 1.0, 0.0),
+        b.max + pad,
+    );
     shell.difference(&Solid::from_mesh(&lid, "formwork opening")?, "opening the formwork")
 }
 
@@ -94,7 +102,10 @@ fn clear_height(heights: impl Iterator<Item = f64>, z: f64, slack: f64) -> f64 {
     };
     let mut candidates = vec![z, z - slack];
     candidates.extend(near.windows(2).map(|w| 0.5 * (w[0] + w[1])).filter(|&c| c >= z - slack && c <= z));
-    candidates.into_iter().max_by(|&a, &b| clearance(a).total_cmp(&clearance(b)).then(a.total_cmp(&b))).expect("two candidates")
+    candidates
+        .into_iter()
+        .max_by(|&a, &b| clearance(a).total_cmp(&clearance(b)).then(a.total_cmp(&b)))
+        .expect("two candidates")
 }
 
 #[cfg(test)]

@@ -76,7 +76,11 @@ impl<'a> SupportModel<'a> {
                 match first.remove(&(b, a)) {
                     Some(other) => {
                         // Convex when the other triangle's far corner lies below this one's plane.
-                        let far = mesh.triangles[other as usize].iter().copied().find(|&v| v != a && v != b).expect("a triangle has a third corner");
+                        let far = mesh.triangles[other as usize]
+                            .iter()
+                            .copied()
+                            .find(|&v| v != a && v != b)
+                            .expect("a triangle has a third corner");
                         let p = mesh.positions[far as usize] - mesh.positions[a as usize];
                         if p.dot(normals[t]) < 0.0 {
                             ridges.push([a.min(b), a.max(b), (t as u32).min(other), (t as u32).max(other)]);
@@ -110,7 +114,11 @@ impl<'a> SupportModel<'a> {
     pub fn estimate(&self, down: DVec3, overhang_deg: f64, spacing: f64) -> SupportEstimate {
         let down = down.normalize();
         let depth = |p: DVec3| p.dot(down);
-        let (lo, hi) = self.mesh.positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| (lo.min(-depth(p)), hi.max(-depth(p))));
+        let (lo, hi) = self
+            .mesh
+            .positions
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| (lo.min(-depth(p)), hi.max(-depth(p))));
         // Height of p above the plate.
         let height = |p: DVec3| -depth(p) - lo;
         let on_plate = 1e-9 * self.scale;
@@ -139,7 +147,11 @@ impl<'a> SupportModel<'a> {
                             if upper && i + j + 1 >= k {
                                 continue;
                             }
-                            let (u, v) = if upper { ((i as f64 + 2.0 / 3.0), (j as f64 + 2.0 / 3.0)) } else { (i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0) };
+                            let (u, v) = if upper {
+                                ((i as f64 + 2.0 / 3.0), (j as f64 + 2.0 / 3.0))
+                            } else {
+                                (i as f64 + 1.0 / 3.0, j as f64 + 1.0 / 3.0)
+                            };
                             let (u, v) = (u / k as f64, v / k as f64);
                             let p = a + (b - a) * u + (c - a) * v;
                             let start = p + down * offset;
@@ -174,7 +186,12 @@ impl<'a> SupportModel<'a> {
                     // the edge flatter than the limit. (Between the facets of a
                     // smooth surface the outline advances no faster than the
                     // facets do.) Its strip is centred under it.
-                    let ridge = d1 > 0.0 && d2 > 0.0 && d1 <= threshold && d2 <= threshold && n1.dot(n2) <= SHARP && slope < flatter_than;
+                    let ridge = d1 > 0.0
+                        && d2 > 0.0
+                        && d1 <= threshold
+                        && d2 <= threshold
+                        && n1.dot(n2) <= SHARP
+                        && slope < flatter_than;
                     // An outline: one face overhangs, the other does not; the
                     // strip lies beside the edge, away from the overhanging face.
                     let outline = (d1 > threshold) != (d2 > threshold);
@@ -184,7 +201,10 @@ impl<'a> SupportModel<'a> {
                         let overhanging = if d1 > threshold { t1 } else { t2 };
                         let along = (pb - pa) - down * (pb - pa).dot(down);
                         let across = down.cross(along).try_normalize()?;
-                        let far = self.mesh.triangles[overhanging as usize].iter().map(|&v| self.mesh.positions[v as usize]).find(|&p| p != pa && p != pb)?;
+                        let far = self.mesh.triangles[overhanging as usize]
+                            .iter()
+                            .map(|&v| self.mesh.positions[v as usize])
+                            .find(|&p| p != pa && p != pb)?;
                         let away = if (far - pa).dot(across) > 0.0 { -across } else { across };
                         (self.margin, away * (0.5 * self.margin))
                     } else {

@@ -18,9 +18,9 @@
 //! size that fits.
 
 use crate::foundation::bvh::TriangleBvh;
-use crate::foundation::mbb::OrientedBox;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::grid::{GridFrame, MaskGrid};
+use crate::foundation::mbb::OrientedBox;
 use crate::foundation::mesh::Mesh;
 use glam::{DMat3, DVec3, IVec3, UVec3};
 use rayon::prelude::*;
@@ -70,7 +70,8 @@ impl Voxelization {
 /// `frame_box` when given, else world-aligned around the mesh's bounds.
 pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelParams) -> Result<Voxelization> {
     let h = params.voxel_size;
-    let bounds = mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "voxelize: mesh has no vertices".into() })?;
+    let bounds =
+        mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "voxelize: mesh has no vertices".into() })?;
     let (rotation, center, extents) = match frame_box {
         Some(b) => (b.axes, b.center, b.extents),
         None => (DMat3::IDENTITY, bounds.center(), bounds.size()),
@@ -82,7 +83,10 @@ pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelPara
     // An extent of 1.0000000000002 voxels is one voxel: rounding must not add a layer.
     let dims = (span / h - DVec3::splat(1e-9)).ceil().max(DVec3::ONE).as_uvec3();
     if params.max_voxels == 0 || !(h > 0.0 && h.is_finite()) {
-        return Err(Error::Engine { context: "voxelize".into(), message: format!("voxel size {h} m and a limit of {} voxels are not usable", params.max_voxels) });
+        return Err(Error::Engine {
+            context: "voxelize".into(),
+            message: format!("voxel size {h} m and a limit of {} voxels are not usable", params.max_voxels),
+        });
     }
     // Three budgets, each with the voxel size that fits it: solid voxels
     // (∝ 1/h³), columns (∝ 1/h²), and the dense index box later stages

@@ -8,7 +8,8 @@ use glam::DVec3;
 use std::path::Path;
 
 pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
-    let options = tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
+    let options =
+        tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
     let (models, _materials) = tobj::load_obj_buf(&mut &bytes[..], &options, |_| Err(tobj::LoadError::OpenFileFailed))
         .map_err(|e| Error::parse(path, diagnose(bytes).unwrap_or_else(|| format!("OBJ: {e}"))))?;
     // Consecutive runs of one object (tobj splits them at `usemtl`) form one element.

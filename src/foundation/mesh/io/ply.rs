@@ -112,7 +112,9 @@ fn parse_header(text: &str) -> std::result::Result<(bool, Vec<ElementDecl>, usiz
             ["end_header"] => break,
             ["format", "ascii", _] => binary = Some(false),
             ["format", "binary_little_endian", _] => binary = Some(true),
-            ["format", other, _] => return Err(format!("PLY format '{other}' is not supported (use ascii or binary_little_endian)")),
+            ["format", other, _] => {
+                return Err(format!("PLY format '{other}' is not supported (use ascii or binary_little_endian)"))
+            }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => elements.push(ElementDecl {
                 name: name.to_string(),
@@ -268,7 +270,8 @@ pub fn write_ply(path: &Path, mesh: &Mesh, colors: Option<&[[u8; 3]]>) -> Result
         for s in &mesh.scalars {
             header += &format!("property float {}\n", s.name);
         }
-        header += &format!("element face {}\nproperty list uchar uint vertex_indices\nend_header\n", mesh.triangles.len());
+        header +=
+            &format!("element face {}\nproperty list uchar uint vertex_indices\nend_header\n", mesh.triangles.len());
         w.write_all(header.as_bytes())?;
         for (v, p) in mesh.positions.iter().enumerate() {
             for c in p.to_array() {

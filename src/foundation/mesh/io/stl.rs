@@ -11,20 +11,24 @@ const HEADER: usize = 80;
 const RECORD: usize = 50;
 
 pub(super) fn read(path: &Path, bytes: &[u8], stem: &str) -> Result<Vec<RawElement>> {
-    let declared = (bytes.len() >= HEADER + 4)
-        .then(|| u32::from_le_bytes(bytes[HEADER..HEADER + 4].try_into().unwrap()) as usize);
+    let declared =
+        (bytes.len() >= HEADER + 4).then(|| u32::from_le_bytes(bytes[HEADER..HEADER + 4].try_into().unwrap()) as usize);
     let binary_size = declared.map(|n| HEADER + 4 + n * RECORD);
     if binary_size == Some(bytes.len()) {
         return Ok(vec![RawElement { name: stem.to_string(), mesh: read_binary(bytes) }]);
     }
-    let looks_ascii = bytes.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid")) && std::str::from_utf8(bytes).is_ok();
+    let looks_ascii = bytes.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid"))
+        && std::str::from_utf8(bytes).is_ok();
     if looks_ascii {
         return read_ascii(path, std::str::from_utf8(bytes).unwrap(), stem);
     }
     match (declared, binary_size) {
         (Some(n), Some(size)) => Err(Error::parse(
             path,
-            format!("binary STL declares {n} triangles ({size} bytes) but the file has {} bytes (truncated?)", bytes.len()),
+            format!(
+                "binary STL declares {n} triangles ({size} bytes) but the file has {} bytes (truncated?)",
+                bytes.len()
+            ),
         )),
         _ => Err(Error::parse(path, format!("too short for an STL file ({} bytes)", bytes.len()))),
     }
