@@ -158,7 +158,9 @@ fn default_runs_on_the_fixture_elements() {
 /// meshes; the baseline's are compared on the same figures.
 #[test]
 fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
-    use swarmcast::stages::agents::{evaluate, exact_figures, modularize_element, voxelize_element};
+    use swarmcast::app::config::{Config, DeflectionSource};
+    use swarmcast::app::pipeline::{modularize_element, piece_figures, Ctx};
+    use swarmcast::stages::agents::evaluate;
     use swarmcast::stages::cut::{random_line_modules, report::measure, BaselineParams, Clustered, CutParams};
     let model = swarmcast::foundation::mesh::io::load_model(
         &crate::common::fixture("sample_model.obj"),
@@ -173,10 +175,11 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
     let voxel = VoxelParams { voxel_size: 0.05, ..Default::default() };
     for name in PRINTED {
         let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-        let voxels = voxelize_element(element.mesh(), &voxel).unwrap();
-        let mut params = AgentParams::default();
-        params.modules = auto_modules(&voxels, &params.limits, params.density_kg_m3);
-        let done = modularize_element(element.mesh(), voxels, None, &params, 1, &CutParams::default(), name).unwrap();
+        let mut config = Config { voxel, ..Config::default() };
+        config.deflection.source = DeflectionSource::None;
+        config.modularize.variants = 1;
+        let done = modularize_element(element.mesh(), &config, &Ctx::default(), name).unwrap();
+        let params = done.agents;
         let baseline = random_line_modules(
             element.mesh(),
             name,
@@ -184,7 +187,12 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
         )
         .unwrap();
         let figures = |c: &Clustered| {
-            let exact = exact_figures(c, params.density_kg_m3, &params.limits).unwrap();
+            let exact: Vec<_> = c
+                .modules
+                .solids
+                .iter()
+                .map(|s| piece_figures(s, params.density_kg_m3, &params.limits).unwrap())
+                .collect();
             let graph = swarmcast::stages::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims);
             let path: f64 = evaluate(
                 &graph,
@@ -215,7 +223,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
         assert!(av <= bv && ap < bp, "{name}: agents {av} outside, {ap} m; random lines {bv} outside, {bp} m");
         // The agents' voxel figures against the exact meshes'.
         for (m, e) in done.run.modules.iter().zip(&exact) {
-            let (dm, dd) = (m.mass_kg / e.mass_kg - 1.0, m.dimension_m / e.dimension_m - 1.0);
+            let (dm, dd) = (m.mass_kg / e.mass_kg - 1.0, m.dimension_m / e.dimensions_m[0] - 1.0);
             worst_mass = worst_mass.max(dm.abs());
             worst_dimension = worst_dimension.max(dd.abs());
         }

@@ -10,6 +10,7 @@ mod cli;
 mod fem;
 mod grid;
 mod hygiene;
+mod layers;
 mod mesh_io;
 mod meshlab;
 mod pipeline;

@@ -302,14 +302,14 @@ fn the_configuration_file_round_trips_and_rejects_unknown_keys() {
     let r = swarmcast(&["config", "--print-defaults"], "2");
     assert!(r.status.success(), "{}", text(&r));
     let printed = String::from_utf8(r.stdout).unwrap();
-    let parsed: swarmcast::app::pipeline::Config = toml::from_str(&printed).unwrap();
-    assert_eq!(parsed, swarmcast::app::pipeline::Config::default());
+    let parsed: swarmcast::app::config::Config = toml::from_str(&printed).unwrap();
+    assert_eq!(parsed, swarmcast::app::config::Config::default());
     // A partial table keeps the pipeline's defaults for the keys it leaves out.
-    let partial = swarmcast::app::pipeline::Config::from_toml(
+    let partial = swarmcast::app::config::Config::from_toml(
         "[print.shell]\nwall_thickness_m = 0.004\n[deflection.analysis]\nself_weight = true\n",
     )
     .unwrap();
-    let defaults = swarmcast::app::pipeline::Config::default();
+    let defaults = swarmcast::app::config::Config::default();
     assert_eq!(partial.print.shell.wall_thickness_m, 0.004);
     assert_eq!(
         (partial.print.shell.voxel_fraction, partial.print.shell.adaptivity),

@@ -1,6 +1,17 @@
 //! The application: every element of a model through the stages with one
-//! configuration, and the run folder it writes.
+//! configuration, and the folders it writes.
+//!
+//! **Contents:** [`config`] (`swarmcast.toml`, one for every command),
+//! [`pipeline`] (the stages on one element, the module table and report),
+//! [`model`] (a whole model: [`model::run_model`]), [`commands`] (the
+//! single-stage commands), [`layout`] (every file and folder name and the
+//! shared writers), [`advice`] (errors worded in `swarmcast.toml` terms).
 //!
 //! Invariant: imports foundations and stages; nothing below imports it.
 
+pub mod advice;
+pub mod commands;
+pub mod config;
+pub mod layout;
+pub mod model;
 pub mod pipeline;

@@ -1,12 +1,14 @@
 //! Subcommands. User errors are printed as one readable message, never a
 //! backtrace; the exit code is 0 on success, 1 on any error, 2 on bad usage.
 
+mod advice;
 mod analyse;
 mod classify;
 mod cluster;
 mod fixtures;
 mod info;
 mod modularize;
+mod options;
 mod print;
 mod run;
 mod train;
@@ -38,7 +40,7 @@ enum Command {
     /// `run` on the embedded sample model (the README's first command).
     Demo(run::DemoArgs),
     /// The configuration file of `run`: `--print-defaults` writes every parameter.
-    Config(run::ConfigArgs),
+    Config(run::ConfigCommandArgs),
     /// Regenerates the sample model and the bad-input files of fixtures/.
     Fixtures(fixtures::FixturesArgs),
     /// Classifies every element as standard, combinatorial or custom.
@@ -57,6 +59,12 @@ enum Command {
 
 pub(crate) fn main() -> ExitCode {
     let cli = Cli::parse();
+    // `run` and `demo` take their settings from swarmcast.toml, the other
+    // commands from options: each is advised in its own terms.
+    let advise = match cli.command {
+        Command::Run(_) | Command::Demo(_) => swarmcast::app::advice::advice,
+        _ => advice::advice,
+    };
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Run(args) => run::run(&args),
@@ -74,28 +82,10 @@ pub(crate) fn main() -> ExitCode {
         Ok(code) => code,
         Err(e) => {
             eprintln!("error: {e:#}");
+            if let Some(hint) = e.chain().find_map(|c| c.downcast_ref::<swarmcast::Error>()).and_then(|e| e.hint()) {
+                eprintln!("  hint: {}", advise(hint));
+            }
             ExitCode::from(1)
         }
     }
-}
-
-/// File or folder names from element or file names: safe characters only,
-/// and unique even on file systems that ignore case (a repeated name gets
-/// `_2`, `_3`, …).
-pub(crate) fn file_names<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String> {
-    let mut taken = std::collections::BTreeSet::<String>::new();
-    names
-        .map(|n| {
-            let safe: String =
-                n.chars().map(|c| if c.is_ascii_alphanumeric() || "-_.".contains(c) { c } else { '_' }).collect();
-            let safe = if safe.is_empty() || safe.starts_with('.') { format!("element{safe}") } else { safe };
-            let mut name = safe.clone();
-            let mut k = 1;
-            while !taken.insert(name.to_lowercase()) {
-                k += 1;
-                name = format!("{safe}_{k}");
-            }
-            name
-        })
-        .collect()
 }

@@ -4,6 +4,7 @@
 //! a user fixes a file in one round. Manifold's status codes map to
 //! [`ManifoldStatus`] in exactly one place, [`ManifoldStatus::from_code`].
 
+use glam::{DVec3, IVec3};
 use std::fmt;
 use std::path::PathBuf;
 
@@ -84,13 +85,21 @@ pub enum Error {
         /// The exception's message.
         message: String,
     },
-    /// Clusters cannot be formed as asked (sources, connectivity).
-    #[error("{element}: {reason}")]
+    /// A plot or picture could not be drawn.
+    #[error("{context}: {message}")]
+    Drawing {
+        /// What was being drawn.
+        context: String,
+        /// The plotting library's message.
+        message: String,
+    },
+    /// Clusters or agents cannot be set up as asked (sources, connectivity).
+    #[error("{element}: {problem}")]
     Clustering {
         /// The element (or stage) concerned.
         element: String,
-        /// What is wrong and what to change.
-        reason: String,
+        /// What is wrong.
+        problem: ClusteringProblem,
     },
     /// A voxelization would need more voxels than allowed.
     #[error("voxel size {voxel_size_m} m needs about {needed} voxels, over the limit of {limit}; a voxel size of {suggested_m:.4} m or larger fits")]
@@ -104,29 +113,119 @@ pub enum Error {
         /// The smallest voxel size that fits, metres.
         suggested_m: f64,
     },
-    /// A structural analysis cannot run as set up (supports, loads).
-    #[error("{element}: {reason}")]
+    /// A voxel size or voxel limit that no voxelization can use.
+    #[error("voxel size {voxel_size_m} m and a limit of {max_voxels} voxels are not usable: the size must be a positive length and the limit at least 1")]
+    VoxelSettings {
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+        /// The voxel limit.
+        max_voxels: usize,
+    },
+    /// A structural analysis cannot run as set up (supports, loads, solver).
+    #[error("{element}: {problem}")]
     Analysis {
         /// The element analysed.
         element: String,
-        /// What is wrong and what to change.
-        reason: String,
+        /// What is wrong.
+        problem: AnalysisProblem,
     },
     /// An external deflection result cannot be used for an element.
-    #[error("{}: {reason}", path.display())]
+    #[error("{}: {problem}", path.display())]
     FieldImport {
         /// The result file.
         path: PathBuf,
         /// What is wrong, naming the element where it concerns one.
-        reason: String,
+        problem: FieldImportProblem,
+    },
+    /// No element of a model file could be read.
+    #[error("{}: no element could be read:\n  {}", path.display(), elements.join("\n  "))]
+    NoReadableElements {
+        /// The file.
+        path: PathBuf,
+        /// Why each element could not be read.
+        elements: Vec<String>,
+    },
+    /// Elements of a model could not be classified.
+    #[error("{}: {} elements could not be classified:\n  {}", path.display(), elements.len(), elements.join("\n  "))]
+    Unclassified {
+        /// The file.
+        path: PathBuf,
+        /// Each element and why.
+        elements: Vec<String>,
+    },
+    /// A module file for `print` holds more (or less) than one module.
+    #[error("{}: holds {elements} elements, one module per file is needed", path.display())]
+    NotOneModule {
+        /// The file.
+        path: PathBuf,
+        /// How many elements it holds.
+        elements: usize,
+    },
+    /// A configuration file or option is not a valid `swarmcast.toml`.
+    #[error("{origin}: {detail}")]
+    Config {
+        /// The file (or "the command line") the setting came from.
+        origin: String,
+        /// What is wrong, naming the key.
+        detail: String,
     },
     /// The output location cannot be used.
-    #[error("{}: {reason}", path.display())]
+    #[error("{}: {problem}", path.display())]
     Output {
         /// The output path.
         path: PathBuf,
         /// Why it cannot be used.
-        reason: String,
+        problem: OutputProblem,
+    },
+    /// Refined interface cells would not fit the cutters' lattice coordinates.
+    #[error(
+        "{cells} lattice cells along an axis (at {refine} fine cells per voxel) exceed the cutters' lattice of {limit}"
+    )]
+    LatticeTooLarge {
+        /// Fine lattice cells along the longest axis.
+        cells: i64,
+        /// Fine cells per voxel edge.
+        refine: u32,
+        /// The most the cutters' packed coordinates hold.
+        limit: i64,
+    },
+    /// Internal: a label repair stepped outside the box it labels.
+    #[error("{context}: a repair reached cell {cell}, outside the labelled box")]
+    RepairOutsideBox {
+        /// Which repair.
+        context: String,
+        /// The lattice cell it reached.
+        cell: IVec3,
+    },
+    /// Formwork shell settings that cannot make a shell.
+    #[error(
+        "formwork shell: wall thickness {wall_thickness_m} m and voxel fraction {voxel_fraction} must both be positive"
+    )]
+    ShellSettings {
+        /// The wall thickness, metres.
+        wall_thickness_m: f64,
+        /// The offset voxel as a fraction of the wall thickness.
+        voxel_fraction: f64,
+    },
+    /// A standard element cannot be divided into pieces under the mass limit.
+    #[error(
+        "{element}: dividing the standard element: pieces stay heavier than {max_mass_kg} kg at {max_pieces} bays"
+    )]
+    TooHeavy {
+        /// The element.
+        element: String,
+        /// The mass limit, kg.
+        max_mass_kg: f64,
+        /// The most bays tried.
+        max_pieces: usize,
+    },
+    /// A classifier file has the wrong shape or values.
+    #[error("{}: {problem}", path.display())]
+    Classifier {
+        /// The classifier file.
+        path: PathBuf,
+        /// What is wrong, naming the field.
+        problem: ClassifierProblem,
     },
 }
 
@@ -137,6 +236,376 @@ impl Error {
     pub(crate) fn parse(path: impl Into<PathBuf>, detail: impl Into<String>) -> Self {
         Error::Parse { path: path.into(), detail: detail.into() }
     }
+
+    /// Which setting to change, and which way, when one would help. Each
+    /// caller words it in its own terms (command-line options, or the keys
+    /// of `swarmcast.toml`).
+    pub fn hint(&self) -> Option<Hint> {
+        use AnalysisProblem as A;
+        use ClusteringProblem as C;
+        use FieldImportProblem as F;
+        match self {
+            Error::InvalidElements { elements, .. } => elements
+                .iter()
+                .flat_map(|e| &e.defects)
+                .any(|d| matches!(d, MeshDefect::TooLarge { .. }))
+                .then_some(Hint::CheckUnit),
+            Error::VoxelLimit { suggested_m, .. } => Some(Hint::LargerVoxel { at_least_m: *suggested_m }),
+            Error::VoxelSettings { .. } => Some(Hint::UsableVoxelSettings),
+            Error::Clustering { problem, .. } => match problem {
+                C::PairNotConnected { .. } | C::Unreached { .. } => Some(Hint::SmallerVoxel),
+                C::TooFewVoxels { .. } | C::SourcePaths { .. } => Some(Hint::SmallerVoxelOrFewerModules),
+                C::NoModules
+                | C::OddStarts { .. }
+                | C::StartNotMaterial { .. }
+                | C::FieldLength { .. }
+                | C::MissingSourceVoxel { .. }
+                | C::EmptySourceSet { .. } => None,
+            },
+            Error::Analysis { problem, .. } => Some(match problem {
+                A::NoSupports | A::NotSupported { held: false, .. } => Hint::AddSupport,
+                A::SupportHoldsNothing { .. } => Hint::MoveSupport,
+                A::NotSupported { held: true, .. } | A::Singular => Hint::SpreadSupports,
+                A::LoadOffMaterial { .. } | A::LoadFindsNoSurface { .. } => Hint::MoveLoad,
+                A::NoVoxels { .. } => Hint::SmallerVoxel,
+                A::NotConverged { .. } => Hint::MoreSolverIterations,
+            }),
+            Error::FieldImport { problem: F::AmbiguousProperty { .. } | F::NoSuchProperty { .. }, .. } => {
+                Some(Hint::NameFieldProperty)
+            }
+            Error::Output { problem: OutputProblem::NotAFolder | OutputProblem::ForeignFolder, .. } => {
+                Some(Hint::OtherOutputFolder)
+            }
+            Error::LatticeTooLarge { .. } => Some(Hint::LargerVoxelOrCoarserRefine),
+            Error::ShellSettings { .. } => Some(Hint::UsableShellSettings),
+            Error::TooHeavy { .. } => Some(Hint::CheckMassUnit),
+            Error::Classifier { .. } => Some(Hint::RetrainClassifier),
+            _ => None,
+        }
+    }
+}
+
+/// The setting an [`Error`] points at and which way to change it, for the
+/// caller to word in its own terms (`--voxel` on the command line,
+/// `[voxel] voxel_size` in `swarmcast.toml`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Hint {
+    /// A larger voxel size (at least this, metres), or a higher voxel limit.
+    LargerVoxel {
+        /// The smallest voxel size that fits the limit, metres.
+        at_least_m: f64,
+    },
+    /// A positive voxel size and a voxel limit of at least 1.
+    UsableVoxelSettings,
+    /// A smaller voxel size (the element falls apart or vanishes at this one).
+    SmallerVoxel,
+    /// A smaller voxel size or fewer modules.
+    SmallerVoxelOrFewerModules,
+    /// A (first) support, or one that reaches every part.
+    AddSupport,
+    /// Supports placed where the element is.
+    MoveSupport,
+    /// Supports not all on one line, or more fixed directions.
+    SpreadSupports,
+    /// Loads placed on the element.
+    MoveLoad,
+    /// More solver iterations or a looser tolerance.
+    MoreSolverIterations,
+    /// Name the vertex property that holds the imported result.
+    NameFieldProperty,
+    /// Another output folder.
+    OtherOutputFolder,
+    /// Check the model file's length unit.
+    CheckUnit,
+    /// A larger voxel size or fewer fine cells per voxel near interfaces.
+    LargerVoxelOrCoarserRefine,
+    /// Check the module mass limit (kilograms).
+    CheckMassUnit,
+    /// A positive formwork wall thickness and offset voxel fraction.
+    UsableShellSettings,
+    /// A classifier written by `swarmcast train`, or the shipped one.
+    RetrainClassifier,
+}
+
+/// Why clusters or agents cannot be set up.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClusteringProblem {
+    /// The two agents of a pair have no path through the material.
+    #[error("two agents of a pair are not connected through the material (the element has separate parts at {voxel_size_m} m)")]
+    PairNotConnected {
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+    },
+    /// Voxels no source reaches through the material.
+    #[error("{voxels} voxels are not connected to any source through the material (the element has separate parts at {voxel_size_m} m)")]
+    Unreached {
+        /// How many voxels.
+        voxels: usize,
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+    },
+    /// Fewer voxels than the modules need.
+    #[error("too few voxels: {voxels} for {modules} modules at {voxel_size_m} m (at least {needed} are needed)")]
+    TooFewVoxels {
+        /// The element's voxels.
+        voxels: usize,
+        /// The modules asked for.
+        modules: usize,
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+        /// The fewest voxels that would do.
+        needed: usize,
+    },
+    /// No modules asked for.
+    #[error("at least one module is needed")]
+    NoModules,
+    /// Start positions that do not pair up.
+    #[error("{starts} start positions: two per module are needed")]
+    OddStarts {
+        /// How many were given.
+        starts: usize,
+    },
+    /// A start position off the material.
+    #[error("start voxel {voxel} is not material")]
+    StartNotMaterial {
+        /// The voxel index coordinates.
+        voxel: IVec3,
+    },
+    /// A deflection field of the wrong length.
+    #[error("the deflection field has {values} values for {voxels} voxels")]
+    FieldLength {
+        /// Values in the field.
+        values: usize,
+        /// Voxels of the element.
+        voxels: usize,
+    },
+    /// Random source paths kept landing on voxels already taken.
+    #[error("could not place {modules} distinct source paths in {attempts} attempts")]
+    SourcePaths {
+        /// The modules asked for.
+        modules: usize,
+        /// Attempts made.
+        attempts: usize,
+    },
+    /// A source voxel index past the graph.
+    #[error("source voxel {voxel} does not exist (there are {voxels} voxels)")]
+    MissingSourceVoxel {
+        /// The index.
+        voxel: u32,
+        /// Voxels in the graph.
+        voxels: usize,
+    },
+    /// A source set with no voxel.
+    #[error("source set {set} is empty")]
+    EmptySourceSet {
+        /// Its index.
+        set: usize,
+    },
+}
+
+/// The extent of an element, metres, for messages about where things are.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementSpan {
+    /// Lowest corner.
+    pub min: DVec3,
+    /// Highest corner.
+    pub max: DVec3,
+}
+
+impl fmt::Display for ElementSpan {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (a, b) = (self.min, self.max);
+        write!(f, "the element spans x {:.3}…{:.3}, y {:.3}…{:.3}, z {:.3}…{:.3} m", a.x, b.x, a.y, b.y, a.z, b.z)
+    }
+}
+
+/// Why a structural analysis cannot run.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum AnalysisProblem {
+    /// No supports at all.
+    #[error("no supports: the element would float free")]
+    NoSupports,
+    /// A support whose region holds no node (or that fixes no direction).
+    #[error("support {support} ({region}) holds no node of the element: {span}")]
+    SupportHoldsNothing {
+        /// Its number, from 1.
+        support: usize,
+        /// Its region, as written.
+        region: String,
+        /// Where the element is.
+        span: ElementSpan,
+    },
+    /// A point or line load away from the material.
+    #[error("load {load} acts at ({:.3}, {:.3}, {:.3}), more than one voxel ({voxel_size_m} m) from the material; {span}", at.x, at.y, at.z)]
+    LoadOffMaterial {
+        /// Its number, from 1.
+        load: usize,
+        /// Where it acts, metres.
+        at: DVec3,
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+        /// Where the element is.
+        span: ElementSpan,
+    },
+    /// An area load whose region has no surface facing it.
+    #[error("load {load} ({region}) finds no surface of the element to act on: {span}")]
+    LoadFindsNoSurface {
+        /// Its number, from 1.
+        load: usize,
+        /// Its region, as written.
+        region: String,
+        /// Where the element is.
+        span: ElementSpan,
+    },
+    /// A connected part free to move as a rigid body.
+    #[error(
+        "a part of {nodes} nodes around ({:.3}, {:.3}, {:.3}) is not supported: {}",
+        centre.x,
+        centre.y,
+        centre.z,
+        if *held { "its supports leave it free to slide or turn" } else { "no support reaches it" }
+    )]
+    NotSupported {
+        /// Nodes in the part.
+        nodes: usize,
+        /// Its centre, metres.
+        centre: DVec3,
+        /// Whether any support holds some of its nodes.
+        held: bool,
+    },
+    /// The element has no voxels.
+    #[error("no voxels: the element is thinner than the voxel size ({voxel_size_m} m)")]
+    NoVoxels {
+        /// The voxel size, metres.
+        voxel_size_m: f64,
+    },
+    /// The stiffness matrix has no inverse.
+    #[error("the stiffness matrix is singular: the supports do not hold the element")]
+    Singular,
+    /// The iterative solver stopped short.
+    #[error("the solver did not converge in {iterations} iterations (relative residual {relative_residual:.1e}, asked {tolerance:.1e})")]
+    NotConverged {
+        /// Iterations run.
+        iterations: usize,
+        /// ‖b − A·u‖ / ‖b‖ reached.
+        relative_residual: f64,
+        /// The tolerance asked for.
+        tolerance: f64,
+    },
+}
+
+/// Why an external deflection result cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FieldImportProblem {
+    /// No property has a known result name and more or fewer than one is left.
+    #[error("cannot tell which vertex property holds the result (found: {})", names(found))]
+    AmbiguousProperty {
+        /// The candidate properties.
+        found: Vec<String>,
+    },
+    /// The named property is not in the file.
+    #[error("no vertex property '{name}' (found: {})", names(found))]
+    NoSuchProperty {
+        /// The name asked for.
+        name: String,
+        /// The candidate properties.
+        found: Vec<String>,
+    },
+    /// A face index past the vertices.
+    #[error("face {face} refers to vertex {vertex}, but there are {vertices} vertices")]
+    FaceOutOfRange {
+        /// The face, from 0.
+        face: usize,
+        /// The index it uses.
+        vertex: u32,
+        /// Vertices in the file.
+        vertices: usize,
+    },
+    /// A CSV row with a NaN or infinite number.
+    #[error("line {line}: values must be finite numbers")]
+    NonFiniteRow {
+        /// The line, from 1.
+        line: usize,
+    },
+    /// A CSV row that is not four numbers.
+    #[error("line {line}: expected x,y,z,value, found '{row}'")]
+    BadRow {
+        /// The line, from 1.
+        line: usize,
+        /// Its text.
+        row: String,
+    },
+    /// Neither PLY nor CSV.
+    #[error("expected a .ply (per-vertex scalar) or a .csv (x,y,z,value), found {}", match extension { Some(e) => format!("'.{e}'"), None => "no extension".into() })]
+    UnknownFormat {
+        /// The file's extension, if any.
+        extension: Option<String>,
+    },
+    /// No points in the file.
+    #[error("no points")]
+    NoPoints,
+    /// A point whose value is NaN or infinite.
+    #[error("point {point} has a value that is not a finite number")]
+    NonFiniteValue {
+        /// The point, from 0.
+        point: usize,
+    },
+    /// Surface voxels too far from every point.
+    #[error("the points do not cover element {element}: {uncovered} of its surface voxels are more than {limit_m:.3} m from every point, the first at ({:.3}, {:.3}, {:.3})", first.x, first.y, first.z)]
+    NotCovered {
+        /// The element.
+        element: String,
+        /// Surface voxels not covered.
+        uncovered: usize,
+        /// The coverage distance, metres.
+        limit_m: f64,
+        /// The first uncovered voxel's centre, metres.
+        first: DVec3,
+    },
+}
+
+fn names(found: &[String]) -> String {
+    if found.is_empty() {
+        "none".into()
+    } else {
+        found.join(", ")
+    }
+}
+
+/// Why an output location cannot be used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum OutputProblem {
+    /// Something other than a folder is there.
+    #[error("exists and is not a folder")]
+    NotAFolder,
+    /// A folder with other files is there.
+    #[error("exists, is not empty and was not written by swarmcast")]
+    ForeignFolder,
+    /// The path cannot be handed to OpenVDB.
+    #[error("path is not valid UTF-8")]
+    NotUtf8,
+}
+
+/// What is wrong with a classifier file.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ClassifierProblem {
+    /// Not JSON of a classifier's shape; serde's message names the field
+    /// and the line.
+    #[error("not a swarmcast classifier: {detail}")]
+    Shape {
+        /// serde's message.
+        detail: String,
+    },
+    /// A field with the wrong size or value.
+    #[error("{field}: {found}, expected {expected}")]
+    Field {
+        /// The field's path, e.g. `model.mean[1]`.
+        field: String,
+        /// What it holds.
+        found: String,
+        /// What it must hold.
+        expected: String,
+    },
 }
 
 /// All defects found in one element.
@@ -204,7 +673,7 @@ pub enum MeshDefect {
         limit: usize,
     },
     /// The element is implausibly large for a building element.
-    #[error("spans {extent_m:.4e} m, over the {limit_m} m limit (is --unit right?)")]
+    #[error("spans {extent_m:.4e} m, over the {limit_m} m limit (wrong length unit?)")]
     TooLarge {
         /// Largest bounding-box side, metres.
         extent_m: f64,

@@ -20,3 +20,4 @@ pub(crate) mod predicates;
 pub mod render;
 pub mod shapes;
 pub mod solid;
+pub(crate) mod union_find;

@@ -7,7 +7,7 @@
 //! An existing folder is only replaced if swarmcast made it (it holds
 //! [`OutputDir::MARKER`]), so nothing a user put there is lost.
 
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{Error, OutputProblem, Result};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -57,15 +57,15 @@ impl OutputDir {
     /// not an earlier swarmcast output folder (or an empty folder).
     pub fn create(target: &Path) -> Result<OutputDir> {
         if target.exists() {
-            let reason = if !target.is_dir() {
-                Some("exists and is not a folder")
+            let problem = if !target.is_dir() {
+                Some(OutputProblem::NotAFolder)
             } else if !target.join(Self::MARKER).exists() && !is_empty_dir(target)? {
-                Some("exists, is not empty and was not written by swarmcast; choose another --out")
+                Some(OutputProblem::ForeignFolder)
             } else {
                 None
             };
-            if let Some(reason) = reason {
-                return Err(Error::Output { path: target.into(), reason: reason.into() });
+            if let Some(problem) = problem {
+                return Err(Error::Output { path: target.into(), problem });
             }
         }
         let parent = parent_of(target);

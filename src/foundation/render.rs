@@ -42,7 +42,7 @@ impl Default for View {
 }
 
 fn draw_error(e: impl std::fmt::Display) -> Error {
-    Error::Engine { context: "drawing a render".into(), message: e.to_string() }
+    Error::Drawing { context: "drawing a render".into(), message: e.to_string() }
 }
 
 /// Offsets that move each mesh away from the centre of them all by

@@ -18,29 +18,27 @@
 //! error and the element still finishes; nothing here depends on the
 //! thread count (variants and modules run in parallel, results in order).
 
-mod config;
+mod deflection;
 mod modules;
 mod report;
 mod standard;
 
-pub use config::{
-    Auto, ClassifyConfig, Config, DeflectionConfig, DeflectionSource, ImportedField, ModularizeConfig, ModuleCount,
-};
+pub use deflection::{deflection_field, AnalysisFigures, Deflection};
 pub use modules::{ElementRow, ModuleFigures, ModuleRow, PartitionRow, PrintRow, RunRow, Totals};
 pub use report::{ElementFailure, InputFile, ModelReport};
 pub use standard::{divide_standard, piece_figures, Division};
 
+use crate::app::config::{Auto, Config, ModuleCount};
 use crate::foundation::error::Result;
 use crate::foundation::mbb::OrientedBox;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
-use crate::stages::agents::{auto_modules, cut_run, run_variants, voxelize_element, AgentParams, Run, VariantMetrics};
+use crate::stages::agents::{auto_modules, run_variants, AgentParams, Run, VariantMetrics};
 use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ElementReport, ModuleReport};
-use crate::stages::cut::Clustered;
-use crate::stages::fem::{self, import, VoxelField};
+use crate::stages::cut::{cut_clusters, Clustered};
 use crate::stages::print::{print_module, PrintedModule};
+use crate::stages::voxel::voxelize_element;
 use rayon::prelude::*;
-use std::path::Path;
 use std::time::{Duration, Instant};
 
 /// Wall time of each stage of one element (not in any report: they would
@@ -77,12 +75,13 @@ pub struct StandardElement {
     pub times: StageTimes,
 }
 
-/// A printed-formwork element modularized by agents, cut and printed.
-pub struct PrintedElement {
+/// A printed-formwork element modularized by agents and cut exactly: what
+/// `swarmcast modularize` writes, and `run` before the print model.
+pub struct ModularizedElement {
     /// Exact modules and their voxels.
     pub clustered: Clustered,
-    /// The deflection field on the voxels, if any, and where it came from.
-    pub deflection: Option<(VoxelField, String)>,
+    /// The deflection field on the voxels, if any.
+    pub deflection: Option<Deflection>,
     /// The parameters the agents ran with (module count resolved).
     pub agents: AgentParams,
     /// The best variant's run.
@@ -91,16 +90,22 @@ pub struct PrintedElement {
     pub variants: Vec<VariantMetrics>,
     /// Index of the best variant.
     pub best: usize,
-    /// Per module its kernel measures.
+    /// Per module its kernel measures (deflection means included).
     pub kernel: Vec<ModuleReport>,
     /// The partition check.
     pub partition: ElementReport,
     /// Per module its figures from the exact mesh.
     pub figures: Vec<ModuleFigures>,
-    /// Per module its print model, or why it failed.
-    pub printed: Vec<std::result::Result<PrintedModule, String>>,
     /// Stage times.
     pub times: StageTimes,
+}
+
+/// A modularized element with the print model of every module.
+pub struct PrintedElement {
+    /// The modules.
+    pub modules: ModularizedElement,
+    /// Per module its print model, or why it failed.
+    pub printed: Vec<std::result::Result<PrintedModule, String>>,
 }
 
 /// Called with an element's name and each stage as it starts.
@@ -148,36 +153,32 @@ pub fn standard_element(
     Ok(StandardElement { division, kernel, partition, figures, times })
 }
 
-/// Modularizes, cuts and prints a combinatorial or custom element.
-/// `config_dir` resolves relative paths of imported deflection results.
-pub fn printed_element(
-    mesh: &Mesh,
-    config: &Config,
-    config_dir: &Path,
-    ctx: &Ctx,
-    name: &str,
-) -> Result<PrintedElement> {
+/// Voxelizes (own frame), finds the deflection, runs the agent variants,
+/// cuts the best one exactly and measures the modules.
+pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -> Result<ModularizedElement> {
     let mut times = StageTimes::default();
     ctx.stage(name, "voxelizing");
     let voxels = timed(&mut times.voxelize, || voxelize_element(mesh, &config.voxel))?;
     ctx.stage(name, "deflection");
-    let deflection = timed(&mut times.deflection, || deflection_field(&voxels, config, config_dir, name))?;
+    let deflection = timed(&mut times.deflection, || deflection_field(&voxels, &config.deflection, name))?;
     let mut agents = AgentParams { seed: config.seed, ..config.agents };
     agents.modules = match config.modularize.modules {
         ModuleCount::Count(k) => k,
         ModuleCount::Word(Auto::Auto) => auto_modules(&voxels, &agents.limits, agents.density_kg_m3),
     };
-    let mapped = deflection.as_ref().map(|(f, _)| f.mapped.as_slice());
+    let mapped = deflection.as_ref().map(|d| d.field.mapped.as_slice());
     ctx.stage(name, "agents");
     let (mut runs, variants, best) =
         timed(&mut times.agents, || run_variants(&voxels, mapped, &agents, config.modularize.variants, name))?;
     let run = runs.swap_remove(best);
     ctx.stage(name, "cutting");
-    let clustered = timed(&mut times.cut, || cut_run(mesh, voxels, &run, agents.modules, &config.cut, name))?;
+    let clustered = timed(&mut times.cut, || {
+        cut_clusters(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)
+    })?;
     let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
         let (mut kernel, partition) = measure(name, mesh.signed_volume(), &clustered)?;
-        if let Some((f, _)) = &deflection {
-            add_deflection_means(&mut kernel, &clustered, &f.mapped);
+        if let Some(d) = &deflection {
+            add_deflection_means(&mut kernel, &clustered, &d.field.mapped);
         }
         let figures = clustered
             .modules
@@ -187,21 +188,15 @@ pub fn printed_element(
             .collect::<Result<Vec<_>>>()?;
         Ok((kernel, partition, figures))
     })?;
+    Ok(ModularizedElement { clustered, deflection, agents, run, variants, best, kernel, partition, figures, times })
+}
+
+/// Modularizes, cuts and prints a combinatorial or custom element.
+pub fn printed_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -> Result<PrintedElement> {
+    let mut modules = modularize_element(mesh, config, ctx, name)?;
     ctx.stage(name, "printing formwork");
-    let printed = timed(&mut times.print, || print_all(&clustered.modules.solids, config, name))?;
-    Ok(PrintedElement {
-        clustered,
-        deflection,
-        agents,
-        run,
-        variants,
-        best,
-        kernel,
-        partition,
-        figures,
-        printed,
-        times,
-    })
+    let printed = timed(&mut modules.times.print, || print_all(&modules.clustered.modules.solids, config, name))?;
+    Ok(PrintedElement { modules, printed })
 }
 
 /// The print model of every module, in parallel; a failure stays with its module.
@@ -220,24 +215,4 @@ fn print_all(solids: &[Solid], config: &Config, name: &str) -> Result<Vec<std::r
             }
         })
         .collect())
-}
-
-/// The element's deflection field: imported for this element, else built in or none.
-fn deflection_field(
-    voxels: &crate::stages::voxel::Voxelization,
-    config: &Config,
-    config_dir: &Path,
-    name: &str,
-) -> Result<Option<(VoxelField, String)>> {
-    if let Some(imported) = config.deflection.imported.get(name) {
-        let file = config_dir.join(&imported.file);
-        let points = import::read_points(&file, imported.property.as_deref())?;
-        return Ok(Some((import::voxel_values(voxels, &points, &file, name)?, file.display().to_string())));
-    }
-    Ok(match config.deflection.source {
-        DeflectionSource::Builtin => {
-            Some((fem::analyse(voxels, &config.deflection.analysis, name)?.2, "built-in".into()))
-        }
-        DeflectionSource::None => None,
-    })
 }

@@ -1,7 +1,7 @@
 //! The module table (the paper's Figure 6c): one row per module, totals
 //! per element and per model, always sums of the rows they stand for.
 
-use super::{PrintedElement, StandardElement};
+use super::{ModularizedElement, PrintedElement, StandardElement};
 use crate::stages::agents::{Limits, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::report::{ElementReport, ModuleReport};
@@ -28,11 +28,7 @@ impl ModuleFigures {
         let mut sides = extents.to_array();
         sides.sort_by(|a, b| b.total_cmp(a));
         let mass_kg = volume_m3 * density_kg_m3;
-        // A bay of exactly the largest dimension measures it to rounding.
-        let slack = 1.0 + 1e-9;
-        let within_limits = mass_kg <= limits.max_mass_kg * slack
-            && mass_kg * slack >= limits.min_mass_kg
-            && sides[0] <= limits.max_dimension_m * slack;
+        let within_limits = limits.admit(mass_kg, sides[0]);
         ModuleFigures { volume_m3, mass_kg, dimensions_m: sides, within_limits }
     }
 }
@@ -132,6 +128,30 @@ impl ModuleRow {
     }
 }
 
+impl ModuleRow {
+    /// The rows of a modularized element, with each module's print model
+    /// (or its failure) where the element was printed.
+    pub fn of_modularized(
+        e: &ModularizedElement,
+        printed: Option<&[std::result::Result<PrintedModule, String>]>,
+    ) -> Vec<ModuleRow> {
+        e.kernel
+            .iter()
+            .zip(&e.figures)
+            .enumerate()
+            .map(|(id, (k, &f))| {
+                let mut row = ModuleRow::new(k, f);
+                match printed.map(|p| &p[id]) {
+                    Some(Ok(p)) => row.print = Some(p.into()),
+                    Some(Err(error)) => row.print_error = Some(error.clone()),
+                    None => {}
+                }
+                row
+            })
+            .collect()
+    }
+}
+
 /// Sums over modules.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Totals {
@@ -192,6 +212,14 @@ pub struct PartitionRow {
     pub max_overlap_m3: f64,
 }
 
+impl PartitionRow {
+    /// The modules fill the element (volume sum within 1e-6 relative) and
+    /// do not overlap (largest overlap within 1e-9 of its volume).
+    pub fn exact(&self) -> bool {
+        self.relative_difference <= 1e-6 && self.max_overlap_m3 <= 1e-9 * self.volume_m3.abs()
+    }
+}
+
 impl From<&ElementReport> for PartitionRow {
     fn from(e: &ElementReport) -> PartitionRow {
         PartitionRow {
@@ -223,6 +251,22 @@ pub struct RunRow {
     pub steps: usize,
     /// The step from which it was at rest.
     pub settled_step: usize,
+}
+
+impl RunRow {
+    /// How the agents ran on `e`.
+    pub fn of(e: &ModularizedElement) -> RunRow {
+        RunRow {
+            voxels: e.clustered.voxels.coords.len(),
+            deflection_source: e.deflection.as_ref().map(|d| d.source.clone()),
+            variants: e.variants.len(),
+            seed: e.variants[e.best].seed,
+            converged: e.run.converged,
+            stop_reason: e.run.stop_reason,
+            steps: e.run.steps.len(),
+            settled_step: e.run.settled_step,
+        }
+    }
 }
 
 /// One element of the report.
@@ -283,31 +327,8 @@ impl ElementRow {
         folder: String,
         e: &PrintedElement,
     ) -> ElementRow {
-        let modules: Vec<ModuleRow> = e
-            .kernel
-            .iter()
-            .zip(&e.figures)
-            .zip(&e.printed)
-            .map(|((k, &f), p)| {
-                let mut row = ModuleRow::new(k, f);
-                match p {
-                    Ok(p) => row.print = Some(p.into()),
-                    Err(error) => row.print_error = Some(error.clone()),
-                }
-                row
-            })
-            .collect();
+        let modules = ModuleRow::of_modularized(&e.modules, Some(&e.printed));
         let totals = Totals::of(&modules);
-        let run = RunRow {
-            voxels: e.clustered.voxels.coords.len(),
-            deflection_source: e.deflection.as_ref().map(|(_, s)| s.clone()),
-            variants: e.variants.len(),
-            seed: e.variants[e.best].seed,
-            converged: e.run.converged,
-            stop_reason: e.run.stop_reason,
-            steps: e.run.steps.len(),
-            settled_step: e.run.settled_step,
-        };
         ElementRow {
             name: name.into(),
             class,
@@ -315,8 +336,8 @@ impl ElementRow {
             method: "agents",
             folder,
             bays: None,
-            run: Some(run),
-            partition: (&e.partition).into(),
+            run: Some(RunRow::of(&e.modules)),
+            partition: (&e.modules.partition).into(),
             modules,
             totals,
         }
@@ -325,9 +346,7 @@ impl ElementRow {
     /// An exact partition, every module within its limits, every print
     /// model done and, for agents, a run that came to rest.
     pub fn all_good(&self) -> bool {
-        let p = &self.partition;
-        let exact = p.relative_difference <= 1e-6 && p.max_overlap_m3 <= 1e-9 * p.volume_m3.abs();
-        exact
+        self.partition.exact()
             && self.totals.outside_limits == 0
             && self.totals.print_failures == 0
             && self.run.as_ref().is_none_or(|r| r.converged)

@@ -2,7 +2,8 @@
 //! element's row and module table, the failures, and the model's totals;
 //! as JSON and as Markdown for people.
 
-use super::{Config, ElementRow, Totals};
+use super::{ElementRow, Totals};
+use crate::app::config::Config;
 use crate::stages::classify::Class;
 use serde::Serialize;
 use std::fmt::Write;

@@ -61,12 +61,10 @@ pub fn divide_standard(
         let axis = longer_bays(&bays);
         bays[axis] += 1;
         if bays[0] * bays[1] > MAX_PIECES {
-            return Err(Error::Engine {
-                context: format!("{name}: dividing the standard element"),
-                message: format!(
-                    "pieces stay heavier than {} kg at {MAX_PIECES} bays (is the mass limit in kg?)",
-                    limits.max_mass_kg
-                ),
+            return Err(Error::TooHeavy {
+                element: name.to_string(),
+                max_mass_kg: limits.max_mass_kg,
+                max_pieces: MAX_PIECES,
             });
         }
     }

@@ -1,7 +1,7 @@
 //! Writing several named grids into one `.vdb` file, and reading them back.
 
 use super::{vdb_error, ClusterGrid, FieldGrid, MaskGrid};
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{Error, OutputProblem, Result};
 use crate::foundation::ffi::vdb as ffi;
 use crate::foundation::output::replace_atomically;
 use cxx::UniquePtr;
@@ -19,7 +19,7 @@ pub enum GridRef<'a> {
 }
 
 fn path_str(path: &Path) -> Result<&str> {
-    path.to_str().ok_or_else(|| Error::Output { path: path.into(), reason: "path is not valid UTF-8".into() })
+    path.to_str().ok_or_else(|| Error::Output { path: path.into(), problem: OutputProblem::NotUtf8 })
 }
 
 /// Writes the grids, each under its name, into one `.vdb` file, atomically

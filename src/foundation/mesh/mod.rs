@@ -27,7 +27,6 @@ mod weld;
 pub use hygiene::{prepare_element, HygieneParams, Repairs};
 pub use measure::Aabb;
 pub use topology::{split_nonmanifold_vertices, split_sheets, EdgeCensus};
-pub(crate) use weld::find as union_find_root;
 
 use glam::DVec3;
 

@@ -2,6 +2,7 @@
 //! the splitting of vertices where separate surface sheets touch.
 
 use super::Mesh;
+use crate::foundation::union_find::UnionFind;
 
 /// How the triangles of a mesh share edges.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -111,27 +112,6 @@ pub(crate) fn triangle_components(neighbours: &[Vec<(u32, bool)>]) -> (Vec<u32>,
     (component, count)
 }
 
-struct UnionFind(Vec<u32>);
-
-impl UnionFind {
-    fn find(&mut self, mut x: u32) -> u32 {
-        while self.0[x as usize] != x {
-            let parent = self.0[x as usize];
-            self.0[x as usize] = self.0[parent as usize];
-            x = parent;
-        }
-        x
-    }
-    fn union(&mut self, a: u32, b: u32) {
-        let (ra, rb) = (self.find(a), self.find(b));
-        // The smaller root wins so the result does not depend on call order.
-        if ra != rb {
-            let (lo, hi) = (ra.min(rb), ra.max(rb));
-            self.0[hi as usize] = lo;
-        }
-    }
-}
-
 /// Duplicates every vertex where two or more surface sheets meet at a point
 /// (a "bow-tie" or pinch vertex), one copy per fan of triangles connected
 /// through edges at that vertex. Returns how many vertices were added.
@@ -154,7 +134,7 @@ pub fn split_sheets(mesh: &mut Mesh, owner: Option<&[u32]>) -> usize {
         let k = mesh.triangles[t as usize].iter().position(|&x| x == v).expect("vertex in triangle");
         t * 3 + k as u32
     };
-    let mut fans = UnionFind((0..mesh.triangles.len() as u32 * 3).collect());
+    let mut fans = UnionFind::new(mesh.triangles.len() * 3);
     let sides = sorted_sides(mesh);
     for run in edge_runs(&sides) {
         for (i, a) in run.iter().enumerate() {

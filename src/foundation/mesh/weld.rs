@@ -2,6 +2,7 @@
 //! void surfaces of a solid.
 
 use super::{split_nonmanifold_vertices, Mesh, VertexScalar};
+use crate::foundation::union_find::UnionFind;
 use glam::DVec3;
 use std::collections::HashMap;
 use std::hash::Hash;
@@ -88,21 +89,16 @@ impl Mesh {
     /// Signed volume of each vertex-connected surface of this closed mesh,
     /// and the surface of every triangle.
     fn surface_volumes(&self) -> (Vec<f64>, Vec<u32>) {
-        let n = self.positions.len();
-        let mut root: Vec<u32> = (0..n as u32).collect();
+        let mut surfaces = UnionFind::new(self.positions.len());
         for t in &self.triangles {
-            let a = find(&mut root, t[0]);
-            for &v in &t[1..] {
-                let b = find(&mut root, v);
-                let (lo, hi) = (a.min(b), a.max(b));
-                root[hi as usize] = lo;
-            }
+            surfaces.union(t[0], t[1]);
+            surfaces.union(t[0], t[2]);
         }
         let mut surface_of_root: HashMap<u32, u32> = HashMap::new();
         let mut volumes = Vec::new();
         let mut surface = Vec::with_capacity(self.triangles.len());
         for (t, tri) in self.triangles.iter().enumerate() {
-            let r = find(&mut root, tri[0]);
+            let r = surfaces.find(tri[0]);
             let s = *surface_of_root.entry(r).or_insert_with(|| {
                 volumes.push(0.0);
                 volumes.len() as u32 - 1
@@ -153,16 +149,6 @@ impl Mesh {
     }
 }
 
-/// Root of `x` in a union-find forest (`root[i]` is `i`'s parent), halving
-/// the path on the way.
-pub(crate) fn find(root: &mut [u32], mut x: u32) -> u32 {
-    while root[x as usize] != x {
-        root[x as usize] = root[root[x as usize] as usize];
-        x = root[x as usize];
-    }
-    x
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -195,5 +181,15 @@ mod tests {
         assert!(welded.is_closed_two_manifold());
         assert_eq!(welded.positions.len(), outer.positions.len());
         assert!(outer.welded_to_single_precision(1e3).is_none(), "nothing to merge");
+    }
+
+    #[test]
+    fn a_triangle_joining_two_surfaces_makes_them_one() {
+        // The last triangle's first corner is in neither earlier surface, and
+        // both have smaller roots: both must join it (a single parent link
+        // per corner would keep only the second).
+        let positions = (0..9).map(|i| DVec3::new(i as f64, (i * i) as f64, 0.0)).collect();
+        let mesh = Mesh::new(positions, vec![[0, 1, 2], [3, 4, 5], [6, 0, 3]]);
+        assert_eq!(mesh.surface_volumes().1, [0, 0, 0]);
     }
 }

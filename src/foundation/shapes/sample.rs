@@ -241,7 +241,7 @@ element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
         BadFixture { file_name: "index_out_of_range.ply", contents: ply_out_of_range, expected_message: "index_out_of_range: 1 triangle corners refer to missing vertices (first: triangle 2 uses vertex 99, but there are 4)" },
         BadFixture { file_name: "zero_volume.obj", contents: obj_text("sheet_01", &CUBE_V[..3], &[[1, 2, 3], [1, 3, 2]]), expected_message: "sheet_01: encloses no volume" },
         BadFixture { file_name: "non_orientable.obj", contents: obj_text("knot_01", &rp2_v, &rp2_faces), expected_message: "knot_01: cannot be oriented consistently" },
-        BadFixture { file_name: "too_large.stl", contents: huge_stl.into_bytes(), expected_message: "bridge_deck: spans 5.0000e3 m, over the 1000 m limit (is --unit right?)" },
+        BadFixture { file_name: "too_large.stl", contents: huge_stl.into_bytes(), expected_message: "bridge_deck: spans 5.0000e3 m, over the 1000 m limit (wrong length unit?)" },
         BadFixture { file_name: "truncated.stl", contents: truncated, expected_message: "binary STL declares 12 triangles (684 bytes) but the file has 334 bytes (truncated?)" },
         BadFixture { file_name: "not_a_mesh.ply", contents: b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nthis is not a header\nend_header\n".to_vec(), expected_message: "PLY: unexpected header line 'this is not a header'" },
         BadFixture { file_name: "no_faces.obj", contents: obj_text("beam_09", &CUBE_V, &[]), expected_message: "no elements (no triangles found)" },

@@ -26,19 +26,17 @@
 //! region; the same seed and parameters give the same run at any thread
 //! count (agents are updated in index order, sums in fixed order).
 
-mod cut;
 mod evaluate;
 mod plot;
 mod steer;
 mod variants;
 
-pub use cut::{cut_run, exact_figures, modularize_element, voxelize_element, ExactFigures, Modularized};
 pub use evaluate::{evaluate, ModuleState};
 pub use plot::{convergence_plot, module_colour, snapshot_png};
 pub use steer::Steering;
 pub use variants::{run_variants, VariantMetrics};
 
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{ClusteringProblem, Error, Result};
 use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
 use crate::stages::print::PrinterParams;
 use crate::stages::voxel::Voxelization;
@@ -63,6 +61,19 @@ pub struct Limits {
 impl Default for Limits {
     fn default() -> Self {
         Limits { max_dimension_m: 1.5, max_mass_kg: 2000.0, min_mass_kg: 100.0 }
+    }
+}
+
+impl Limits {
+    /// The one limits check of an exact module (every command and report
+    /// judges by it): its mass and its longest side within the limits, to
+    /// rounding (a bay of exactly the largest dimension measures it only to
+    /// rounding).
+    pub fn admit(&self, mass_kg: f64, longest_side_m: f64) -> bool {
+        let slack = 1.0 + 1e-9;
+        mass_kg <= self.max_mass_kg * slack
+            && mass_kg * slack >= self.min_mass_kg
+            && longest_side_m <= self.max_dimension_m * slack
     }
 }
 
@@ -213,7 +224,7 @@ fn snapshot(
     for path in paths {
         let path = path.ok_or_else(|| Error::Clustering {
             element: element.into(),
-            reason: "two agents of a pair are not connected through the material".into(),
+            problem: ClusteringProblem::PairNotConnected { voxel_size_m: voxels.frame.voxel_size },
         })?;
         // A voxel claimed by an earlier pair's path stays that pair's. A pair
         // whose whole path is claimed keeps its first voxel as a nominal
@@ -230,23 +241,30 @@ fn snapshot(
     let clustering = geodesic_clusters(graph, &sources)?;
     let labels = clustering.labels;
     if labels.iter().any(|&l| l < 0) {
-        return Err(Error::Clustering { element: element.into(), reason: "some voxels are not connected to any agent through the material (the element has separate parts at this voxel size)".into() });
+        return Err(Error::Clustering {
+            element: element.into(),
+            problem: ClusteringProblem::Unreached {
+                voxels: labels.iter().filter(|&&l| l < 0).count(),
+                voxel_size_m: voxels.frame.voxel_size,
+            },
+        });
     }
     let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
     Ok(Snapshot { labels, distance: clustering.distance, states })
 }
 
 /// Seeded start voxels, distinct.
-fn seeded_starts(graph: &VoxelGraph, params: &AgentParams, element: &str) -> Result<Vec<u32>> {
+fn seeded_starts(graph: &VoxelGraph, voxel_size_m: f64, params: &AgentParams, element: &str) -> Result<Vec<u32>> {
     let n = 2 * params.modules;
     if graph.len() < 4 * n {
         return Err(Error::Clustering {
             element: element.into(),
-            reason: format!(
-                "{} voxels are too few for {} modules; use a smaller --voxel or fewer --modules",
-                graph.len(),
-                params.modules
-            ),
+            problem: ClusteringProblem::TooFewVoxels {
+                voxels: graph.len(),
+                modules: params.modules,
+                voxel_size_m,
+                needed: 4 * n,
+            },
         });
     }
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
@@ -288,9 +306,9 @@ fn pair_up(graph: &VoxelGraph, at: &[u32]) -> Vec<[usize; 2]> {
 pub fn modularize(voxels: &Voxelization, field: Option<&[f32]>, params: &AgentParams, element: &str) -> Result<Run> {
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
     if params.modules == 0 {
-        return Err(Error::Clustering { element: element.into(), reason: "at least one module is needed".into() });
+        return Err(Error::Clustering { element: element.into(), problem: ClusteringProblem::NoModules });
     }
-    let at = seeded_starts(&graph, params, element)?;
+    let at = seeded_starts(&graph, voxels.frame.voxel_size, params, element)?;
     run(&graph, voxels, field, at, params, element)
 }
 
@@ -307,7 +325,7 @@ pub fn modularize_from(
     if starts.is_empty() || starts.len() % 2 != 0 {
         return Err(Error::Clustering {
             element: element.into(),
-            reason: format!("{} start positions: two per module are needed", starts.len()),
+            problem: ClusteringProblem::OddStarts { starts: starts.len() },
         });
     }
     let at = starts
@@ -315,7 +333,7 @@ pub fn modularize_from(
         .map(|&c| {
             graph.id(c).ok_or_else(|| Error::Clustering {
                 element: element.into(),
-                reason: format!("start voxel {c} is not material"),
+                problem: ClusteringProblem::StartNotMaterial { voxel: c },
             })
         })
         .collect::<Result<Vec<u32>>>()?;
@@ -330,10 +348,10 @@ fn run(
     params: &AgentParams,
     element: &str,
 ) -> Result<Run> {
-    if field.is_some_and(|f| f.len() != voxels.coords.len()) {
+    if let Some(f) = field.filter(|f| f.len() != voxels.coords.len()) {
         return Err(Error::Clustering {
             element: element.into(),
-            reason: "the deflection field does not have one value per voxel".into(),
+            problem: ClusteringProblem::FieldLength { values: f.len(), voxels: voxels.coords.len() },
         });
     }
     let pairs = pair_up(graph, &at);

@@ -12,7 +12,7 @@ use std::path::Path;
 type Series = (&'static str, Vec<(f64, f64)>, RGBColor);
 
 fn plot_error(e: impl std::fmt::Display) -> Error {
-    Error::Engine { context: "drawing the convergence plot".into(), message: e.to_string() }
+    Error::Drawing { context: "drawing the convergence plot".into(), message: e.to_string() }
 }
 
 /// Draws the per-step metrics of `run` into a PNG at `path`.

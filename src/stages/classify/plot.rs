@@ -25,7 +25,7 @@ pub fn class_colour(c: Class) -> RGBColor {
 const AXIS_NAMES: [&str; 3] = ["(a) volume / MBB volume", "(b) normal deviation", "(c) log10(contour dev. + 1e-4)"];
 
 fn plot_error(e: impl std::fmt::Display) -> Error {
-    Error::Engine { context: "drawing the feature plot".into(), message: e.to_string() }
+    Error::Drawing { context: "drawing the feature plot".into(), message: e.to_string() }
 }
 
 /// Draws the plot of `training` samples, the classified `elements` and the

@@ -3,7 +3,8 @@
 //! **Input → output:** occupied voxels ([`VoxelGraph`]) and one source set
 //! per module → a cluster id per voxel: the source set nearest to it by
 //! distance measured *through occupied voxels*; and shortest voxel paths
-//! between two voxels (the agents' connecting graphs).
+//! between two voxels (the agents' connecting graphs); clusters made
+//! face-connected by absorbing their islands ([`make_face_connected`]).
 //!
 //! Metric: the 26-neighbour chamfer distance with integer weights 10, 14 and
 //! 17 for face, edge and corner steps (≈ 1, √2, √3 × 10; it over-estimates
@@ -14,6 +15,11 @@
 //! Invariant: every voxel's cluster is that of the neighbour it was reached
 //! from, so each cluster is one 26-connected region containing its sources
 //! whenever its source set is 26-connected (a voxel path is).
+
+mod islands;
+
+pub(crate) use islands::majority_label;
+pub use islands::make_face_connected;
 
 use crate::foundation::error::{Error, Result};
 use glam::{IVec3, UVec3};
@@ -283,11 +289,17 @@ pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clu
     if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
         return Err(Error::Clustering {
             element: "clustering".into(),
-            reason: format!("source voxel {bad} does not exist"),
+            problem: crate::foundation::error::ClusteringProblem::MissingSourceVoxel {
+                voxel: bad,
+                voxels: graph.len(),
+            },
         });
     }
     if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
-        return Err(Error::Clustering { element: "clustering".into(), reason: format!("source set {empty} is empty") });
+        return Err(Error::Clustering {
+            element: "clustering".into(),
+            problem: crate::foundation::error::ClusteringProblem::EmptySourceSet { set: empty },
+        });
     }
     let seeds = sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32)));
     let mut search = Search::new(graph, false);
@@ -320,79 +332,4 @@ pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>>
         path.reverse();
         Some(path)
     })
-}
-
-/// Makes every cluster face-connected (6-connected): a module cut from a
-/// cluster whose voxels touch only along edges or at corners falls apart
-/// into pieces. Each cluster keeps its largest face-connected part; every
-/// other part joins the cluster it shares the most voxel faces with (26
-/// neighbours if it shares none). Repeats until nothing changes (at most 32
-/// passes). Returns how many voxels changed cluster; deterministic.
-pub fn make_face_connected(graph: &VoxelGraph, labels: &mut [i32]) -> usize {
-    let face = |v: u32| graph.neighbours(v).filter(|&(_, w)| w == 10).map(|(u, _)| u);
-    let mut changed = 0;
-    for _pass in 0..32 {
-        let mut component = vec![u32::MAX; graph.len()];
-        let mut parts: Vec<(i32, Vec<u32>)> = Vec::new();
-        for start in 0..graph.len() as u32 {
-            if component[start as usize] != u32::MAX || labels[start as usize] < 0 {
-                continue;
-            }
-            let l = labels[start as usize];
-            let id = parts.len() as u32;
-            let mut members = vec![start];
-            component[start as usize] = id;
-            let mut at = 0;
-            while at < members.len() {
-                let v = members[at];
-                at += 1;
-                for u in face(v) {
-                    if component[u as usize] == u32::MAX && labels[u as usize] == l {
-                        component[u as usize] = id;
-                        members.push(u);
-                    }
-                }
-            }
-            parts.push((l, members));
-        }
-        // The largest part of each cluster stays (ties: the one found first).
-        let mut main: std::collections::HashMap<i32, usize> = Default::default();
-        for (i, (l, m)) in parts.iter().enumerate() {
-            let e = main.entry(*l).or_insert(i);
-            if m.len() > parts[*e].1.len() {
-                *e = i;
-            }
-        }
-        let mut moved = 0;
-        for (i, (l, members)) in parts.iter().enumerate() {
-            if main[l] == i {
-                continue;
-            }
-            let mut votes: std::collections::BTreeMap<i32, (usize, usize)> = Default::default();
-            for &v in members {
-                for (u, w) in graph.neighbours(v) {
-                    let other = labels[u as usize];
-                    if other >= 0 && other != *l {
-                        let e = votes.entry(other).or_default();
-                        if w == 10 {
-                            e.0 += 1
-                        } else {
-                            e.1 += 1
-                        }
-                    }
-                }
-            }
-            if let Some((&target, _)) = votes.iter().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))) {
-                for &v in members {
-                    labels[v as usize] = target;
-                }
-                moved += members.len();
-            }
-        }
-        changed += moved;
-        if moved == 0 {
-            break;
-        }
-    }
-    changed
 }

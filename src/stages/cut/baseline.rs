@@ -2,12 +2,11 @@
 //! inside the element as cluster sources, then voxel clustering, cutters and
 //! exact extraction.
 
-use super::{cut_element, CutParams, Modules};
+use super::{cut_clusters, CutParams, Modules};
 use crate::foundation::error::{Error, Result};
-use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::mesh::Mesh;
 use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use crate::stages::voxel::{voxelize, VoxelParams, Voxelization};
+use crate::stages::voxel::{voxelize_element, VoxelParams, Voxelization};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -43,17 +42,16 @@ pub struct Clustered {
 /// path is the shortest voxel path between two seeded random voxels of the
 /// element, so it stays inside the material.
 pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) -> Result<Clustered> {
-    let mbb = minimum_bounding_box(&element.positions, &MbbParams::default())?;
-    let voxels = voxelize(element, Some(&mbb), &params.voxel)?;
+    let voxels = voxelize_element(element, &params.voxel)?;
     if voxels.coords.len() < params.modules.max(1) * 2 {
         return Err(Error::Clustering {
             element: name.to_string(),
-            reason: format!(
-                "{} voxels at {} m are too few for {} modules; use a smaller --voxel",
-                voxels.coords.len(),
-                params.voxel.voxel_size,
-                params.modules
-            ),
+            problem: crate::foundation::error::ClusteringProblem::TooFewVoxels {
+                voxels: voxels.coords.len(),
+                modules: params.modules,
+                voxel_size_m: params.voxel.voxel_size,
+                needed: params.modules.max(1) * 2,
+            },
         });
     }
     let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
@@ -66,10 +64,10 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
         if attempts > 1000 * params.modules {
             return Err(Error::Clustering {
                 element: name.to_string(),
-                reason: format!(
-                    "could not place {} distinct source paths; use fewer --modules or a smaller --voxel",
-                    params.modules
-                ),
+                problem: crate::foundation::error::ClusteringProblem::SourcePaths {
+                    modules: params.modules,
+                    attempts: attempts - 1,
+                },
             });
         }
         let (a, b) = (rng.random_range(0..graph.len() as u32), rng.random_range(0..graph.len() as u32));
@@ -90,17 +88,13 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     if unreached > 0 {
         return Err(Error::Clustering {
             element: name.to_string(),
-            reason: format!("{unreached} voxels are not connected to the sources through the material (the element has separate parts at {} m); use a smaller --voxel", params.voxel.voxel_size),
+            problem: crate::foundation::error::ClusteringProblem::Unreached {
+                voxels: unreached,
+                voxel_size_m: params.voxel.voxel_size,
+            },
         });
     }
     make_face_connected(&graph, &mut labels);
     let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
-    let cut = cut_element(element, &voxels, &labels, &distance, params.modules, &params.cut, name)?;
-    Ok(Clustered {
-        voxels,
-        labels: cut.labels,
-        modules: cut.modules,
-        cutter_triangles: cut.cutter_triangles,
-        refined_cells: cut.refined_cells,
-    })
+    cut_clusters(element, voxels, &labels, &distance, params.modules, &params.cut, name)
 }

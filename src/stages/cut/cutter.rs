@@ -10,7 +10,8 @@
 //! on, so no rectangle has a T-junction and every cutter is watertight.
 
 use super::labels::NONE;
-use super::refine::{fine_index, RefinedLabels};
+use super::lattice::{fine_index, COORD_BITS};
+use super::refine::RefinedLabels;
 use crate::foundation::grid::GridFrame;
 use crate::foundation::mesh::{split_sheets, Mesh};
 use glam::{DVec3, IVec3};
@@ -205,10 +206,8 @@ struct Lines {
     points: Vec<u64>,
 }
 
-/// Bits per packed coordinate (two for the direction, three coordinates:
-/// 62 bits): lattice coordinates lie within ±2^19, which
-/// [`RefinedLabels::refined`] checks.
-pub(crate) const COORD_BITS: u32 = 20;
+/// Added to a lattice coordinate so its packed field ([`COORD_BITS`] wide)
+/// is not negative.
 const COORD_OFFSET: i64 = 1 << (COORD_BITS - 1);
 
 /// Point `p` on the lattice line through it along axis `d`: direction,

@@ -8,6 +8,7 @@ use crate::foundation::bvh::{Containment, TriangleBvh};
 use crate::foundation::error::Result;
 use crate::foundation::grid::GridFrame;
 use crate::foundation::solid::Solid;
+use crate::stages::cluster::majority_label;
 use glam::{DVec3, IVec3};
 
 /// Largest box of fine cells searched for cells inside a piece.
@@ -90,7 +91,7 @@ pub(crate) fn relabel_fragments(labels: &mut RefinedLabels, modules: &[Solid], f
                     }
                 }
             }
-            let Some((&target, _)) = votes.iter().max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0))) else { continue };
+            let Some(target) = majority_label(votes) else { continue };
             moves.push((cells, own, target));
         }
     }

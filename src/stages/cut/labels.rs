@@ -189,10 +189,7 @@ impl LabelStore for CoarseStore<'_> {
         self.dense.at(c).map_or(NONE, |i| self.dense.label[i])
     }
     fn set_label(&mut self, c: IVec3, l: i32) -> Result<()> {
-        let at = self.dense.at(c).ok_or_else(|| Error::Clustering {
-            element: "label repair".into(),
-            reason: format!("a repair reached cell {c}, outside the labelled box"),
-        })?;
+        let at = self.dense.at(c).ok_or_else(|| Error::RepairOutsideBox { context: "label repair".into(), cell: c })?;
         self.dense.label[at] = l;
         match self.dense.slot(c) {
             Some(s) => self.cells.labels[s] = l,

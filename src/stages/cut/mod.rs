@@ -26,6 +26,7 @@ mod cutter;
 mod extract;
 mod fragments;
 mod labels;
+mod lattice;
 mod refine;
 pub mod report;
 mod surface;
@@ -133,6 +134,28 @@ pub fn cut_element(
 /// Passes that conform the fine labels to the element (see `surface`):
 /// the repair after the first can leave a few new islands.
 const CONFORM_PASSES: usize = 2;
+
+/// [`cut_element`] for voxels the result keeps: the modules together with
+/// the voxels and labels they were cut from.
+#[allow(clippy::too_many_arguments)]
+pub fn cut_clusters(
+    element: &Mesh,
+    voxels: Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+    name: &str,
+) -> Result<Clustered> {
+    let cut = cut_element(element, &voxels, labels, distance, clusters, params, name)?;
+    Ok(Clustered {
+        voxels,
+        labels: cut.labels,
+        modules: cut.modules,
+        cutter_triangles: cut.cutter_triangles,
+        refined_cells: cut.refined_cells,
+    })
+}
 
 /// The cutters [`cut_element`] intersects the element with first, before
 /// any fragment pass (the benchmark's reference intersects these).

@@ -19,17 +19,13 @@
 //! cluster's boundary on the mixed lattice is a 2-manifold.
 
 use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE, NO_SOURCE};
+use super::lattice::{fine_index, COORD_BITS};
 use crate::foundation::error::{Error, Result};
+use crate::stages::cluster::majority_label;
 use glam::IVec3;
 use rayon::prelude::*;
 
 const NO_BLOCK: u32 = u32::MAX;
-
-/// Index of fine cell `q` (local coordinates, each in `0..r`) in its
-/// coarse cell's block of `r³` labels: x-major, then y, then z.
-pub(crate) fn fine_index(q: IVec3, r: i32) -> usize {
-    ((q.x * r + q.y) * r + q.z) as usize
-}
 
 /// Labels on a two-level lattice: coarse cells, some split into `r³` fine
 /// cells. Fine cell `f` lies in coarse cell `f.div_euclid(r)`.
@@ -56,8 +52,8 @@ impl RefinedLabels {
         // Cutters pack lattice coordinates into fixed-width fields.
         let extent =
             (out.coarse.lo.abs().max(out.coarse.lo + out.coarse.dims).max_element() as i64 + 1) * refine.max(1) as i64;
-        if extent >= 1 << (super::cutter::COORD_BITS - 1) {
-            return Err(Error::Clustering { element: "fine labels".into(), reason: format!("{extent} lattice cells along an axis is beyond the cutters' lattice; use a larger voxel size or a smaller refine") });
+        if extent >= 1 << (COORD_BITS - 1) {
+            return Err(Error::LatticeTooLarge { cells: extent, refine, limit: (1 << (COORD_BITS - 1)) - 1 });
         }
         if refine <= 1 {
             return Ok(out);
@@ -276,7 +272,7 @@ impl RefinedLabels {
                 let mut fine = self.blocks[b as usize].1.clone();
                 fine.sort_unstable();
                 let runs = fine.chunk_by(|a, b| a == b);
-                runs.max_by(|a, b| a.len().cmp(&b.len()).then(b[0].cmp(&a[0]))).map_or(NONE, |run| run[0])
+                majority_label(runs.map(|run| (run[0], run.len()))).unwrap_or(NONE)
             }
         }
     }
@@ -329,10 +325,10 @@ impl LabelStore for RefinedLabels {
     fn set_label(&mut self, f: IVec3, l: i32) -> Result<()> {
         let r = self.refine;
         let c = f.div_euclid(IVec3::splat(r));
-        let at = self.coarse.at(c).ok_or_else(|| Error::Clustering {
-            element: "fine label repair".into(),
-            reason: format!("a repair reached cell {c}, outside the labelled box"),
-        })?;
+        let at = self
+            .coarse
+            .at(c)
+            .ok_or_else(|| Error::RepairOutsideBox { context: "fine label repair".into(), cell: c })?;
         if r == 1 {
             self.coarse.label[at] = l;
             return Ok(());

@@ -26,12 +26,14 @@
 //! across blocks.
 
 use super::labels::{repair_manifold, LabelStore, LabelledCells, NONE};
-use super::refine::{fine_index, RefinedLabels};
+use super::lattice::fine_index;
+use super::refine::RefinedLabels;
 use crate::foundation::bvh::TriangleBvh;
 use crate::foundation::error::Result;
 use crate::foundation::grid::GridFrame;
-use crate::foundation::mesh::union_find_root as root;
 use crate::foundation::mesh::Mesh;
+use crate::foundation::union_find::UnionFind;
+use crate::stages::cluster::majority_label;
 use glam::IVec3;
 use rayon::prelude::*;
 use rustc_hash::FxHashMap;
@@ -361,21 +363,20 @@ impl Graph {
                 if (base..base + r3).all(|id| this.eligible(id) && this.label[id] == first) {
                     return (vec![0; r3], vec![(r3 as u64, first)]);
                 }
-                let mut parent: Vec<u32> = (0..r3 as u32).collect();
+                let mut sets = UnionFind::new(r3);
                 for i in (0..r3).filter(|&i| this.eligible(base + i)) {
                     for k in [0, 2, 4] {
                         let d = this.within[i][k];
                         let j = (i as isize + d) as usize;
                         if d != 0 && this.eligible(base + j) && this.label[base + j] == this.label[base + i] {
-                            let (a, c) = (root(&mut parent, i as u32), root(&mut parent, j as u32));
-                            parent[a.max(c) as usize] = a.min(c);
+                            sets.union(i as u32, j as u32);
                         }
                     }
                 }
                 let mut group = vec![NO_NODE; r3];
                 let mut sizes = Vec::new();
                 for i in (0..r3).filter(|&i| this.eligible(base + i)) {
-                    let a = root(&mut parent, i as u32) as usize;
+                    let a = sets.find(i as u32) as usize;
                     if a == i {
                         group[i] = sizes.len() as u32;
                         sizes.push((0, this.label[base + i]));
@@ -463,12 +464,11 @@ impl Graph {
                 },
             ),
         );
-        let mut parent: Vec<u32> = (0..size.len() as u32).collect();
+        let mut sets = UnionFind::new(size.len());
         for (a, b) in pairs {
-            let (a, b) = (root(&mut parent, a), root(&mut parent, b));
-            parent[a.max(b) as usize] = a.min(b);
+            sets.union(a, b);
         }
-        let roots: Vec<u32> = (0..size.len() as u32).map(|g| root(&mut parent, g)).collect();
+        let roots: Vec<u32> = (0..size.len() as u32).map(|g| sets.find(g)).collect();
         let mut total = vec![0u64; size.len()];
         for (g, &a) in roots.iter().enumerate() {
             total[a as usize] += size[g];
@@ -520,7 +520,7 @@ impl Graph {
                     }
                 }
             }
-            if let Some((&to, _)) = votes.iter().max_by(|x, y| x.1.cmp(y.1).then(y.0.cmp(x.0))) {
+            if let Some(to) = majority_label(votes) {
                 island.iter().for_each(|&(_, id)| self.label[id as usize] = to);
                 joined.extend(island.iter().map(|&(_, id)| id as usize));
             }
@@ -606,7 +606,7 @@ impl Graph {
                 *v = (l, v.1 + 1);
             }
         }
-        votes.into_iter().filter(|v| v.1 > 0).max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0))).map(|v| v.0)
+        majority_label(votes.into_iter().filter(|v| v.1 > 0))
     }
 
     /// Outside fine nodes, layer by layer from the inside ones: the label

@@ -11,7 +11,7 @@
 //! weighted value of the surface points around them).
 
 use super::field::{mapped, VoxelField};
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{Error, FieldImportProblem, Result};
 use crate::stages::voxel::Voxelization;
 use glam::{DVec3, IVec3};
 use kiddo::{KdTree, SquaredEuclidean};
@@ -62,7 +62,7 @@ impl PointValues {
 
 /// Reads `path` (.ply or .csv); `property` picks the PLY scalar.
 pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
-    let fail = |reason: String| Error::FieldImport { path: path.into(), reason };
+    let fail = |problem: FieldImportProblem| Error::FieldImport { path: path.into(), problem };
     let ext = path.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     let pv = match ext.as_deref() {
         Some("ply") => {
@@ -77,20 +77,25 @@ pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
                     .map(|n| n.to_string())
                     .or_else(|| (available.len() == 1).then(|| available[0].to_string()))
                     .ok_or_else(|| {
-                        fail(format!(
-                            "which vertex property holds the result? found {:?}; name one with --deflection-property",
-                            available
-                        ))
+                        fail(FieldImportProblem::AmbiguousProperty {
+                            found: available.iter().map(|n| n.to_string()).collect(),
+                        })
                     })?,
             };
-            let s = mesh
-                .scalars
+            let s = mesh.scalars.iter().find(|s| s.name == name).ok_or_else(|| {
+                fail(FieldImportProblem::NoSuchProperty {
+                    name: name.clone(),
+                    found: available.iter().map(|n| n.to_string()).collect(),
+                })
+            })?;
+            let vertices = mesh.positions.len();
+            let bad = mesh
+                .triangles
                 .iter()
-                .find(|s| s.name == name)
-                .ok_or_else(|| fail(format!("no vertex property '{name}' (found {available:?})")))?;
-            let valid = mesh.triangles.iter().all(|t| t.iter().all(|&i| (i as usize) < mesh.positions.len()));
-            if !valid {
-                return Err(fail("a face refers to a vertex that does not exist".into()));
+                .enumerate()
+                .find_map(|(face, t)| t.iter().find(|&&i| i as usize >= vertices).map(|&vertex| (face, vertex)));
+            if let Some((face, vertex)) = bad {
+                return Err(fail(FieldImportProblem::FaceOutOfRange { face, vertex, vertices }));
             }
             PointValues { points: mesh.positions.clone(), values: s.values.clone(), triangles: mesh.triangles.clone() }
         }
@@ -107,24 +112,24 @@ pub fn read_points(path: &Path, property: Option<&str>) -> Result<PointValues> {
                 match nums[..] {
                     [Some(x), Some(y), Some(z), Some(v)] => {
                         if ![x, y, z, v].iter().all(|a| a.is_finite()) {
-                            return Err(fail(format!("line {}: values must be finite numbers", line + 1)));
+                            return Err(fail(FieldImportProblem::NonFiniteRow { line: line + 1 }));
                         }
                         pv.points.push(DVec3::new(x, y, z));
                         pv.values.push(v);
                     }
                     _ if line == 0 || pv.points.is_empty() && nums.iter().all(Option::is_none) => continue, // a header
-                    _ => return Err(fail(format!("line {}: expected x,y,z,value, found '{row}'", line + 1))),
+                    _ => return Err(fail(FieldImportProblem::BadRow { line: line + 1, row: row.to_string() })),
                 }
             }
             pv
         }
-        _ => return Err(fail("expected a .ply (per-vertex scalar) or a .csv (x,y,z,value)".into())),
+        _ => return Err(fail(FieldImportProblem::UnknownFormat { extension: ext })),
     };
     if pv.points.is_empty() {
-        return Err(fail("no points".into()));
+        return Err(fail(FieldImportProblem::NoPoints));
     }
     if let Some(i) = pv.values.iter().position(|v| !v.is_finite()) {
-        return Err(fail(format!("point {i} has a value that is not a finite number")));
+        return Err(fail(FieldImportProblem::NonFiniteValue { point: i }));
     }
     Ok(pv)
 }
@@ -174,13 +179,12 @@ pub fn voxel_values(voxels: &Voxelization, pv: &PointValues, path: &Path, elemen
     if let Some(p) = uncovered.first() {
         return Err(Error::FieldImport {
             path: path.into(),
-            reason: format!(
-                "the points do not cover element {element}: {} of its surface voxels are more than {limit:.3} m from every point, the first at ({:.3}, {:.3}, {:.3})",
-                uncovered.len(),
-                p.x,
-                p.y,
-                p.z
-            ),
+            problem: FieldImportProblem::NotCovered {
+                element: element.into(),
+                uncovered: uncovered.len(),
+                limit_m: limit,
+                first: *p,
+            },
         });
     }
     Ok(VoxelField { mapped: mapped(&values), deflection: values, von_mises: Vec::new() })

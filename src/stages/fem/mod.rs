@@ -32,7 +32,7 @@ pub use field::VoxelField;
 pub use hex8::Material;
 pub use solve::{Convergence, SolverParams};
 
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{AnalysisProblem, Error, Result};
 use crate::stages::voxel::Voxelization;
 use glam::{DVec3, IVec3};
 use serde::{Deserialize, Serialize};
@@ -302,7 +302,7 @@ pub fn problem(voxels: &Voxelization, params: &FemParams, element: &str) -> Resu
     if voxels.coords.is_empty() {
         return Err(Error::Analysis {
             element: element.into(),
-            reason: "no voxels: the element is thinner than the voxel size".into(),
+            problem: AnalysisProblem::NoVoxels { voxel_size_m: voxels.frame.voxel_size },
         });
     }
     let level = multigrid::Level::with_elements(voxels.coords.clone());
@@ -352,19 +352,17 @@ pub fn solve(voxels: &Voxelization, problem: &Problem, params: &FemParams, eleme
     let finest = multigrid::Level::finest(connectivity, &k, &problem.fixed);
     let hierarchy = solve::Hierarchy::new(finest, &params.solver);
     if !hierarchy.is_definite() {
-        return Err(Error::Analysis {
-            element: element.into(),
-            reason: "the stiffness matrix is singular: the supports do not hold the element".into(),
-        });
+        return Err(Error::Analysis { element: element.into(), problem: AnalysisProblem::Singular });
     }
     let (u, convergence) = hierarchy.solve(&problem.forces, &params.solver);
     if !convergence.converged {
         return Err(Error::Analysis {
             element: element.into(),
-            reason: format!(
-                "the solver did not converge in {} iterations (relative residual {:.1e}, asked {:.1e})",
-                convergence.iterations, convergence.relative_residual, params.solver.tolerance
-            ),
+            problem: AnalysisProblem::NotConverged {
+                iterations: convergence.iterations,
+                relative_residual: convergence.relative_residual,
+                tolerance: params.solver.tolerance,
+            },
         });
     }
     Ok(Solution { displacement: u.chunks_exact(3).map(|d| DVec3::new(d[0], d[1], d[2])).collect(), convergence })

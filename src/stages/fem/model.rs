@@ -3,7 +3,7 @@
 //! supports hold every part of the element.
 
 use super::{Load, Region, Support};
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{AnalysisProblem, ElementSpan, Error, Result};
 use crate::foundation::grid::GridFrame;
 use glam::{DVec3, IVec3};
 use std::collections::HashMap;
@@ -81,10 +81,7 @@ impl<'a> Nodes<'a> {
 /// Per node, bit c set when displacement component c (world axes) is fixed.
 pub(crate) fn fixed_dofs(nodes: &Nodes, supports: &[Support], element: &str) -> Result<Vec<u8>> {
     if supports.is_empty() {
-        return Err(Error::Analysis {
-            element: element.into(),
-            reason: "no supports: the element would float free; give at least one (for example --fix z- for a column standing on the ground)".into(),
-        });
+        return Err(Error::Analysis { element: element.into(), problem: AnalysisProblem::NoSupports });
     }
     let mut fixed = vec![0u8; nodes.coords.len()];
     for (i, s) in supports.iter().enumerate() {
@@ -99,12 +96,11 @@ pub(crate) fn fixed_dofs(nodes: &Nodes, supports: &[Support], element: &str) -> 
         if count == 0 || s.fixed.mask() == 0 {
             return Err(Error::Analysis {
                 element: element.into(),
-                reason: format!(
-                    "support {} ({}) holds no node of the element: {}",
-                    i + 1,
-                    s.region,
-                    nodes.describe_bounds()
-                ),
+                problem: AnalysisProblem::SupportHoldsNothing {
+                    support: i + 1,
+                    region: s.region.to_string(),
+                    span: nodes.span(),
+                },
             });
         }
     }
@@ -112,12 +108,9 @@ pub(crate) fn fixed_dofs(nodes: &Nodes, supports: &[Support], element: &str) -> 
 }
 
 impl Nodes<'_> {
-    fn describe_bounds(&self) -> String {
+    fn span(&self) -> ElementSpan {
         let e: Vec<(f64, f64)> = (0..3).map(|a| self.extent(a)).collect();
-        format!(
-            "the element spans x {:.3}…{:.3}, y {:.3}…{:.3}, z {:.3}…{:.3} m",
-            e[0].0, e[0].1, e[1].0, e[1].1, e[2].0, e[2].1
-        )
+        ElementSpan { min: DVec3::new(e[0].0, e[1].0, e[2].0), max: DVec3::new(e[0].1, e[1].1, e[2].1) }
     }
 }
 
@@ -126,14 +119,7 @@ pub(crate) fn apply_loads(nodes: &Nodes, voxels: &[IVec3], loads: &[Load], f: &m
     let h = nodes.frame.voxel_size;
     let outside = |i: usize, p: DVec3| Error::Analysis {
         element: element.into(),
-        reason: format!(
-            "load {} acts at ({:.3}, {:.3}, {:.3}), more than one voxel ({h} m) from the material; {}",
-            i + 1,
-            p.x,
-            p.y,
-            p.z,
-            nodes.describe_bounds()
-        ),
+        problem: AnalysisProblem::LoadOffMaterial { load: i + 1, at: p, voxel_size_m: h, span: nodes.span() },
     };
     let mut add = |n: usize, force: DVec3| {
         for c in 0..3 {
@@ -186,11 +172,11 @@ pub(crate) fn apply_loads(nodes: &Nodes, voxels: &[IVec3], loads: &[Load], f: &m
                 if faces == 0 {
                     return Err(Error::Analysis {
                         element: element.into(),
-                        reason: format!(
-                            "load {} ({region}) finds no surface of the element to act on: {}",
-                            i + 1,
-                            nodes.describe_bounds()
-                        ),
+                        problem: AnalysisProblem::LoadFindsNoSurface {
+                            load: i + 1,
+                            region: region.to_string(),
+                            span: nodes.span(),
+                        },
                     });
                 }
             }
@@ -227,25 +213,15 @@ fn face_corners(v: IVec3, axis: usize, side: i32) -> [IVec3; 4] {
 /// all six rigid motions (three translations, three rotations).
 pub(crate) fn check_supported(nodes: &Nodes, elements: &[[u32; 8]], fixed: &[u8], element: &str) -> Result<()> {
     // Parts: elements joined through shared nodes (union-find on nodes).
-    let mut parent: Vec<u32> = (0..nodes.coords.len() as u32).collect();
-    fn root(p: &mut [u32], mut x: u32) -> u32 {
-        while p[x as usize] != x {
-            p[x as usize] = p[p[x as usize] as usize];
-            x = p[x as usize];
-        }
-        x
-    }
+    let mut sets = crate::foundation::union_find::UnionFind::new(nodes.coords.len());
     for c in elements {
         for a in 1..8 {
-            let (x, y) = (root(&mut parent, c[0]), root(&mut parent, c[a]));
-            if x != y {
-                parent[x.max(y) as usize] = x.min(y);
-            }
+            sets.union(c[0], c[a]);
         }
     }
     let mut parts: HashMap<u32, Vec<usize>> = HashMap::new();
     for n in 0..nodes.coords.len() {
-        let r = root(&mut parent, n as u32);
+        let r = sets.find(n as u32);
         parts.entry(r).or_default().push(n);
     }
     let mut parts: Vec<Vec<usize>> = parts.into_values().collect();
@@ -273,21 +249,13 @@ pub(crate) fn check_supported(nodes: &Nodes, elements: &[[u32; 8]], fixed: &[u8]
             }
         }
         if !positive_definite(normal) {
-            let held = part.iter().any(|&n| fixed[n] != 0);
-            let what = if held {
-                "its supports leave it free to slide or turn (add supports that are not all on one line, or fix more directions)"
-            } else {
-                "no support reaches it"
-            };
             return Err(Error::Analysis {
                 element: element.into(),
-                reason: format!(
-                    "a part of {} nodes around ({:.3}, {:.3}, {:.3}) is not supported: {what}",
-                    part.len(),
-                    centre.x,
-                    centre.y,
-                    centre.z
-                ),
+                problem: AnalysisProblem::NotSupported {
+                    nodes: part.len(),
+                    centre,
+                    held: part.iter().any(|&n| fixed[n] != 0),
+                },
             });
         }
     }

@@ -44,10 +44,7 @@ impl Default for ShellParams {
 pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     let t = params.wall_thickness_m;
     if !(t > 0.0 && params.voxel_fraction > 0.0) {
-        return Err(Error::Engine {
-            context: "formwork shell".into(),
-            message: format!("wall thickness {t} m and voxel fraction {} must be positive", params.voxel_fraction),
-        });
+        return Err(Error::ShellSettings { wall_thickness_m: t, voxel_fraction: params.voxel_fraction });
     }
     let h = t * params.voxel_fraction;
     let b = module

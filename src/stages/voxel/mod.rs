@@ -20,7 +20,7 @@
 use crate::foundation::bvh::TriangleBvh;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::grid::{GridFrame, MaskGrid};
-use crate::foundation::mbb::OrientedBox;
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
 use crate::foundation::mesh::Mesh;
 use glam::{DMat3, DVec3, IVec3, UVec3};
 use rayon::prelude::*;
@@ -66,6 +66,13 @@ impl Voxelization {
     }
 }
 
+/// The element's voxels in its own frame: the axes of its minimum bounding
+/// box (so the same element gives the same voxels wherever it stands).
+pub fn voxelize_element(element: &Mesh, params: &VoxelParams) -> Result<Voxelization> {
+    let mbb = minimum_bounding_box(&element.positions, &MbbParams::default())?;
+    voxelize(element, Some(&mbb), params)
+}
+
 /// Voxelizes the solid bounded by `mesh` (closed, outward), in the frame of
 /// `frame_box` when given, else world-aligned around the mesh's bounds.
 pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelParams) -> Result<Voxelization> {
@@ -83,10 +90,7 @@ pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelPara
     // An extent of 1.0000000000002 voxels is one voxel: rounding must not add a layer.
     let dims = (span / h - DVec3::splat(1e-9)).ceil().max(DVec3::ONE).as_uvec3();
     if params.max_voxels == 0 || !(h > 0.0 && h.is_finite()) {
-        return Err(Error::Engine {
-            context: "voxelize".into(),
-            message: format!("voxel size {h} m and a limit of {} voxels are not usable", params.max_voxels),
-        });
+        return Err(Error::VoxelSettings { voxel_size_m: h, max_voxels: params.max_voxels });
     }
     // Three budgets, each with the voxel size that fits it: solid voxels
     // (∝ 1/h³), columns (∝ 1/h²), and the dense index box later stages

@@ -1,7 +1,10 @@
 //! `swarmcast.toml`: every parameter of the pipeline, with its default.
-//! Each stage's table is that stage's own parameter type, so a table means
-//! the same in `swarmcast run` as in the stage's own command.
+//! Each stage's table is that stage's own parameter type. Every command
+//! reads the same file (any table it holds is accepted; a command uses the
+//! tables it needs), its options override keys of the file
+//! ([`Override`]), and `--print-config` prints the complete result.
 
+use crate::foundation::error::{Error, Result};
 use crate::stages::agents::AgentParams;
 use crate::stages::classify::FeatureParams;
 use crate::stages::cut::CutParams;
@@ -10,7 +13,7 @@ use crate::stages::print::PrintParams;
 use crate::stages::voxel::VoxelParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The whole pipeline's configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -145,6 +148,46 @@ impl Default for ModularizeConfig {
     }
 }
 
+/// One setting given on the command line (or by a program) over the file:
+/// a dotted key of `swarmcast.toml` and its value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Override {
+    /// The key's path, for example `["voxel", "voxel_size"]`.
+    pub key: Vec<String>,
+    /// Its value.
+    pub value: toml::Value,
+}
+
+impl Override {
+    /// `key = value` from a typed value.
+    pub fn new(key: &str, value: impl Serialize) -> Override {
+        let value = toml::Value::try_from(value).expect("a setting serializes to TOML");
+        Override { key: key.split('.').map(String::from).collect(), value }
+    }
+
+    /// `key = value` with a key path whose parts may hold dots (an element
+    /// name under `deflection.imported`).
+    pub fn at(key: &[&str], value: toml::Value) -> Override {
+        Override { key: key.iter().map(|k| k.to_string()).collect(), value }
+    }
+
+    /// From `key=value`, the value in TOML syntax (a bare word is a string).
+    pub fn parse(text: &str) -> Result<Override> {
+        let bad = |detail: String| Error::Config { origin: "the command line".into(), detail };
+        let (key, value) = text.split_once('=').ok_or_else(|| bad(format!("`{text}`: expected KEY=VALUE")))?;
+        let (key, value) = (key.trim(), value.trim());
+        let parsed = toml::from_str::<toml::Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| toml::Value::String(value.into()));
+        Ok(Override { key: key.split('.').map(String::from).collect(), value: parsed })
+    }
+}
+
+/// The header of every `swarmcast.toml` swarmcast writes.
+const HEADER: &str = "# swarmcast.toml: every parameter of `swarmcast run`, with its value.\n\
+# Units are SI (metres, kilograms, seconds) unless a name says otherwise.\n\n";
+
 impl Config {
     /// Reads a `swarmcast.toml`: every key it gives replaces the default's,
     /// every key it leaves out keeps the pipeline's default, at any depth
@@ -152,9 +195,68 @@ impl Config {
     /// stage's defaults instead). Unknown keys are errors.
     pub fn from_toml(text: &str) -> std::result::Result<Config, String> {
         let given: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-        let mut merged = toml::Table::try_from(Config::default()).map_err(|e| e.to_string())?;
+        Config::from_tables(given, &[]).map_err(|(_, e)| e)
+    }
+
+    /// The configuration of a command: the defaults, then `file` (if any),
+    /// then `overrides`, then checked. Relative paths in the file are taken
+    /// from its folder and made absolute, so the written `swarmcast.toml`
+    /// repeats the run from anywhere. Errors name the file (or the command
+    /// line) and the key.
+    pub fn load(file: Option<&Path>, overrides: &[Override]) -> Result<Config> {
+        let origin = file.map_or_else(|| "the default configuration".to_string(), |p| p.display().to_string());
+        let given = match file {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| Error::Io { path: path.into(), source: e })?;
+                toml::from_str::<toml::Table>(&text)
+                    .map_err(|e| Error::Config { origin: origin.clone(), detail: e.to_string().trim_end().into() })?
+            }
+            None => toml::Table::new(),
+        };
+        let mut config = Config::from_tables(given, overrides).map_err(|(from_cli, detail)| Error::Config {
+            origin: if from_cli { "the command line".into() } else { origin.clone() },
+            detail: detail.trim_end().into(),
+        })?;
+        config.agents.seed = config.seed;
+        let dir = file.and_then(Path::parent).unwrap_or(Path::new(""));
+        if let Some(c) = &mut config.classify.classifier {
+            *c = absolute(&dir.join(&*c));
+        }
+        for imported in config.deflection.imported.values_mut() {
+            imported.file = absolute(&dir.join(&imported.file));
+        }
+        config.validate().map_err(|detail| Error::Config { origin, detail })?;
+        Ok(config)
+    }
+
+    /// Defaults ← `given` ← `overrides`; an error says whether an override
+    /// caused it.
+    fn from_tables(given: toml::Table, overrides: &[Override]) -> std::result::Result<Config, (bool, String)> {
+        let mut merged = toml::Table::try_from(Config::default()).expect("the defaults serialize");
         merge(&mut merged, given);
-        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| e.to_string())
+        let from_file: Config =
+            toml::Value::Table(merged.clone()).try_into().map_err(|e: toml::de::Error| (false, e.to_string()))?;
+        if overrides.is_empty() {
+            return Ok(from_file);
+        }
+        for o in overrides {
+            let Some((last, path)) = o.key.split_last() else { continue };
+            let mut table = &mut merged;
+            for part in path {
+                let entry = table.entry(part).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+                table = match entry {
+                    toml::Value::Table(t) => t,
+                    _ => return Err((true, format!("`{}`: `{part}` is not a table", o.key.join(".")))),
+                };
+            }
+            table.insert(last.clone(), o.value.clone());
+        }
+        toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| (true, e.to_string()))
+    }
+
+    /// The complete `swarmcast.toml` of this configuration, with its header.
+    pub fn to_toml_text(&self) -> String {
+        format!("{HEADER}{}", toml::to_string_pretty(self).expect("a configuration serializes"))
     }
 
     /// Checks the values a TOML file can get wrong but serde cannot see.
@@ -178,8 +280,28 @@ impl Config {
         if self.agents.density_kg_m3.is_nan() || self.agents.density_kg_m3 <= 0.0 {
             return Err("agents.density_kg_m3 must be positive".into());
         }
+        let p = &self.print;
+        if !(0.0..90.0).contains(&p.overhang_angle_deg) {
+            return Err("print.overhang_angle_deg must be between 0 and 90 degrees".into());
+        }
+        for (v, key) in [
+            (p.shell.wall_thickness_m, "print.shell.wall_thickness_m"),
+            (p.printer.extrusion_width_m, "print.printer.extrusion_width_m"),
+            (p.printer.layer_height_m, "print.printer.layer_height_m"),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{key} must be a positive length in metres"));
+            }
+        }
+        if p.printer.walls == 0 {
+            return Err("print.printer.walls must be at least 1".into());
+        }
         Ok(())
     }
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
 }
 
 /// `over`'s keys into `base`, tables merged key by key.

@@ -1,0 +1,169 @@
+//! Options shared by the commands. Every option that sets a parameter is a
+//! key of `swarmcast.toml` ([`Override`]): the file is read first, the
+//! options override its keys, and `--print-config` prints the result.
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+use std::path::{Path, PathBuf};
+use swarmcast::app::config::{Config, Override};
+use swarmcast::stages::cut::Interface;
+use swarmcast::stages::fem::{Load, Support};
+
+/// The configuration of any command.
+#[derive(Args)]
+pub(crate) struct ConfigArgs {
+    /// swarmcast.toml with any of the tables of `swarmcast config
+    /// --print-defaults`; missing keys keep their defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Sets one key of swarmcast.toml over the file, for example
+    /// `--set voxel.voxel_size=0.04` (the value in TOML syntax); repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Print the complete configuration this command would run with (the
+    /// file, the options), and exit.
+    #[arg(long)]
+    pub print_config: bool,
+}
+
+impl ConfigArgs {
+    /// The file, then `options`, then `--set`.
+    pub fn load(&self, mut options: Vec<Override>) -> Result<Config> {
+        for text in &self.set {
+            options.push(Override::parse(text)?);
+        }
+        Ok(Config::load(self.config.as_deref(), &options)?)
+    }
+
+    /// With `--print-config`: prints the configuration; then the command stops.
+    pub fn print_if_asked(&self, config: &Config) -> bool {
+        if self.print_config {
+            print!("{}", config.to_toml_text());
+        }
+        self.print_config
+    }
+}
+
+/// `key = value` when the option was given.
+pub(crate) fn set(options: &mut Vec<Override>, key: &str, value: Option<impl serde::Serialize>) {
+    if let Some(v) = value {
+        options.push(Override::new(key, v));
+    }
+}
+
+/// A path given on the command line, absolute (relative ones are taken
+/// from the working folder, not from the config file's).
+pub(crate) fn absolute(path: &Path) -> PathBuf {
+    std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// Voxelization options (`[voxel]`).
+#[derive(Args)]
+pub(crate) struct VoxelArgs {
+    /// Voxel size, metres [voxel.voxel_size].
+    #[arg(long)]
+    voxel: Option<f64>,
+    /// Most voxels allowed [voxel.max_voxels].
+    #[arg(long)]
+    max_voxels: Option<usize>,
+}
+
+impl VoxelArgs {
+    pub fn overrides(&self, options: &mut Vec<Override>) {
+        set(options, "voxel.voxel_size", self.voxel);
+        set(options, "voxel.max_voxels", self.max_voxels);
+    }
+}
+
+/// Interface shapes of the cut.
+#[derive(Clone, Copy, ValueEnum)]
+pub(crate) enum InterfaceArg {
+    /// Voxel faces.
+    Voxel,
+    /// Voxel faces re-derived `--refine` times finer next to interfaces.
+    Fine,
+    /// Those smoothed.
+    Smooth,
+}
+
+/// How the clusters are cut (`[cut]`).
+#[derive(Args)]
+pub(crate) struct CutArgs {
+    /// Interface shape [cut.interface].
+    #[arg(long, value_enum)]
+    interface: Option<InterfaceArg>,
+    /// Fine cells per voxel edge near interfaces (fine and smooth) [cut.refine].
+    #[arg(long)]
+    refine: Option<u32>,
+    /// Smoothing steps (smooth) [cut.smoothing_steps].
+    #[arg(long)]
+    smoothing: Option<u32>,
+}
+
+impl CutArgs {
+    pub fn overrides(&self, options: &mut Vec<Override>) {
+        let interface = self.interface.map(|i| match i {
+            InterfaceArg::Voxel => Interface::Voxel,
+            InterfaceArg::Fine => Interface::Fine,
+            InterfaceArg::Smooth => Interface::Smooth,
+        });
+        set(options, "cut.interface", interface);
+        set(options, "cut.refine", self.refine);
+        set(options, "cut.smoothing_steps", self.smoothing);
+    }
+}
+
+/// Where the deflection comes from (`[deflection]`).
+#[derive(Args)]
+pub(crate) struct DeflectionArgs {
+    /// Analyse the element clamped at this side: x-, x+, y-, y+, z-, z+
+    /// (repeatable; replaces [deflection.analysis] supports).
+    #[arg(long = "fix")]
+    fix: Vec<Support>,
+    /// A load besides self-weight: point:X,Y,Z:FX,FY,FZ (N),
+    /// line:X1,Y1,Z1:X2,Y2,Z2:FX,FY,FZ (N/m) or area:z+:TX,TY,TZ (N/m² on
+    /// the faces facing out at that side); repeatable (replaces
+    /// [deflection.analysis] loads).
+    #[arg(long = "load")]
+    load: Vec<Load>,
+    /// Leave out the element's own weight [deflection.analysis.self_weight].
+    #[arg(long)]
+    no_self_weight: bool,
+    /// Take the deflection from an external result: a PLY with a
+    /// per-vertex scalar or a CSV of x,y,z,value, metres
+    /// [deflection.imported.<element>].
+    #[arg(long, conflicts_with = "fix")]
+    deflection: Option<PathBuf>,
+    /// The PLY vertex property that holds that result.
+    #[arg(long, requires = "deflection")]
+    deflection_property: Option<String>,
+    /// No deflection [deflection.source = "none"].
+    #[arg(long, conflicts_with_all = ["fix", "deflection"])]
+    no_deflection: bool,
+}
+
+impl DeflectionArgs {
+    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) {
+        if !self.fix.is_empty() {
+            options.push(Override::new("deflection.source", "builtin"));
+            options.push(Override::new("deflection.analysis.supports", &self.fix));
+        }
+        if !self.load.is_empty() {
+            options.push(Override::new("deflection.analysis.loads", &self.load));
+        }
+        if self.no_self_weight {
+            options.push(Override::new("deflection.analysis.self_weight", false));
+        }
+        if self.no_deflection {
+            options.push(Override::new("deflection.source", "none"));
+        }
+        if let (Some(file), Some(element)) = (&self.deflection, element) {
+            let mut table = toml::Table::new();
+            table.insert("file".into(), toml::Value::String(absolute(file).display().to_string()));
+            if let Some(p) = &self.deflection_property {
+                table.insert("property".into(), toml::Value::String(p.clone()));
+            }
+            options.push(Override::at(&["deflection", "imported", element], toml::Value::Table(table)));
+        }
+    }
+}
