@@ -90,7 +90,12 @@ fn benches(c: &mut Criterion) {
             meshes.iter().map(|m| m.triangles.len()).sum::<usize>()
         );
         g.bench_function(format!("{mode}_12_modules"), |b| {
-            b.iter(|| cut_element(column.mesh(), &v, &labels, &distance, 12, &params, "column").unwrap())
+            // The voxels move into the result; their copy is not timed.
+            b.iter_batched(
+                || v.clone(),
+                |v| cut_element(column.mesh(), v, &labels, &distance, 12, &params, "column").unwrap(),
+                criterion::BatchSize::LargeInput,
+            )
         });
         g.bench_function(format!("{mode}_12_intersections"), |b| {
             b.iter(|| {

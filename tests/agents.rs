@@ -161,7 +161,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
     use swarmcast::app::config::{Config, DeflectionSource};
     use swarmcast::app::pipeline::{modularize_element, piece_figures, Ctx};
     use swarmcast::stages::agents::evaluate;
-    use swarmcast::stages::cut::{random_line_modules, report::measure, BaselineParams, Clustered, CutParams};
+    use swarmcast::stages::cut::{random_line_modules, report::measure, BaselineParams, CutElement, CutParams};
     let model = swarmcast::foundation::mesh::io::load_model(
         &crate::common::fixture("sample_model.obj"),
         swarmcast::foundation::mesh::io::Unit::M,
@@ -186,7 +186,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
             &BaselineParams { modules: params.modules, seed: 1, voxel, cut: CutParams::default() },
         )
         .unwrap();
-        let figures = |c: &Clustered| {
+        let figures = |c: &CutElement| {
             let exact: Vec<_> = c
                 .modules
                 .solids
@@ -314,13 +314,11 @@ fn modularize_command_writes_the_run_and_its_variants() {
     for m in modules {
         for key in [
             "id",
-            "voxels",
             "volume_m3",
             "mass_kg",
-            "dimension_m",
+            "dimensions_m",
             "deflection_mean",
             "interface_deflection_mean",
-            "print_path_m",
             "neighbours",
             "within_limits",
         ] {
@@ -351,7 +349,7 @@ fn modularize_command_writes_the_run_and_its_variants() {
     let r = run("2", &tight, &["--modules", "2", "--max-dimension", "0.5", "--max-steps", "20"]);
     assert_eq!(r.status.code(), Some(3), "{}", String::from_utf8_lossy(&r.stderr));
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(tight.join("report.json")).unwrap()).unwrap();
-    assert_eq!(report["all_within_limits"], false);
+    assert!(report["totals"]["outside_limits"].as_u64().unwrap() > 0);
     assert_eq!(report["run"]["stop_reason"], "step_limit");
     // A config file sets the limits; a key it does not know is refused, naming the file.
     let config = dir.path("swarmcast.toml");
@@ -360,7 +358,7 @@ fn modularize_command_writes_the_run_and_its_variants() {
     assert!(r.status.code() == Some(0) || r.status.code() == Some(3), "{}", String::from_utf8_lossy(&r.stderr));
     let report: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.path("config").join("report.json")).unwrap()).unwrap();
-    assert_eq!(report["params"]["limits"]["max_dimension_m"], 0.9);
+    assert_eq!(report["agents"]["limits"]["max_dimension_m"], 0.9);
     assert!(report["modules"].as_array().unwrap().len() > 3, "auto K follows the tighter limit");
     std::fs::write(&config, "[agents]\nspeed = 2\n").unwrap();
     let r = run("2", &dir.path("config2"), &["--config", config.to_str().unwrap()]);

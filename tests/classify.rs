@@ -324,7 +324,11 @@ fn classify_refuses_a_folder_it_did_not_write_and_bad_models() {
         .output()
         .unwrap();
     assert_eq!(run.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&run.stderr).contains("was not written by swarmcast"));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("was not written by swarmcast") && stderr.contains("hint: choose another --out"),
+        "{stderr}"
+    );
     assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "precious");
     let bad = dir.path("bad.json");
     std::fs::write(&bad, "{\"not\": 1}").unwrap();

@@ -76,6 +76,16 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
         assert_eq!(out.status.code(), Some(1), "{}", f.file_name);
         assert!(stderr(&out).contains(f.expected_message), "{}: {}", f.file_name, stderr(&out));
     }
+    // Commands that read the model advise in their own terms.
+    let out = swarmcast(&["classify", fixture("bad/too_large.stl").to_str().unwrap(), "--out", "/nonexistent/o"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).ends_with(
+            "over the 1000 m limit (wrong length unit?)\n  hint: check --unit (the length unit of the model file)\n"
+        ),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]

@@ -283,7 +283,7 @@ fn analyse_command_writes_grids_surface_and_summary_byte_identically() {
 
     // An unsupported element: a clear error, no output folder.
     let d = dir.path("d");
-    let out = analyse_cli(&["--out", d.to_str().unwrap()], "2");
+    let out = analyse_cli(&["--set", "deflection.analysis.supports=[]", "--out", d.to_str().unwrap()], "2");
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
     assert!(

@@ -6,7 +6,7 @@
 //! `foundation::error` (a file) or `cli::run`. The checker reads every path
 //! that starts with `crate::`, `super::` or `self::` (and `swarmcast::` in the
 //! binary), in `use` lines, grouped `use a::{b::c, d}` trees and inline paths
-//! alike, after blanking comments, doc comments and string literals and
+//! alike, ignoring comments (doc comments too) and string and char literals, and
 //! skipping `#[cfg(test)]` items (`mod tests { … }`, `use …;`): test code may
 //! use anything. The rules:
 //!
@@ -242,8 +242,8 @@ fn use_tree(toks: &[Token], mut i: usize, mut path: Vec<String>, out: &mut Vec<(
         if !ident && t.text != "*" {
             break;
         }
-        if ident && !(t.text == "self" && !path.is_empty()) {
-            path.push(t.text.clone()); // `fem::{self, …}` names `fem`
+        if ident && (t.text != "self" || path.is_empty()) {
+            path.push(t.text.clone()); // but `fem::{self, …}` names `fem`
         }
         i += 1;
         if text(i) != "::" {

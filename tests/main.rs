@@ -7,6 +7,7 @@ mod agents;
 mod bvh;
 mod classify;
 mod cli;
+mod config;
 mod fem;
 mod grid;
 mod hygiene;

@@ -24,7 +24,7 @@ const DOWN: DVec3 = DVec3::NEG_Z;
 
 /// The fixture model's element `name` cut into 4 modules (random lines,
 /// voxel interfaces).
-fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::Clustered {
+fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::CutElement {
     use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
     let model = swarmcast::foundation::mesh::io::load_model(
         &fixture("sample_model.obj"),
@@ -295,7 +295,7 @@ fn print_command_orients_modules_and_reports_them() {
         serde_json::from_str(&std::fs::read_to_string(dir.path("out3/report.json")).unwrap()).unwrap();
     let shells: Vec<&str> =
         report["modules"].as_array().unwrap().iter().map(|m| m["shell_mesh"].as_str().unwrap()).collect();
-    assert_eq!(shells, ["oriented/bracket_shell_mm.stl", "oriented/bracket_2_shell_mm.stl"]);
+    assert_eq!(shells, ["print/bracket_shell_mm.stl", "print/bracket_2_shell_mm.stl"]);
     let volumes: Vec<f64> =
         shells.iter().map(|s| crate::meshlab::meshlab(&[dir.path("out3").join(s)])[0].volume.unwrap()).collect();
     assert!((volumes[0] - volumes[1]).abs() > 1.0, "the second shell overwrote the first: {volumes:?}");

@@ -291,6 +291,7 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
                 "0.04",
                 "--interface",
                 interface,
+                "--no-deflection",
                 "--out",
                 out.to_str().unwrap(),
             ])

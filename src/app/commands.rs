@@ -8,7 +8,8 @@
 //!   baseline);
 //! - [`modularize_file_element`]: one element modularized by the agents
 //!   and cut, as `run` does before the print model;
-//! - [`print_files`]: the print model of module meshes.
+//! - [`print_files`]: the print model of module meshes;
+//! - [`inspect_file`]: what is in a mesh file (`info`).
 //!
 //! Each returns what it wrote, for the caller to show.
 
@@ -16,18 +17,19 @@ use crate::app::config::{Auto, Config, ModuleCount};
 use crate::app::layout::{self, write_json};
 use crate::app::model::load_classifier;
 use crate::app::pipeline::{
-    deflection_field, modularize_element, AnalysisFigures, Ctx, ModularizedElement, ModuleRow, PartitionRow,
-    PrintRow, RunRow, Totals,
+    deflection_field, modularize_element, AnalysisFigures, Ctx, ModularizedElement, ModuleRow, PartitionRow, PrintRow,
+    RunRow, Totals,
 };
+use crate::foundation::error::MeshDefect;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::grid::{write_vdb, GridFrame, GridRef};
-use crate::foundation::mesh::io::{load_model, read_raw, write_ply, Unit};
-use crate::foundation::mesh::{prepare_element, HygieneParams, VertexScalar};
+use crate::foundation::mesh::io::{load_model, read_raw, write_ply, RawElement, Unit};
+use crate::foundation::mesh::{prepare_element, HygieneParams, Repairs, VertexScalar};
 use crate::foundation::output::OutputDir;
 use crate::stages::agents::{auto_modules, convergence_plot, snapshot_png, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, ElementClass};
-use crate::stages::cut::report::{add_deflection_means, measure, ElementReport, ModuleReport};
-use crate::stages::cut::{random_line_modules, BaselineParams, Clustered};
+use crate::stages::cut::report::{add_deflection_means, measure, ModuleMeasures, PartitionCheck};
+use crate::stages::cut::{random_line_modules, BaselineParams, CutElement};
 use crate::stages::fem::{field, FemParams, VoxelField};
 use crate::stages::print::{print_module, PrintParams, PrintedModule};
 use crate::stages::voxel::{voxelize_element, Voxelization};
@@ -35,7 +37,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// What `classify` wrote.
-pub struct Classified {
+pub struct ClassifyOutput {
     /// Every element's class, in model order.
     pub elements: Vec<ElementClass>,
     /// `classification.json`'s text.
@@ -46,7 +48,7 @@ pub struct Classified {
 
 /// Classifies every element of `model` (nothing is written unless every
 /// element could be classified).
-pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> Result<Classified> {
+pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> Result<ClassifyOutput> {
     let (classifier, classifier_name) = load_classifier(config)?;
     let model = load_model(model, unit, &HygieneParams::default())?;
     let mut classes = Vec::new();
@@ -63,7 +65,7 @@ pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> R
     let dir = OutputDir::create(out)?;
     let json = layout::write_classification(&dir, &model.source, &classifier, &classifier_name, &classes)?;
     let folder = dir.commit()?;
-    Ok(Classified { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder })
+    Ok(ClassifyOutput { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder })
 }
 
 /// `deflection.json` of `analyse`.
@@ -96,7 +98,7 @@ pub struct AnalysisSummary {
 }
 
 /// What `analyse` wrote.
-pub struct Analysed {
+pub struct AnalyseOutput {
     /// `deflection.json`.
     pub summary: AnalysisSummary,
     /// The folder.
@@ -105,7 +107,7 @@ pub struct Analysed {
 
 /// The deflection of one unsegmented element as `[deflection]` selects it,
 /// written as grids, a coloured surface and a summary.
-pub fn analyse_element(model: &Path, unit: Unit, element: &str, config: &Config, out: &Path) -> Result<Analysed> {
+pub fn analyse_element(model: &Path, unit: Unit, element: &str, config: &Config, out: &Path) -> Result<AnalyseOutput> {
     let model = load_model(model, unit, &HygieneParams::default())?;
     let element = model.element(element)?;
     let name = element.name();
@@ -150,7 +152,7 @@ pub fn analyse_element(model: &Path, unit: Unit, element: &str, config: &Config,
     write_ply(&out.path("deflection.ply"), &surface, Some(&colours))?;
     write_json(&out.path("deflection.json"), &summary)?;
     let folder = out.commit()?;
-    Ok(Analysed { summary, folder })
+    Ok(AnalyseOutput { summary, folder })
 }
 
 fn write_field_grids(path: &Path, voxels: &Voxelization, field: &VoxelField) -> Result<()> {
@@ -173,7 +175,7 @@ fn write_field_grids(path: &Path, voxels: &Voxelization, field: &VoxelField) -> 
 #[derive(Serialize)]
 pub struct ClusterReport {
     /// The partition check.
-    pub element: ElementReport,
+    pub element: PartitionCheck,
     /// The baseline's parameters.
     pub params: BaselineParams,
     /// The voxels' frame.
@@ -187,7 +189,7 @@ pub struct ClusterReport {
     /// Where the deflection came from, if any.
     pub deflection_source: Option<String>,
     /// Per module its kernel measures.
-    pub modules: Vec<ModuleReport>,
+    pub modules: Vec<ModuleMeasures>,
 }
 
 /// The module count `config` asks for on `voxels` (`auto`: from the
@@ -271,7 +273,7 @@ struct VariantsFile<'a> {
 }
 
 /// What `modularize` wrote.
-pub struct Modularized {
+pub struct ModularizeOutput {
     /// `report.json`.
     pub report: ModularizeReport,
     /// The element as modularized.
@@ -288,7 +290,7 @@ pub fn modularize_file_element(
     element: &str,
     config: &Config,
     out: &Path,
-) -> Result<Modularized> {
+) -> Result<ModularizeOutput> {
     let model = load_model(model, unit, &HygieneParams::default())?;
     let element = model.element(element)?;
     let name = element.name();
@@ -319,10 +321,10 @@ pub fn modularize_file_element(
     };
     write_json(&out.path("variants.json"), &variants)?;
     let folder = out.commit()?;
-    Ok(Modularized { report, element: e, folder })
+    Ok(ModularizeOutput { report, element: e, folder })
 }
 
-fn write_snapshots(out: &OutputDir, clustered: &Clustered, e: &ModularizedElement, name: &str) -> Result<()> {
+fn write_snapshots(out: &OutputDir, clustered: &CutElement, e: &ModularizedElement, name: &str) -> Result<()> {
     if e.run.snapshots.is_empty() {
         return Ok(());
     }
@@ -392,7 +394,84 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
             shell_mesh: format!("{}/{shell_name}", layout::PRINT_DIR),
         });
     }
-    let report = PrintReport { params: config.print.clone(), modules };
+    let report = PrintReport { params: config.print, modules };
     write_json(&out.path(layout::ELEMENT_REPORT), &report)?;
     Ok((report, out.commit()?))
+}
+
+/// `info`: what is in a mesh file, element by element.
+#[derive(Serialize)]
+pub struct InfoReport {
+    /// The file.
+    pub file: String,
+    /// Every element, in file order.
+    pub elements: Vec<ElementInfo>,
+}
+
+/// One element of [`InfoReport`].
+#[derive(Serialize)]
+pub struct ElementInfo {
+    /// Element name.
+    pub name: String,
+    /// Triangles (after the repairs, where it could be prepared).
+    pub triangles: usize,
+    /// Volume, m³ (a valid element only).
+    pub volume_m3: Option<f64>,
+    /// Surface area, m².
+    pub surface_area_m2: Option<f64>,
+    /// Bounding box, m.
+    pub bbox_min: Option<[f64; 3]>,
+    /// See `bbox_min`.
+    pub bbox_max: Option<[f64; 3]>,
+    /// A closed 2-manifold.
+    pub closed: bool,
+    /// The repairs made, in words.
+    pub repairs: Vec<String>,
+    /// The repairs made, counted.
+    pub repair_counts: Option<Repairs>,
+    /// Every defect, in words.
+    pub defects: Vec<String>,
+}
+
+fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
+    let bounds = raw.mesh.positions.iter().all(|p| p.is_finite()).then(|| raw.mesh.bounds()).flatten();
+    let n = raw.mesh.positions.len();
+    let indices_valid = raw.mesh.triangles.iter().flatten().all(|&i| (i as usize) < n);
+    let (bbox_min, bbox_max) = (bounds.map(|b| b.min.to_array()), bounds.map(|b| b.max.to_array()));
+    match prepare_element(&raw.name, raw.mesh.clone(), hygiene) {
+        Ok(element) => ElementInfo {
+            name: raw.name,
+            triangles: element.mesh().triangles.len(),
+            volume_m3: Some(element.mesh().signed_volume()),
+            surface_area_m2: Some(element.mesh().surface_area()),
+            bbox_min,
+            bbox_max,
+            closed: true,
+            repairs: element.repairs().describe(),
+            repair_counts: Some(*element.repairs()),
+            defects: Vec::new(),
+        },
+        Err(failure) => ElementInfo {
+            name: raw.name,
+            triangles: raw.mesh.triangles.len(),
+            volume_m3: None,
+            surface_area_m2: (bounds.is_some() && indices_valid).then(|| raw.mesh.surface_area()),
+            bbox_min,
+            bbox_max,
+            // A closed 2-manifold whose only defect is enclosing no volume is
+            // still closed; the size checks stop before topology is known.
+            closed: failure.defects.iter().all(|d| matches!(d, MeshDefect::ZeroVolume { .. })),
+            repairs: Vec::new(),
+            repair_counts: None,
+            defects: failure.defects.iter().map(|d| d.to_string()).collect(),
+        },
+    }
+}
+
+/// What is in the mesh file `path`: per element its size, measures,
+/// repairs and defects (nothing is written).
+pub fn inspect_file(path: &Path, unit: Unit) -> Result<InfoReport> {
+    let hygiene = HygieneParams::default();
+    let elements = read_raw(path, unit)?.into_iter().map(|r| describe(r, &hygiene)).collect();
+    Ok(InfoReport { file: path.display().to_string(), elements })
 }

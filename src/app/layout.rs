@@ -18,6 +18,7 @@
 //! `modularize`: an element folder; `print`: `print/`).
 
 use crate::foundation::error::{Error, Result};
+use crate::foundation::grid::{write_vdb, ClusterGrid, GridRef};
 use crate::foundation::mesh::io::{write_mtl, write_obj, write_ply, write_stl, ObjGroup};
 use crate::foundation::mesh::Mesh;
 use crate::foundation::output::{write_atomically, OutputDir};
@@ -25,10 +26,9 @@ use crate::foundation::render::{exploded, render_png, Drawable, View};
 use crate::stages::agents::module_colour;
 use crate::stages::classify::plot::{class_colour, write_feature_plot};
 use crate::stages::classify::{Class, ElementClass, ModelFile};
-use crate::stages::cut::Clustered;
+use crate::stages::cut::CutElement;
 use crate::stages::fem::VoxelField;
 use crate::stages::print::{PrintedModule, PRINT_FILE_SCALE};
-use crate::foundation::grid::{write_vdb, ClusterGrid, GridRef};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -129,7 +129,7 @@ pub fn render_modules(path: &Path, meshes: &[Mesh], title: &str) -> Result<()> {
 
 /// `grids.vdb` into `dir`: occupancy, cluster ids and, with a field, the
 /// deflection grids.
-pub fn write_grids(dir: &Path, clustered: &Clustered, deflection: Option<&VoxelField>) -> Result<()> {
+pub fn write_grids(dir: &Path, clustered: &CutElement, deflection: Option<&VoxelField>) -> Result<()> {
     let occupancy = clustered.voxels.to_mask_grid()?;
     let mut ids = ClusterGrid::new_clusters(&clustered.voxels.frame)?;
     ids.set(&clustered.voxels.coords, &clustered.labels)?;
@@ -149,7 +149,7 @@ pub fn write_grids(dir: &Path, clustered: &Clustered, deflection: Option<&VoxelF
 
 /// The modules of `clustered` and their grids into `dir` (see
 /// [`write_modules`], [`write_grids`]); returns the module meshes.
-pub fn write_cut_element(dir: &Path, clustered: &Clustered, deflection: Option<&VoxelField>) -> Result<Vec<Mesh>> {
+pub fn write_cut_element(dir: &Path, clustered: &CutElement, deflection: Option<&VoxelField>) -> Result<Vec<Mesh>> {
     let meshes: Vec<Mesh> = clustered.modules.solids.iter().map(|s| s.to_mesh()).collect::<Result<_>>()?;
     write_modules(dir, &meshes)?;
     write_grids(dir, clustered, deflection)?;
@@ -199,8 +199,10 @@ pub fn write_classification(
     let materials: Vec<(&str, [f32; 3])> =
         all.iter().map(|&c| (c.name(), colour(c).map(|v| v as f32 / 255.0))).collect();
     write_mtl(&out.path("classified_model.mtl"), &materials)?;
-    let groups: Vec<ObjGroup> =
-        classes.iter().map(|(e, c)| ObjGroup { name: e.name(), mesh: e.mesh(), material: Some(c.class.name()) }).collect();
+    let groups: Vec<ObjGroup> = classes
+        .iter()
+        .map(|(e, c)| ObjGroup { name: e.name(), mesh: e.mesh(), material: Some(c.class.name()) })
+        .collect();
     write_obj(&out.path("classified_model.obj"), &groups, Some("classified_model.mtl"))?;
     let items: Vec<Drawable> = classes
         .iter()

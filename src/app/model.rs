@@ -221,7 +221,10 @@ fn check_imported(config: &Config, classes: &[(&Element, ElementClass)], source:
             Some(_) if !imported.file.is_file() => format!("{} does not exist", imported.file.display()),
             Some(_) => continue,
         };
-        return Err(Error::Config { origin: "the configuration".into(), detail: format!("[deflection.imported.{name}]: {problem}") });
+        return Err(Error::Config {
+            origin: "the configuration".into(),
+            detail: format!("[deflection.imported.{name}]: {problem}"),
+        });
     }
     Ok(())
 }

@@ -19,15 +19,17 @@ pub(crate) fn advice(hint: Hint) -> String {
              ground)"
                 .into()
         }
-        Hint::MoveSupport => "place each support of --fix or --config on the element".into(),
+        Hint::MoveSupport => {
+            "place each support (--fix, or [deflection.analysis] supports of --config) on the element".into()
+        }
         Hint::SpreadSupports => "add supports (--fix) that are not all on one line, or fix more directions".into(),
         Hint::MoveLoad => "place each --load on the element".into(),
         Hint::MoreSolverIterations => {
-            "raise max_iterations or loosen tolerance in the [analysis.solver] table of --config".into()
+            "raise --set deflection.analysis.solver.max_iterations=N, or loosen its tolerance".into()
         }
         Hint::NameFieldProperty => "name the vertex property with --deflection-property".into(),
         Hint::OtherOutputFolder => "choose another --out".into(),
-        Hint::CheckUnit => "is --unit right?".into(),
+        Hint::CheckUnit => "check --unit (the length unit of the model file)".into(),
         Hint::LargerVoxelOrCoarserRefine => "use a larger --voxel or a smaller --refine".into(),
         Hint::CheckMassUnit => "check the mass limit (--max-mass, in kilograms)".into(),
         Hint::UsableShellSettings => "give --wall a positive thickness in millimetres".into(),

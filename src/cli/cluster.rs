@@ -1,22 +1,16 @@
 //! `swarmcast cluster`: the random-line baseline modularization of one element.
 
-use super::options::{set, ConfigArgs, CutArgs, DeflectionArgs, VoxelArgs};
+use super::options::{set, ConfigArgs, ElementArgs, ModulesArgs};
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use swarmcast::app::commands::cluster_element;
 use swarmcast::app::config::ModuleCount;
-use swarmcast::foundation::mesh::io::Unit;
 
 #[derive(Args)]
 pub(crate) struct ClusterArgs {
-    /// Building model (.obj, .stl or .ply).
-    #[arg(required_unless_present = "print_config")]
-    mesh: Option<PathBuf>,
-    /// Name of the element to cut.
-    #[arg(long, required_unless_present = "print_config")]
-    element: Option<String>,
+    #[command(flatten)]
+    target: ElementArgs,
     /// Number of modules, or `auto` [modularize.modules].
     #[arg(long, value_parser = parse_modules)]
     modules: Option<ModuleCount>,
@@ -24,17 +18,7 @@ pub(crate) struct ClusterArgs {
     #[arg(long)]
     seed: Option<u64>,
     #[command(flatten)]
-    voxel: VoxelArgs,
-    #[command(flatten)]
-    cut: CutArgs,
-    #[command(flatten)]
-    deflection: DeflectionArgs,
-    /// Length unit of the model file.
-    #[arg(long, value_enum, default_value_t = Unit::M)]
-    unit: Unit,
-    /// Output folder (created; replaced only if swarmcast wrote it).
-    #[arg(long, required_unless_present = "print_config")]
-    out: Option<PathBuf>,
+    stages: ModulesArgs,
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -56,19 +40,10 @@ pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let mut options = Vec::new();
     set(&mut options, "modularize.modules", args.modules);
     set(&mut options, "seed", args.seed);
-    args.voxel.overrides(&mut options);
-    args.cut.overrides(&mut options);
-    args.deflection.overrides(args.element.as_deref(), &mut options);
-    let config = args.config.load(options)?;
-    if args.config.print_if_asked(&config) {
-        return Ok(ExitCode::SUCCESS);
-    }
-    let (mesh, element, out) = (
-        args.mesh.as_ref().expect("clap requires it"),
-        args.element.as_ref().expect("clap requires it"),
-        args.out.as_ref().expect("clap requires it"),
-    );
-    let report = cluster_element(mesh, args.unit, element, &config, out)?;
+    args.stages.overrides(args.target.name(), &mut options);
+    let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
+    let (mesh, element, out) = args.target.given();
+    let report = cluster_element(mesh, args.target.unit, element, &config, out)?;
     let modules = &report.modules;
     println!("{element}: {} voxels of {} m, {} modules", report.voxels, config.voxel.voxel_size, modules.len());
     println!("{:>4} {:>8} {:>11} {:>10} {:>6} neighbours", "id", "voxels", "volume m³", "area m²", "pieces");

@@ -2,12 +2,10 @@
 
 use anyhow::Result;
 use clap::Args;
-use serde::Serialize;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
-use swarmcast::foundation::error::MeshDefect;
-use swarmcast::foundation::mesh::io::{read_raw, RawElement, Unit};
-use swarmcast::foundation::mesh::{prepare_element, HygieneParams, Repairs};
+use swarmcast::app::commands::{inspect_file, InfoReport};
+use swarmcast::foundation::mesh::io::Unit;
 
 #[derive(Args)]
 pub(crate) struct InfoArgs {
@@ -21,65 +19,9 @@ pub(crate) struct InfoArgs {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct InfoReport {
-    file: String,
-    elements: Vec<ElementInfo>,
-}
-
-#[derive(Serialize)]
-struct ElementInfo {
-    name: String,
-    triangles: usize,
-    volume_m3: Option<f64>,
-    surface_area_m2: Option<f64>,
-    bbox_min: Option<[f64; 3]>,
-    bbox_max: Option<[f64; 3]>,
-    closed: bool,
-    repairs: Vec<String>,
-    repair_counts: Option<Repairs>,
-    defects: Vec<String>,
-}
-
-fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
-    let bounds = raw.mesh.positions.iter().all(|p| p.is_finite()).then(|| raw.mesh.bounds()).flatten();
-    let n = raw.mesh.positions.len();
-    let indices_valid = raw.mesh.triangles.iter().flatten().all(|&i| (i as usize) < n);
-    let (bbox_min, bbox_max) = (bounds.map(|b| b.min.to_array()), bounds.map(|b| b.max.to_array()));
-    match prepare_element(&raw.name, raw.mesh.clone(), hygiene) {
-        Ok(element) => ElementInfo {
-            name: raw.name,
-            triangles: element.mesh().triangles.len(),
-            volume_m3: Some(element.mesh().signed_volume()),
-            surface_area_m2: Some(element.mesh().surface_area()),
-            bbox_min,
-            bbox_max,
-            closed: true,
-            repairs: element.repairs().describe(),
-            repair_counts: Some(*element.repairs()),
-            defects: Vec::new(),
-        },
-        Err(failure) => ElementInfo {
-            name: raw.name,
-            triangles: raw.mesh.triangles.len(),
-            volume_m3: None,
-            surface_area_m2: (bounds.is_some() && indices_valid).then(|| raw.mesh.surface_area()),
-            bbox_min,
-            bbox_max,
-            // A closed 2-manifold whose only defect is enclosing no volume is
-            // still closed; the size checks stop before topology is known.
-            closed: failure.defects.iter().all(|d| matches!(d, MeshDefect::ZeroVolume { .. })),
-            repairs: Vec::new(),
-            repair_counts: None,
-            defects: failure.defects.iter().map(|d| d.to_string()).collect(),
-        },
-    }
-}
-
-fn report(path: &Path, raw: Vec<RawElement>, json: bool) -> Result<ExitCode> {
-    let hygiene = HygieneParams::default();
-    let elements: Vec<ElementInfo> = raw.into_iter().map(|r| describe(r, &hygiene)).collect();
-    let report = InfoReport { file: path.display().to_string(), elements };
+pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
+    let report = inspect_file(&args.mesh, args.unit)?;
+    let json = args.json;
     if json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -123,8 +65,4 @@ fn print_table(report: &InfoReport) {
             notes
         );
     }
-}
-
-pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
-    report(&args.mesh, read_raw(&args.mesh, args.unit)?, args.json)
 }

@@ -3,23 +3,17 @@
 //! pipeline of `run` up to the print model.
 
 use super::cluster::parse_modules;
-use super::options::{set, ConfigArgs, CutArgs, DeflectionArgs, VoxelArgs};
+use super::options::{set, ConfigArgs, ElementArgs, ModulesArgs};
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use swarmcast::app::commands::modularize_file_element;
 use swarmcast::app::config::ModuleCount;
-use swarmcast::foundation::mesh::io::Unit;
 
 #[derive(Args)]
 pub(crate) struct ModularizeArgs {
-    /// Building model (.obj, .stl or .ply).
-    #[arg(required_unless_present = "print_config")]
-    mesh: Option<PathBuf>,
-    /// Name of the element to cut.
-    #[arg(long, required_unless_present = "print_config")]
-    element: Option<String>,
+    #[command(flatten)]
+    target: ElementArgs,
     /// Number of modules, or `auto` (from the element's size and mass and
     /// the limits) [modularize.modules].
     #[arg(long, value_parser = parse_modules)]
@@ -47,17 +41,7 @@ pub(crate) struct ModularizeArgs {
     #[arg(long)]
     snapshots: Option<usize>,
     #[command(flatten)]
-    voxel: VoxelArgs,
-    #[command(flatten)]
-    cut: CutArgs,
-    #[command(flatten)]
-    deflection: DeflectionArgs,
-    /// Length unit of the model file.
-    #[arg(long, value_enum, default_value_t = Unit::M)]
-    unit: Unit,
-    /// Output folder (created; replaced only if swarmcast wrote it).
-    #[arg(long, required_unless_present = "print_config")]
-    out: Option<PathBuf>,
+    stages: ModulesArgs,
     #[command(flatten)]
     config: ConfigArgs,
 }
@@ -72,19 +56,10 @@ pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     set(&mut options, "agents.limits.min_mass_kg", args.min_mass);
     set(&mut options, "agents.max_steps", args.max_steps);
     set(&mut options, "agents.snapshot_every", args.snapshots);
-    args.voxel.overrides(&mut options);
-    args.cut.overrides(&mut options);
-    args.deflection.overrides(args.element.as_deref(), &mut options);
-    let config = args.config.load(options)?;
-    if args.config.print_if_asked(&config) {
-        return Ok(ExitCode::SUCCESS);
-    }
-    let (mesh, element, out) = (
-        args.mesh.as_ref().expect("clap requires it"),
-        args.element.as_ref().expect("clap requires it"),
-        args.out.as_ref().expect("clap requires it"),
-    );
-    let done = modularize_file_element(mesh, args.unit, element, &config, out)?;
+    args.stages.overrides(args.target.name(), &mut options);
+    let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
+    let (mesh, element, out) = args.target.given();
+    let done = modularize_file_element(mesh, args.target.unit, element, &config, out)?;
     let (report, e) = (&done.report, &done.element);
     let run = &report.run;
     let verdict = if run.converged {

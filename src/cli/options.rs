@@ -6,6 +6,7 @@ use anyhow::Result;
 use clap::{Args, ValueEnum};
 use std::path::{Path, PathBuf};
 use swarmcast::app::config::{Config, Override};
+use swarmcast::foundation::mesh::io::Unit;
 use swarmcast::stages::cut::Interface;
 use swarmcast::stages::fem::{Load, Support};
 
@@ -27,20 +28,18 @@ pub(crate) struct ConfigArgs {
 }
 
 impl ConfigArgs {
-    /// The file, then `options`, then `--set`.
-    pub fn load(&self, mut options: Vec<Override>) -> Result<Config> {
+    /// The file, then `options`, then `--set`; `None` once `--print-config`
+    /// has printed it (the command then stops).
+    pub fn load(&self, mut options: Vec<Override>) -> Result<Option<Config>> {
         for text in &self.set {
             options.push(Override::parse(text)?);
         }
-        Ok(Config::load(self.config.as_deref(), &options)?)
-    }
-
-    /// With `--print-config`: prints the configuration; then the command stops.
-    pub fn print_if_asked(&self, config: &Config) -> bool {
+        let config = Config::load(self.config.as_deref(), &options)?;
         if self.print_config {
             print!("{}", config.to_toml_text());
+            return Ok(None);
         }
-        self.print_config
+        Ok(Some(config))
     }
 }
 
@@ -55,6 +54,41 @@ pub(crate) fn set(options: &mut Vec<Override>, key: &str, value: Option<impl ser
 /// from the working folder, not from the config file's).
 pub(crate) fn absolute(path: &Path) -> PathBuf {
     std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf())
+}
+
+/// The element a single-element command works on, and where it writes.
+#[derive(Args)]
+pub(crate) struct ElementArgs {
+    /// Building model (.obj, .stl or .ply).
+    #[arg(required_unless_present = "print_config")]
+    mesh: Option<PathBuf>,
+    /// Name of the element.
+    #[arg(long, required_unless_present = "print_config")]
+    element: Option<String>,
+    /// Length unit of the model file.
+    #[arg(long, value_enum, default_value_t = Unit::M)]
+    pub unit: Unit,
+    /// Output folder (created; replaced only if swarmcast wrote it).
+    #[arg(long, required_unless_present = "print_config")]
+    out: Option<PathBuf>,
+}
+
+impl ElementArgs {
+    /// The element's name, if given (always, unless `--print-config`).
+    pub fn name(&self) -> Option<&str> {
+        self.element.as_deref()
+    }
+
+    /// Model file, element and output folder (clap requires them unless
+    /// `--print-config`).
+    pub fn given(&self) -> (&Path, &str, &Path) {
+        let missing = "clap requires it without --print-config";
+        (
+            self.mesh.as_deref().expect(missing),
+            self.element.as_deref().expect(missing),
+            self.out.as_deref().expect(missing),
+        )
+    }
 }
 
 /// Voxelization options (`[voxel]`).
@@ -165,5 +199,24 @@ impl DeflectionArgs {
             }
             options.push(Override::at(&["deflection", "imported", element], toml::Value::Table(table)));
         }
+    }
+}
+
+/// What a command that cuts modules sets: voxels, the cut and the deflection.
+#[derive(Args)]
+pub(crate) struct ModulesArgs {
+    #[command(flatten)]
+    voxel: VoxelArgs,
+    #[command(flatten)]
+    cut: CutArgs,
+    #[command(flatten)]
+    deflection: DeflectionArgs,
+}
+
+impl ModulesArgs {
+    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) {
+        self.voxel.overrides(options);
+        self.cut.overrides(options);
+        self.deflection.overrides(element, options);
     }
 }

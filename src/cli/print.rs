@@ -48,10 +48,7 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     set(&mut options, "print.printer.extrusion_width_m", mm(args.extrusion_width));
     set(&mut options, "print.printer.layer_height_m", mm(args.layer_height));
     set(&mut options, "print.printer.walls", args.walls);
-    let config = args.config.load(options)?;
-    if args.config.print_if_asked(&config) {
-        return Ok(ExitCode::SUCCESS);
-    }
+    let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let out = args.out.as_ref().expect("clap requires it");
     let (report, folder) = print_files(&args.modules, args.unit, &config, out)?;
     for m in &report.modules {

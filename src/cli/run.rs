@@ -105,8 +105,7 @@ pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
 fn load(args: &PipelineArgs) -> Result<Option<Config>> {
     let mut options = Vec::new();
     set(&mut options, "seed", args.seed);
-    let config = args.config.load(options)?;
-    Ok((!args.config.print_if_asked(&config)).then_some(config))
+    args.config.load(options)
 }
 
 fn pipeline(input: &ModelInput, config: &Config, out: &Path, args: &PipelineArgs) -> Result<ExitCode> {

@@ -5,12 +5,10 @@ use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::process::ExitCode;
+use swarmcast::app::layout::write_json;
 use swarmcast::foundation::output::write_atomically;
-use swarmcast::foundation::shapes::families::ParamRange;
-use swarmcast::stages::classify::training::{
-    cross_validate, evaluate, fit, training_set, Evaluation, TrainingSetParams,
-};
-use swarmcast::stages::classify::{model_input, FeatureParams, ModelFile, TrainingInfo, CLASS_NAMES};
+use swarmcast::stages::classify::training::{train, Evaluation, TrainParams};
+use swarmcast::stages::classify::{model_input, CLASS_NAMES};
 
 #[derive(Args)]
 pub(crate) struct TrainArgs {
@@ -48,65 +46,37 @@ pub(crate) fn run(args: &TrainArgs) -> Result<ExitCode> {
         args.per_class >= 2 * args.folds,
         "--per-class must be at least twice --folds, so every fold trains on every class"
     );
-    let features = FeatureParams::default();
-    let params = TrainingSetParams { seed: args.seed, per_class: args.per_class, range: ParamRange::Training };
-    let samples = training_set(&params, &features)?;
-    let nb = swarmcast::stages::classify::bayes::NbParams::default();
-    let cv = cross_validate(&samples, args.folds, args.seed, &nb);
+    let params =
+        TrainParams { seed: args.seed, per_class: args.per_class, folds: args.folds, holdout_seed: args.holdout_seed };
+    let t = train(&params)?;
+    let samples = &t.file.samples;
     print_evaluation(
         &format!("{}-fold cross-validation on {} elements (seed {})", args.folds, samples.len(), args.seed),
-        &cv,
+        &t.cross_validation,
     );
-    let model = fit(&samples, &nb);
-    let holdout_params =
-        TrainingSetParams { seed: args.holdout_seed, per_class: args.per_class / 2, range: ParamRange::Holdout };
-    let holdout = training_set(&holdout_params, &features)?;
-    let held = evaluate(&model, &holdout);
     print_evaluation(
-        &format!("hold-out set of {} elements (seed {}, unseen parameter ranges)", holdout.len(), args.holdout_seed),
-        &held,
+        &format!(
+            "hold-out set of {} elements (seed {}, unseen parameter ranges)",
+            t.holdout_samples.len(),
+            args.holdout_seed
+        ),
+        &t.holdout,
     );
     if let Some(path) = &args.dump {
         write_atomically(path, |w| {
             writeln!(w, "set,class,family,volume_ratio,normal_deviation,contour_deviation,input_a,input_b,input_c")?;
-            for (set, list) in [("train", &samples), ("holdout", &holdout)] {
+            for (set, list) in [("train", samples), ("holdout", &t.holdout_samples)] {
                 for s in list.iter() {
-                    let f = s.features;
-                    let m = model_input(&f);
-                    writeln!(
-                        w,
-                        "{set},{},{},{},{},{},{},{},{}",
-                        s.class.name(),
-                        s.family,
-                        f.volume_ratio,
-                        f.normal_deviation,
-                        f.contour_deviation,
-                        m[0],
-                        m[1],
-                        m[2]
-                    )?;
+                    let (f, m) = (s.features, model_input(&s.features));
+                    let row = [f.volume_ratio, f.normal_deviation, f.contour_deviation, m[0], m[1], m[2]];
+                    let row: Vec<String> = row.iter().map(|v| v.to_string()).collect();
+                    writeln!(w, "{set},{},{},{}", s.class.name(), s.family, row.join(","))?;
                 }
             }
             Ok(())
         })?;
     }
-    let samples = samples.clone();
-    let file = ModelFile {
-        model,
-        training: TrainingInfo {
-            seed: args.seed,
-            samples: samples.len(),
-            folds: args.folds,
-            cv_accuracy: cv.accuracy,
-            cv_confusion: cv.confusion,
-            holdout_seed: args.holdout_seed,
-            holdout_samples: holdout.len(),
-            holdout_accuracy: held.accuracy,
-        },
-        samples,
-    };
-    let json = serde_json::to_string_pretty(&file)? + "\n";
-    write_atomically(&args.out, |w| w.write_all(json.as_bytes()))?;
+    write_json(&args.out, &t.file)?;
     println!("wrote {}", args.out.display());
     Ok(ExitCode::SUCCESS)
 }

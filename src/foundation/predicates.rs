@@ -92,3 +92,10 @@ pub(crate) fn z_at(corners: [DVec3; 3], p: DVec3) -> f64 {
     let q = DVec2::new(p.x - a.x, p.y - a.y);
     a.z - (n.x * q.x + n.y * q.y) / n.z
 }
+
+/// The exact orientation of `c` against the line `a` → `b` in the plane:
+/// positive to the left (counter-clockwise), zero on it, negative to the right.
+pub(crate) fn orient_2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
+    let c2 = |p: DVec2| Coord { x: p.x, y: p.y };
+    orient2d(c2(a), c2(b), c2(c))
+}

@@ -63,20 +63,16 @@ pub fn render_png(
     title: &str,
     legend: &[(String, [u8; 3])],
 ) -> Result<()> {
-    let (w, h) = (view.width, view.height);
-    let mut pixels = rasterize(items, view);
-    ensure_font();
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+    let pixels = rasterize(items, view);
+    draw_png(path, (view.width, view.height), Some(pixels), "drawing a render", |root| {
         root.draw(&Text::new(title.to_string(), (16, 12), ("sans-serif", 20))).map_err(draw_error)?;
         for (i, (label, [r, g, b])) in legend.iter().enumerate() {
             let y = 44 + 22 * i as i32;
             root.draw(&Rectangle::new([(16, y), (32, y + 16)], RGBColor(*r, *g, *b).filled())).map_err(draw_error)?;
             root.draw(&Text::new(label.clone(), (40, y), ("sans-serif", 16))).map_err(draw_error)?;
         }
-        root.present().map_err(draw_error)?;
-    }
-    write_png(path, &pixels, w, h)
+        Ok(())
+    })
 }
 
 /// The shaded picture, RGB rows top first, on a white ground.
@@ -148,6 +144,34 @@ pub(crate) fn ensure_font() {
     FONT.call_once(|| {
         let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular());
     });
+}
+
+/// The drawing area of a picture being drawn.
+pub(crate) type Canvas<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+/// The one plot set-up: a `w` × `h` picture (on `pixels`, else white) with
+/// the embedded font, drawn by `draw` and written as PNG; `context` names
+/// the picture in errors.
+pub(crate) fn draw_png(
+    path: &Path,
+    (w, h): (u32, u32),
+    pixels: Option<Vec<u8>>,
+    context: &str,
+    draw: impl FnOnce(&Canvas) -> Result<()>,
+) -> Result<()> {
+    ensure_font();
+    let fail = |e: &dyn std::fmt::Display| Error::Drawing { context: context.into(), message: e.to_string() };
+    let white = pixels.is_none();
+    let mut pixels = pixels.unwrap_or_else(|| vec![255u8; (w * h * 3) as usize]);
+    {
+        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
+        if white {
+            root.fill(&WHITE).map_err(|e| fail(&e))?;
+        }
+        draw(&root)?;
+        root.present().map_err(|e| fail(&e))?;
+    }
+    write_png(path, &pixels, w, h)
 }
 
 /// Writes RGB pixels as a PNG, atomically.

@@ -34,8 +34,8 @@ use crate::foundation::mbb::OrientedBox;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
 use crate::stages::agents::{auto_modules, run_variants, AgentParams, Run, VariantMetrics};
-use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ElementReport, ModuleReport};
-use crate::stages::cut::{cut_clusters, Clustered};
+use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ModuleMeasures, PartitionCheck};
+use crate::stages::cut::{cut_element, CutElement};
 use crate::stages::print::{print_module, PrintedModule};
 use crate::stages::voxel::voxelize_element;
 use rayon::prelude::*;
@@ -66,9 +66,9 @@ pub struct StandardElement {
     /// The division.
     pub division: Division,
     /// Per piece its kernel measures (voxels 0).
-    pub kernel: Vec<ModuleReport>,
+    pub kernel: Vec<ModuleMeasures>,
     /// The partition check.
-    pub partition: ElementReport,
+    pub partition: PartitionCheck,
     /// Per piece its figures.
     pub figures: Vec<ModuleFigures>,
     /// Stage times.
@@ -79,7 +79,7 @@ pub struct StandardElement {
 /// `swarmcast modularize` writes, and `run` before the print model.
 pub struct ModularizedElement {
     /// Exact modules and their voxels.
-    pub clustered: Clustered,
+    pub clustered: CutElement,
     /// The deflection field on the voxels, if any.
     pub deflection: Option<Deflection>,
     /// The parameters the agents ran with (module count resolved).
@@ -91,9 +91,9 @@ pub struct ModularizedElement {
     /// Index of the best variant.
     pub best: usize,
     /// Per module its kernel measures (deflection means included).
-    pub kernel: Vec<ModuleReport>,
+    pub kernel: Vec<ModuleMeasures>,
     /// The partition check.
-    pub partition: ElementReport,
+    pub partition: PartitionCheck,
     /// Per module its figures from the exact mesh.
     pub figures: Vec<ModuleFigures>,
     /// Stage times.
@@ -173,7 +173,7 @@ pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -
     let run = runs.swap_remove(best);
     ctx.stage(name, "cutting");
     let clustered = timed(&mut times.cut, || {
-        cut_clusters(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)
+        cut_element(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)
     })?;
     let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
         let (mut kernel, partition) = measure(name, mesh.signed_volume(), &clustered)?;

@@ -4,7 +4,7 @@
 use super::{ModularizedElement, PrintedElement, StandardElement};
 use crate::stages::agents::{Limits, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
-use crate::stages::cut::report::{ElementReport, ModuleReport};
+use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
 use crate::stages::print::PrintedModule;
 use glam::DVec3;
 use serde::Serialize;
@@ -112,7 +112,7 @@ pub struct ModuleRow {
 }
 
 impl ModuleRow {
-    fn new(kernel: &ModuleReport, figures: ModuleFigures) -> ModuleRow {
+    fn new(kernel: &ModuleMeasures, figures: ModuleFigures) -> ModuleRow {
         ModuleRow {
             id: kernel.id,
             figures,
@@ -220,8 +220,8 @@ impl PartitionRow {
     }
 }
 
-impl From<&ElementReport> for PartitionRow {
-    fn from(e: &ElementReport) -> PartitionRow {
+impl From<&PartitionCheck> for PartitionRow {
+    fn from(e: &PartitionCheck) -> PartitionRow {
         PartitionRow {
             volume_m3: e.volume_m3,
             modules_volume_sum_m3: e.modules_volume_sum_m3,

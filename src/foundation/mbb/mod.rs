@@ -28,6 +28,7 @@
 mod linalg;
 
 use crate::foundation::error::{Error, Result};
+use crate::foundation::predicates::orient_2d;
 use crate::foundation::solid::Solid;
 use glam::{DMat3, DVec2, DVec3};
 use linalg::mean_and_covariance;
@@ -218,23 +219,16 @@ pub(crate) fn convex_hull_2d(points: Vec<DVec2>) -> Vec<DVec2> {
     if points.len() < 3 {
         return points;
     }
-    let turn = |o: DVec2, a: DVec2, b: DVec2| {
-        robust::orient2d(
-            robust::Coord { x: o.x, y: o.y },
-            robust::Coord { x: a.x, y: a.y },
-            robust::Coord { x: b.x, y: b.y },
-        )
-    };
     let mut hull: Vec<DVec2> = Vec::with_capacity(points.len() + 1);
     for &p in &points {
-        while hull.len() >= 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+        while hull.len() >= 2 && orient_2d(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
             hull.pop();
         }
         hull.push(p);
     }
     let lower = hull.len() + 1;
     for &p in points.iter().rev().skip(1) {
-        while hull.len() >= lower && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+        while hull.len() >= lower && orient_2d(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
             hull.pop();
         }
         hull.push(p);
@@ -277,15 +271,8 @@ fn discard_interior(points: Vec<DVec2>) -> Vec<DVec2> {
     if octagon.len() < 3 {
         return points;
     }
-    let turn = |o: DVec2, a: DVec2, b: DVec2| {
-        robust::orient2d(
-            robust::Coord { x: o.x, y: o.y },
-            robust::Coord { x: a.x, y: a.y },
-            robust::Coord { x: b.x, y: b.y },
-        )
-    };
     let n = octagon.len();
-    let strictly_inside = |p: DVec2| (0..n).all(|i| turn(octagon[i], octagon[(i + 1) % n], p) > 0.0);
+    let strictly_inside = |p: DVec2| (0..n).all(|i| orient_2d(octagon[i], octagon[(i + 1) % n], p) > 0.0);
     points.into_iter().filter(|&p| !strictly_inside(p)).collect()
 }
 

@@ -4,7 +4,7 @@
 
 use super::Run;
 use crate::foundation::error::{Error, Result};
-use crate::foundation::render::{ensure_font, write_png};
+use crate::foundation::render::draw_png;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -17,12 +17,8 @@ fn plot_error(e: impl std::fmt::Display) -> Error {
 
 /// Draws the per-step metrics of `run` into a PNG at `path`.
 pub fn convergence_plot(path: &Path, run: &Run, title: &str) -> Result<()> {
-    ensure_font();
     let (w, h) = (1200u32, 800u32);
-    let mut pixels = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
+    draw_png(path, (w, h), None, "drawing the convergence plot", |root| {
         let (head, body) = root.split_vertically(40);
         let verdict = if run.converged {
             format!("settled at step {}", run.settled_step)
@@ -69,9 +65,8 @@ pub fn convergence_plot(path: &Path, run: &Run, title: &str) -> Result<()> {
             chart.configure_mesh().x_desc("step").draw().map_err(plot_error)?;
             chart.draw_series(LineSeries::new(points, colour.stroke_width(2))).map_err(plot_error)?;
         }
-        root.present().map_err(plot_error)?;
-    }
-    write_png(path, &pixels, w, h)
+        Ok(())
+    })
 }
 
 /// A distinct colour per module (golden-angle hues), the same in every
@@ -103,7 +98,6 @@ pub fn snapshot_png(
     pairs: &[[usize; 2]],
     title: &str,
 ) -> Result<()> {
-    ensure_font();
     let dims = voxels.dims;
     let scale = (900.0 / dims.x.max(dims.y).max(1) as f64).clamp(1.0, 24.0);
     let (w, h) = ((dims.x as f64 * scale).ceil() as u32 + 40, (dims.y as f64 * scale).ceil() as u32 + 80);
@@ -121,10 +115,7 @@ pub fn snapshot_png(
             front[(i as u32 * dims.y + j as u32) as usize].1
         }
     };
-    let mut pixels = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
+    draw_png(path, (w, h), None, "drawing a snapshot", |root| {
         root.draw(&Text::new(title.to_string(), (20, 12), ("sans-serif", 18))).map_err(plot_error)?;
         // Image y grows downward; voxel j grows upward.
         let at = |x: f64, y: f64| ((20.0 + x * scale) as i32, (h as f64 - 20.0 - y * scale) as i32);
@@ -152,7 +143,6 @@ pub fn snapshot_png(
                 root.draw(&Circle::new(p, 4, BLACK.filled())).map_err(plot_error)?;
             }
         }
-        root.present().map_err(plot_error)?;
-    }
-    write_png(path, &pixels, w, h)
+        Ok(())
+    })
 }

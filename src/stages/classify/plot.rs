@@ -9,7 +9,7 @@
 use super::training::Sample;
 use super::{model_input, Class, ElementClass, GaussianNb};
 use crate::foundation::error::{Error, Result};
-use crate::foundation::render::{ensure_font, write_png};
+use crate::foundation::render::draw_png;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -36,12 +36,8 @@ pub fn write_feature_plot(
     training: &[Sample],
     elements: &[ElementClass],
 ) -> Result<()> {
-    ensure_font();
     let (w, h) = (1800u32, 640u32);
-    let mut pixels = vec![255u8; (w * h * 3) as usize];
-    {
-        let root = BitMapBackend::with_buffer(&mut pixels, (w, h)).into_drawing_area();
-        root.fill(&WHITE).map_err(plot_error)?;
+    draw_png(path, (w, h), None, "drawing the feature plot", |root| {
         let (title, body) = root.split_vertically(40);
         title
             .draw(&Text::new("Element classes in feature space (grey standard, orange combinatorial, blue custom; rings: this model)", (20, 12), ("sans-serif", 18)))
@@ -97,7 +93,6 @@ pub fn write_feature_plot(
                 )
                 .map_err(plot_error)?;
         }
-        root.present().map_err(plot_error)?;
-    }
-    write_png(path, &pixels, w, h)
+        Ok(())
+    })
 }

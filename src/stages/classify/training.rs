@@ -124,3 +124,54 @@ pub fn cross_validate(samples: &[Sample], k: usize, seed: u64, params: &NbParams
     let right: usize = (0..3).map(|i| confusion[i][i]).sum();
     Evaluation { accuracy: right as f64 / samples.len().max(1) as f64, confusion }
 }
+
+/// How `swarmcast train` makes the shipped classifier.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainParams {
+    /// Seed of the training set (and of the folds).
+    pub seed: u64,
+    /// Generated elements per class.
+    pub per_class: usize,
+    /// Folds of the cross-validation (at least 2, at most half of `per_class`).
+    pub folds: usize,
+    /// Seed of the hold-out set (half as many, unseen parameter ranges).
+    pub holdout_seed: u64,
+}
+
+/// A trained classifier with its evaluation.
+pub struct Trained {
+    /// The classifier file (model, training figures, samples).
+    pub file: super::ModelFile,
+    /// The cross-validation.
+    pub cross_validation: Evaluation,
+    /// The hold-out evaluation.
+    pub holdout: Evaluation,
+    /// The hold-out samples.
+    pub holdout_samples: Vec<Sample>,
+}
+
+/// Generates the training set, cross-validates, fits and evaluates on a
+/// hold-out set: the classifier `swarmcast train` writes.
+pub fn train(params: &TrainParams) -> Result<Trained> {
+    let features = FeatureParams::default();
+    let set = TrainingSetParams { seed: params.seed, per_class: params.per_class, range: ParamRange::Training };
+    let samples = training_set(&set, &features)?;
+    let nb = NbParams::default();
+    let cross_validation = cross_validate(&samples, params.folds, params.seed, &nb);
+    let model = fit(&samples, &nb);
+    let holdout_set =
+        TrainingSetParams { seed: params.holdout_seed, per_class: params.per_class / 2, range: ParamRange::Holdout };
+    let holdout_samples = training_set(&holdout_set, &features)?;
+    let holdout = evaluate(&model, &holdout_samples);
+    let training = super::TrainingInfo {
+        seed: params.seed,
+        samples: samples.len(),
+        folds: params.folds,
+        cv_accuracy: cross_validation.accuracy,
+        cv_confusion: cross_validation.confusion,
+        holdout_seed: params.holdout_seed,
+        holdout_samples: holdout_samples.len(),
+        holdout_accuracy: holdout.accuracy,
+    };
+    Ok(Trained { file: super::ModelFile { model, training, samples }, cross_validation, holdout, holdout_samples })
+}

@@ -2,11 +2,11 @@
 //! inside the element as cluster sources, then voxel clustering, cutters and
 //! exact extraction.
 
-use super::{cut_clusters, CutParams, Modules};
+use super::{cut_element, CutElement, CutParams};
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::Mesh;
 use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use crate::stages::voxel::{voxelize_element, VoxelParams, Voxelization};
+use crate::stages::voxel::{voxelize_element, VoxelParams};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -24,24 +24,10 @@ pub struct BaselineParams {
     pub cut: CutParams,
 }
 
-/// An element cut into modules.
-pub struct Clustered {
-    /// The voxels, in the element's MBB frame.
-    pub voxels: Voxelization,
-    /// Cluster id per voxel (after the cutter repair).
-    pub labels: Vec<i32>,
-    /// The modules, one per cluster.
-    pub modules: Modules,
-    /// Triangles of all cutters together.
-    pub cutter_triangles: usize,
-    /// Cells split into fine cells near interfaces.
-    pub refined_cells: usize,
-}
-
 /// Cuts `element` along clusters grown from `modules` random paths: each
 /// path is the shortest voxel path between two seeded random voxels of the
 /// element, so it stays inside the material.
-pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) -> Result<Clustered> {
+pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) -> Result<CutElement> {
     let voxels = voxelize_element(element, &params.voxel)?;
     if voxels.coords.len() < params.modules.max(1) * 2 {
         return Err(Error::Clustering {
@@ -96,5 +82,5 @@ pub fn random_line_modules(element: &Mesh, name: &str, params: &BaselineParams) 
     }
     make_face_connected(&graph, &mut labels);
     let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
-    cut_clusters(element, voxels, &labels, &distance, params.modules, &params.cut, name)
+    cut_element(element, voxels, &labels, &distance, params.modules, &params.cut, name)
 }

@@ -8,8 +8,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 
-/// Modules cut from an element.
-pub struct Modules {
+/// The modules cut from an element, and how they were finished.
+pub struct CutModules {
     /// One solid per cluster, in cluster order; each one connected piece.
     pub solids: Vec<Solid>,
     /// Pieces that were cut off their own module and joined to a neighbour.
@@ -22,7 +22,7 @@ pub struct Modules {
 /// beyond its largest joined to the neighbouring module it shares most
 /// interface vertices with. A module whose cutter misses the element is an
 /// error naming it.
-pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<Modules> {
+pub fn extract_modules(element: &Mesh, cutters: &[Mesh], name: &str) -> Result<CutModules> {
     finish_modules(element, intersect_all(element, cutters, &(0..cutters.len()).collect::<Vec<_>>(), name)?)
 }
 
@@ -47,7 +47,7 @@ pub(crate) fn intersect_all(element: &Mesh, cutters: &[Mesh], which: &[usize], n
 }
 
 /// Welding and the solid-level fragment join, after the cuts.
-pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<Modules> {
+pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<CutModules> {
     // Not Manifold's simplification (SetTolerance): it is not deterministic
     // from run to run and moves the designer's surface.
     let (solids, welded) = weld_single_precision(element, cut)?;
@@ -161,7 +161,7 @@ fn vertex_keys(solid: &Solid) -> Result<HashSet<[u32; 3]>> {
 /// touch across a face, not only along an edge) without [`self_contacts`]
 /// takes it; failing that, the one whose union touches itself least. A piece no
 /// neighbour can take stays with its module, which then reports two pieces.
-fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
+fn reassign_fragments(modules: Vec<Solid>) -> Result<CutModules> {
     let mut keep = Vec::with_capacity(modules.len());
     let mut fragments = Vec::new();
     for (i, m) in modules.iter().enumerate() {
@@ -170,7 +170,7 @@ fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
         fragments.extend(parts.map(|p| (i, p)));
     }
     if fragments.is_empty() {
-        return Ok(Modules { solids: keep, reassigned_fragments: 0, welded_vertices: 0 });
+        return Ok(CutModules { solids: keep, reassigned_fragments: 0, welded_vertices: 0 });
     }
     let mut keys = keep.iter().map(vertex_keys).collect::<Result<Vec<_>>>()?;
     let mut reassigned = 0;
@@ -221,7 +221,7 @@ fn reassign_fragments(modules: Vec<Solid>) -> Result<Modules> {
     for (owner, fragment) in fragments {
         keep[owner] = keep[owner].union(&fragment, "keeping a fragment")?;
     }
-    Ok(Modules { solids: keep, reassigned_fragments: reassigned, welded_vertices: 0 })
+    Ok(CutModules { solids: keep, reassigned_fragments: reassigned, welded_vertices: 0 })
 }
 
 #[cfg(test)]

@@ -31,9 +31,9 @@ mod refine;
 pub mod report;
 mod surface;
 
-pub use baseline::{random_line_modules, BaselineParams, Clustered};
+pub use baseline::{random_line_modules, BaselineParams};
 pub use cutter::cutters;
-pub use extract::{extract_modules, self_contacts, Modules};
+pub use extract::{extract_modules, self_contacts, CutModules};
 use extract::{finish_modules, intersect_all};
 pub use labels::{extend_labels, repair_checkerboards, LabelledCells, NONE};
 pub use refine::RefinedLabels;
@@ -79,12 +79,14 @@ impl Default for CutParams {
     }
 }
 
-/// An element cut into modules.
-pub struct Cut {
+/// An element cut into modules: the cut stage's result.
+pub struct CutElement {
+    /// The voxels, in the element's own frame.
+    pub voxels: Voxelization,
     /// Cluster id per material voxel, after the label repair.
     pub labels: Vec<i32>,
     /// The modules, one per cluster.
-    pub modules: Modules,
+    pub modules: CutModules,
     /// Triangles of all cutters together.
     pub cutter_triangles: usize,
     /// Voxels (or band cells) split into fine cells.
@@ -96,16 +98,16 @@ pub struct Cut {
 /// source in voxels).
 pub fn cut_element(
     element: &Mesh,
-    voxels: &Voxelization,
+    voxels: Voxelization,
     labels: &[i32],
     distance: &[f32],
     clusters: usize,
     params: &CutParams,
     name: &str,
-) -> Result<Cut> {
+) -> Result<CutElement> {
     let frame = &voxels.frame;
     let smoothing = smoothing_steps(params);
-    let mut refined = cut_labels(element, voxels, labels, distance, params)?;
+    let mut refined = cut_labels(element, &voxels, labels, distance, params)?;
     let mut meshes = cutters(&refined, clusters, frame, smoothing);
     let mut solids = intersect_all(element, &meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
@@ -123,7 +125,8 @@ pub fn cut_element(
     }
     let modules = finish_modules(element, solids)?;
     let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
-    Ok(Cut {
+    Ok(CutElement {
+        voxels,
         labels,
         modules,
         cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(),
@@ -134,28 +137,6 @@ pub fn cut_element(
 /// Passes that conform the fine labels to the element (see `surface`):
 /// the repair after the first can leave a few new islands.
 const CONFORM_PASSES: usize = 2;
-
-/// [`cut_element`] for voxels the result keeps: the modules together with
-/// the voxels and labels they were cut from.
-#[allow(clippy::too_many_arguments)]
-pub fn cut_clusters(
-    element: &Mesh,
-    voxels: Voxelization,
-    labels: &[i32],
-    distance: &[f32],
-    clusters: usize,
-    params: &CutParams,
-    name: &str,
-) -> Result<Clustered> {
-    let cut = cut_element(element, &voxels, labels, distance, clusters, params, name)?;
-    Ok(Clustered {
-        voxels,
-        labels: cut.labels,
-        modules: cut.modules,
-        cutter_triangles: cut.cutter_triangles,
-        refined_cells: cut.refined_cells,
-    })
-}
 
 /// The cutters [`cut_element`] intersects the element with first, before
 /// any fragment pass (the benchmark's reference intersects these).

@@ -1,6 +1,6 @@
 //! Per-module measures and the partition check of an element.
 
-use super::Clustered;
+use super::CutElement;
 use crate::foundation::error::Result;
 use crate::foundation::solid::{BooleanOp, Solid};
 use serde::Serialize;
@@ -17,7 +17,7 @@ pub struct Neighbour {
 
 /// Measures of one module.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ModuleReport {
+pub struct ModuleMeasures {
     /// Module id (= cluster id).
     pub id: usize,
     /// Material voxels of its cluster.
@@ -50,7 +50,7 @@ pub struct ModuleReport {
 
 /// The partition check of an element.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ElementReport {
+pub struct PartitionCheck {
     /// Element name.
     pub name: String,
     /// Element volume, m³.
@@ -68,7 +68,11 @@ pub struct ElementReport {
 /// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
 /// = twice the shared area) and overlaps, for every pair of modules whose
 /// bounding boxes touch.
-pub fn measure(name: &str, element_volume: f64, clustered: &Clustered) -> Result<(Vec<ModuleReport>, ElementReport)> {
+pub fn measure(
+    name: &str,
+    element_volume: f64,
+    clustered: &CutElement,
+) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let m = &clustered.modules;
     measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)
 }
@@ -82,7 +86,7 @@ pub fn measure_solids(
     labels: &[i32],
     reassigned_fragments: usize,
     welded_vertices: usize,
-) -> Result<(Vec<ModuleReport>, ElementReport)> {
+) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
     let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
     let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
@@ -98,7 +102,7 @@ pub fn measure_solids(
     let mut reports = Vec::with_capacity(solids.len());
     for (id, s) in solids.iter().enumerate() {
         let b = &boxes[id];
-        reports.push(ModuleReport {
+        reports.push(ModuleMeasures {
             id,
             voxels: labels.iter().filter(|&&l| l == id as i32).count(),
             volume_m3: s.volume(),
@@ -124,7 +128,7 @@ pub fn measure_solids(
         }
     }
     reports.iter_mut().for_each(|r| r.neighbours.sort_by_key(|n| n.id));
-    let element = ElementReport {
+    let element = PartitionCheck {
         name: name.to_string(),
         volume_m3: element_volume,
         modules_volume_sum_m3: solids.iter().map(|s| s.volume()).sum(),
@@ -137,7 +141,7 @@ pub fn measure_solids(
 
 /// Sets every module's deflection means from the mapped `field` (one value
 /// per voxel of `clustered`).
-pub fn add_deflection_means(modules: &mut [ModuleReport], clustered: &Clustered, field: &[f32]) {
+pub fn add_deflection_means(modules: &mut [ModuleMeasures], clustered: &CutElement, field: &[f32]) {
     let means = crate::stages::fem::field::cluster_means(&clustered.voxels, &clustered.labels, field, modules.len());
     for (m, (mean, interface)) in modules.iter_mut().zip(means) {
         m.deflection_mean = mean;

@@ -1,0 +1,226 @@
+//! One configuration for every command: the file `config --print-defaults`
+//! writes is accepted by every command; `modularize` and `run` judge the
+//! same modules alike, `print` and `run` name print files alike, `classify`
+//! and `run` write the same classification keys; a classifier or config of
+//! the wrong shape is an error naming the file and the field.
+
+use crate::common::*;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use swarmcast::foundation::mesh::io::{load_model, write_obj, ObjGroup, Unit};
+
+fn swarmcast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(args).output().expect("run swarmcast")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// A model file holding the named elements of the sample model.
+fn model_of(dir: &Scratch, file: &str, names: &[&str]) -> PathBuf {
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
+    let groups: Vec<ObjGroup> = names
+        .iter()
+        .map(|n| {
+            let e = model.element(n).unwrap();
+            ObjGroup { name: e.name(), mesh: e.mesh(), material: None }
+        })
+        .collect();
+    let path = dir.path(file);
+    write_obj(&path, &groups, None).unwrap();
+    path
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
+}
+
+fn keys(v: &Value) -> Vec<String> {
+    v.as_object().unwrap().keys().cloned().collect()
+}
+
+/// A smaller pipeline for the comparisons (same for every command).
+const SMALL: &str = r#"
+seed = 5
+[voxel]
+voxel_size = 0.08
+[modularize]
+variants = 2
+[print]
+hull_candidates = 8
+sphere_candidates = 40
+refine_best = 2
+formwork_candidates = 2
+[print.shell]
+wall_thickness_m = 0.012
+[print.printer]
+extrusion_width_m = 0.006
+layer_height_m = 0.004
+"#;
+
+#[test]
+fn every_command_accepts_the_printed_defaults_unchanged() {
+    let dir = scratch("config_defaults");
+    let defaults = swarmcast(&["config", "--print-defaults"]);
+    assert!(defaults.status.success(), "{}", text(&defaults));
+    let file = dir.path("swarmcast.toml");
+    std::fs::write(&file, &defaults.stdout).unwrap();
+    let printed = model_of(&dir, "column.obj", &["custom_column_twisted_01"]);
+    let standard = model_of(&dir, "wall.obj", &["standard_wall_01"]);
+    let element = "custom_column_twisted_01";
+    let out = |name: &str| dir.path(name).to_str().unwrap().to_string();
+    let (cluster_out, run_out) = (out("cluster"), out("run"));
+    let commands: Vec<Vec<String>> = vec![
+        vec!["classify".into(), s(&printed).into(), "--out".into(), out("classify")],
+        vec!["analyse".into(), s(&printed).into(), "--element".into(), element.into(), "--out".into(), out("analyse")],
+        vec![
+            "cluster".into(),
+            s(&printed).into(),
+            "--element".into(),
+            element.into(),
+            "--out".into(),
+            cluster_out.clone(),
+        ],
+        vec![
+            "modularize".into(),
+            s(&printed).into(),
+            "--element".into(),
+            element.into(),
+            "--out".into(),
+            out("modularize"),
+        ],
+        vec!["print".into(), format!("{cluster_out}/modules/module_0.obj"), "--out".into(), out("print")],
+        vec!["run".into(), s(&standard).into(), "--out".into(), run_out],
+    ];
+    for mut args in commands {
+        args.extend(["--config".to_string(), s(&file).to_string()]);
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = swarmcast(&argv);
+        assert!(o.status.success(), "{argv:?}: {}", text(&o));
+        // The same file, printed back by the command itself.
+        let again = swarmcast(&[argv[0], "--config", s(&file), "--print-config"]);
+        assert!(again.status.success(), "{} --print-config: {}", argv[0], text(&again));
+        assert_eq!(again.stdout, defaults.stdout, "{} --print-config differs from the defaults", argv[0]);
+    }
+    // The run folder's swarmcast.toml is that same file.
+    assert_eq!(std::fs::read(dir.path("run/swarmcast.toml")).unwrap(), defaults.stdout);
+}
+
+#[test]
+fn modularize_print_and_classify_agree_with_run() {
+    let dir = scratch("config_agree");
+    let config = dir.path("small.toml");
+    std::fs::write(&config, SMALL).unwrap();
+    let element = "custom_column_twisted_01";
+    let model = model_of(&dir, "column.obj", &[element]);
+    let run_out = dir.path("run");
+    let o = swarmcast(&["run", s(&model), "--out", s(&run_out), "--config", s(&config)]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", text(&o));
+    let m_out = dir.path("modularize");
+    let o = swarmcast(&["modularize", s(&model), "--element", element, "--out", s(&m_out), "--config", s(&config)]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", text(&o));
+
+    // The same modules, judged alike.
+    let run_row = json(&run_out.join("elements").join(element).join("report.json"));
+    let m_row = json(&m_out.join("report.json"));
+    let (a, b) = (run_row["modules"].as_array().unwrap(), m_row["modules"].as_array().unwrap());
+    assert_eq!(a.len(), b.len());
+    assert!(!a.is_empty());
+    for (x, y) in a.iter().zip(b) {
+        for key in ["id", "volume_m3", "mass_kg", "dimensions_m", "within_limits", "neighbours", "deflection_mean"] {
+            assert_eq!(x[key], y[key], "module {}: {key}", x["id"]);
+        }
+    }
+    assert_eq!(run_row["run"], m_row["run"]);
+    assert_eq!(run_row["partition"], m_row["partition"]);
+
+    // `print` on the run's modules names the files as `run` does.
+    let modules: Vec<PathBuf> = (0..a.len())
+        .map(|i| run_out.join("elements").join(element).join("modules").join(format!("module_{i}.obj")))
+        .collect();
+    let p_out = dir.path("print");
+    let mut args = vec!["print".to_string()];
+    args.extend(modules.iter().map(|p| s(p).to_string()));
+    args.extend(["--out", s(&p_out), "--config", s(&config)].map(String::from));
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let o = swarmcast(&argv);
+    assert!(o.status.success(), "{}", text(&o));
+    let names = |d: &Path| -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    };
+    let run_print = names(&run_out.join("elements").join(element).join("print"));
+    assert_eq!(names(&p_out.join("print")), run_print);
+    assert_eq!(run_print.len(), 2 * a.len());
+    // And the same print figures, as `run` reports them.
+    let p_report = json(&p_out.join("report.json"));
+    for (x, y) in a.iter().zip(p_report["modules"].as_array().unwrap()) {
+        assert_eq!(x["print"]["print_path_m"], y["print_path_m"], "module {}", x["id"]);
+    }
+
+    // `classify` writes the classification as `run` does.
+    let c_out = dir.path("classify");
+    let o = swarmcast(&["classify", s(&model), "--out", s(&c_out), "--config", s(&config)]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (c, r) = (json(&c_out.join("classification.json")), json(&run_out.join("classification.json")));
+    assert_eq!(keys(&c), keys(&r));
+    assert_eq!(keys(&c), ["classifier", "elements", "file"]);
+    assert_eq!(keys(&c["elements"][0]), keys(&r["elements"][0]));
+    assert_eq!(c["elements"], r["elements"]);
+    for f in ["classified_model.obj", "classified_model.mtl", "classified_model.png", "feature_space.png"] {
+        assert!(c_out.join(f).is_file() && run_out.join(f).is_file(), "{f}");
+    }
+}
+
+#[test]
+fn classifier_and_config_of_the_wrong_shape_name_the_file_and_the_field() {
+    let dir = scratch("config_bad");
+    let model = model_of(&dir, "wall.obj", &["standard_wall_01"]);
+    let shipped: Value =
+        serde_json::from_str(&std::fs::read_to_string(root().join("models/classifier.json")).unwrap()).unwrap();
+
+    let mut missing = shipped.clone();
+    missing["model"].as_object_mut().unwrap().remove("variance");
+    let mut short = shipped.clone();
+    short["model"]["mean"][1].as_array_mut().unwrap().pop();
+    for (name, bad, field) in [("missing.json", missing, "variance"), ("short.json", short, "mean")] {
+        let path = dir.path(name);
+        std::fs::write(&path, serde_json::to_string(&bad).unwrap()).unwrap();
+        let out = dir.path(&format!("out_{name}"));
+        let o = swarmcast(&["classify", s(&model), "--model", s(&path), "--out", s(&out)]);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let message = String::from_utf8_lossy(&o.stderr);
+        assert!(message.contains(name) && message.contains(field), "{name}: {message}");
+        assert!(!out.exists());
+        // The same file named in a configuration, under `run`.
+        let config = dir.path(&format!("{name}.toml"));
+        std::fs::write(&config, format!("[classify]\nclassifier = \"{name}\"\n")).unwrap();
+        let out = dir.path(&format!("run_{name}"));
+        let o = swarmcast(&["run", s(&model), "--config", s(&config), "--out", s(&out)]);
+        assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+        let message = String::from_utf8_lossy(&o.stderr);
+        assert!(message.contains(name) && message.contains(field), "run, {name}: {message}");
+        assert!(!out.exists());
+    }
+
+    let config = dir.path("wrong_type.toml");
+    std::fs::write(&config, "[voxel]\nvoxel_size = \"fine\"\n").unwrap();
+    for command in [vec!["run", s(&model)], vec!["classify", s(&model)], vec!["cluster", s(&model), "--element", "w"]] {
+        let out = dir.path(&format!("wrong_{}", command[0]));
+        let mut argv = command.clone();
+        argv.extend(["--config", s(&config), "--out", s(&out)]);
+        let o = swarmcast(&argv);
+        assert_eq!(o.status.code(), Some(1), "{argv:?}: {}", text(&o));
+        let message = String::from_utf8_lossy(&o.stderr);
+        assert!(message.contains("wrong_type.toml") && message.contains("voxel_size"), "{argv:?}: {message}");
+        assert!(!out.exists());
+    }
+}
