@@ -3,14 +3,19 @@
 //! OpenVDB comes from the system (Debian's libopenvdb-dev); Manifold's static
 //! library is built and linked by the `manifold-rs` crate, whose vendored
 //! headers we compile our own bridge against.
+//!
+//! `cpp/alloc_hook.cc` is a test hook, not a feature: it replaces the global
+//! C++ `operator new`/`delete` so that tests can force `std::bad_alloc` in the
+//! engines (`SWARMCAST_TEST_CXX_ALLOC_LIMIT=<bytes>`, see the file and
+//! tests/engines.rs); unset, it costs one relaxed atomic load per allocation.
 
 use std::path::{Path, PathBuf};
 
 const MIN_OPENVDB_MAJOR: u32 = 10;
 const MANIFOLD_RS_DIR: &str = "manifold-rs-0.7.0";
 const BRIDGES: [&str; 2] = ["src/foundation/ffi/vdb.rs", "src/foundation/ffi/manifold.rs"];
-const CPP_FILES: [&str; 3] = ["cpp/vdb_bridge.cc", "cpp/vdb_tools.cc", "cpp/manifold_bridge.cc"];
-const CPP_HEADERS: [&str; 2] = ["cpp/vdb_bridge.h", "cpp/manifold_bridge.h"];
+const CPP_FILES: [&str; 4] = ["cpp/vdb_bridge.cc", "cpp/vdb_tools.cc", "cpp/manifold_bridge.cc", "cpp/alloc_hook.cc"];
+const CPP_HEADERS: [&str; 3] = ["cpp/vdb_bridge.h", "cpp/manifold_bridge.h", "cpp/bridge_result.h"];
 const FIX_IT: &str = "run scripts/setup (or: apt-get install cmake ninja-build libopenvdb-dev libboost-dev)";
 
 fn main() {

@@ -9,6 +9,7 @@
 #include <manifold/manifold.h>
 
 #include "rust/cxx.h"
+#include "swarmcast/cpp/bridge_result.h"
 
 namespace swarmcast {
 

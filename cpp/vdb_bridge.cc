@@ -1,5 +1,6 @@
 #include "swarmcast/cpp/vdb_bridge.h"
 
+#include <fstream>
 #include <stdexcept>
 #include <string>
 
@@ -138,11 +139,34 @@ SWARMCAST_VDB_GRID_IMPL(FloatGrid, openvdb::FloatGrid, float)
 
 std::unique_ptr<VdbFile> vdb_file_new() { return std::unique_ptr<VdbFile>(new VdbFile{}); }
 
+namespace {
+
+// io::File::write does not look at its stream after writing: a full disk, or
+// an exception (std::bad_alloc) that the stream swallowed into its badbit,
+// leaves a short file and no error. This writes the same archive (what
+// io::File::write writes: seekable, default compression) to a stream that
+// throws instead.
+class ArchiveWriter : public openvdb::io::Archive {
+ public:
+  void write_to(std::ostream& os, const openvdb::GridPtrVec& grids) const {
+    Archive::write(os, grids, /*seekable=*/true);
+  }
+};
+
+}  // namespace
+
 void vdb_file_write(const VdbFile& file, rust::Str path) {
   ensure_initialized();
-  openvdb::io::File out{std::string(path)};
-  out.write(file.grids);
-  out.close();
+  std::ofstream out(std::string(path), std::ios_base::out | std::ios_base::binary | std::ios_base::trunc);
+  if (!out) throw std::runtime_error("could not open the file for writing");
+  out.exceptions(std::ios_base::failbit | std::ios_base::badbit);
+  try {
+    ArchiveWriter().write_to(out, file.grids);
+    out.close();
+  } catch (const std::ios_base::failure& e) {
+    // A full disk says only "basic_ios::clear: iostream error".
+    throw std::runtime_error(std::string("could not write the file (") + e.what() + ")");
+  }
 }
 
 std::unique_ptr<VdbFile> vdb_file_read(rust::Str path) {

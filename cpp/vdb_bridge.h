@@ -13,6 +13,7 @@
 #include <openvdb/openvdb.h>
 
 #include "rust/cxx.h"
+#include "swarmcast/cpp/bridge_result.h"
 
 namespace swarmcast {
 

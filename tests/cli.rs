@@ -81,7 +81,7 @@ fn bad_input_exits_non_zero_with_a_clear_message() {
     assert_eq!(out.status.code(), Some(1));
     assert!(
         stderr(&out).ends_with(
-            "over the 1000 m limit (wrong length unit?)\n  hint: check --unit (the length unit of the model file)\n"
+            "over the 1000 m limit (wrong length unit?)\n  hint: check --unit (the length unit of the file: --unit mm for millimetres)\n"
         ),
         "{}",
         stderr(&out)

@@ -3,7 +3,7 @@
 //! settings are the configuration's tables and keys (the command line words
 //! the same hints in its own options).
 
-use crate::foundation::error::Hint;
+use crate::foundation::error::{Hint, MemoryHint};
 
 /// The advice for `hint`, naming the `swarmcast.toml` key to change (or the
 /// option of `swarmcast run` where the setting is one).
@@ -39,6 +39,16 @@ pub fn advice(hint: Hint) -> String {
         Hint::CheckMassUnit => "check [agents.limits] max_mass_kg (kilograms)".into(),
         Hint::UsableShellSettings => {
             "set [print.shell] wall_thickness_m and [print.shell] voxel_fraction to positive values".into()
+        }
+        Hint::LessMemory(m) => {
+            let change = match m {
+                MemoryHint::LargerVoxel { at_least_m } => format!("set [voxel] voxel_size to {at_least_m:.4} or more"),
+                MemoryHint::CoarserOffset { voxel_fraction_at_least } => format!(
+                    "set [print.shell] voxel_fraction to {voxel_fraction_at_least:.2} or more (or a thicker wall_thickness_m)"
+                ),
+                MemoryHint::CoarserRefine => "lower [cut] refine or raise [voxel] voxel_size".into(),
+            };
+            format!("{change}, or raise [limits] memory_gb (--max-memory)")
         }
         Hint::RetrainClassifier => {
             "write a classifier with `swarmcast train`, or leave out [classify] classifier to use the shipped one"

@@ -49,6 +49,7 @@ pub struct ClassifyOutput {
 /// Classifies every element of `model` (nothing is written unless every
 /// element could be classified).
 pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> Result<ClassifyOutput> {
+    config.apply_limits();
     let (classifier, classifier_name) = load_classifier(config)?;
     let model = load_model(model, unit, &HygieneParams::default())?;
     let mut classes = Vec::new();
@@ -108,6 +109,7 @@ pub struct AnalyseOutput {
 /// The deflection of one unsegmented element as `[deflection]` selects it,
 /// written as grids, a coloured surface and a summary.
 pub fn analyse_element(model: &Path, unit: Unit, element: &str, config: &Config, out: &Path) -> Result<AnalyseOutput> {
+    config.apply_limits();
     let model = load_model(model, unit, &HygieneParams::default())?;
     let element = model.element(element)?;
     let name = element.name();
@@ -203,6 +205,7 @@ pub fn module_count(config: &Config, voxels: &Voxelization) -> usize {
 
 /// Cuts one element along random-line clusters (the paper's baseline).
 pub fn cluster_element(model: &Path, unit: Unit, element: &str, config: &Config, out: &Path) -> Result<ClusterReport> {
+    config.apply_limits();
     let model = load_model(model, unit, &HygieneParams::default())?;
     let element = model.element(element)?;
     let name = element.name();
@@ -291,6 +294,7 @@ pub fn modularize_file_element(
     config: &Config,
     out: &Path,
 ) -> Result<ModularizeOutput> {
+    config.apply_limits();
     let model = load_model(model, unit, &HygieneParams::default())?;
     let element = model.element(element)?;
     let name = element.name();
@@ -366,6 +370,7 @@ pub struct PrintReport {
 /// written under `print/` with the names `run` gives them. Every file is
 /// read and checked before anything is written.
 pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -> Result<(PrintReport, PathBuf)> {
+    config.apply_limits();
     let mut meshes = Vec::new();
     for path in files {
         let raw = read_raw(path, unit)?;

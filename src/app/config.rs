@@ -36,6 +36,34 @@ pub struct Config {
     pub cut: CutParams,
     /// The print model of every module's formwork.
     pub print: PrintParams,
+    /// Resource limits.
+    pub limits: LimitsConfig,
+}
+
+/// Resource limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LimitsConfig {
+    /// Memory a stage of one element may use, GB, or `"auto"`: half of the
+    /// memory available when the command starts. Work estimated to need
+    /// more is refused before it allocates, with the figure.
+    pub memory_gb: MemoryLimit,
+}
+
+impl Default for LimitsConfig {
+    fn default() -> Self {
+        LimitsConfig { memory_gb: MemoryLimit::Word(Auto::Auto) }
+    }
+}
+
+/// A memory limit: gigabytes, or `"auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum MemoryLimit {
+    /// This many GB (10⁹ bytes).
+    Gigabytes(f64),
+    /// A share of the available memory.
+    Word(Auto),
 }
 
 impl Default for Config {
@@ -56,6 +84,7 @@ impl Default for Config {
             agents: AgentParams::default(),
             cut: CutParams::default(),
             print,
+            limits: LimitsConfig::default(),
         }
     }
 }
@@ -159,10 +188,21 @@ pub struct Override {
 }
 
 impl Override {
-    /// `key = value` from a typed value.
-    pub fn new(key: &str, value: impl Serialize) -> Override {
-        let value = toml::Value::try_from(value).expect("a setting serializes to TOML");
-        Override { key: key.split('.').map(String::from).collect(), value }
+    /// `key = value` from a typed value; an error (from "the command line")
+    /// when TOML cannot hold the value (an integer above 2⁶³ − 1, a path
+    /// that is not UTF-8).
+    pub fn new(key: &str, value: impl Serialize) -> Result<Override> {
+        let toml = toml::Value::try_from(&value).map_err(|e| {
+            let shown = serde_json::to_string(&value).map_or_else(|_| String::new(), |v| format!(" = {v}"));
+            let range = if e.to_string().contains("too large") {
+                format!("; its integers are at most {}", i64::MAX)
+            } else {
+                String::new()
+            };
+            let detail = format!("`{key}`{shown}: TOML cannot hold this value ({}){range}", e.to_string().trim_end());
+            Error::Config { origin: "the command line".into(), detail }
+        })?;
+        Ok(Override { key: key.split('.').map(String::from).collect(), value: toml })
     }
 
     /// `key = value` with a key path whose parts may hold dots (an element
@@ -254,9 +294,24 @@ impl Config {
         toml::Value::Table(merged).try_into().map_err(|e: toml::de::Error| (true, e.to_string()))
     }
 
-    /// The complete `swarmcast.toml` of this configuration, with its header.
-    pub fn to_toml_text(&self) -> String {
-        format!("{HEADER}{}", toml::to_string_pretty(self).expect("a configuration serializes"))
+    /// Makes `[limits]` the process's: the memory budget every stage checks
+    /// its estimate against.
+    pub fn apply_limits(&self) {
+        crate::foundation::memory::set_limit(match self.limits.memory_gb {
+            MemoryLimit::Gigabytes(gb) => Some((gb * 1e9) as u64),
+            MemoryLimit::Word(Auto::Auto) => None,
+        });
+    }
+
+    /// The complete `swarmcast.toml` of this configuration, with its header;
+    /// an error when TOML cannot hold a value of it (a path that is not
+    /// UTF-8, a seed above 2⁶³ − 1).
+    pub fn to_toml_text(&self) -> Result<String> {
+        let text = toml::to_string_pretty(self).map_err(|e| Error::Config {
+            origin: "the configuration".into(),
+            detail: format!("cannot be written as TOML: {}", e.to_string().trim_end()),
+        })?;
+        Ok(format!("{HEADER}{text}"))
     }
 
     /// Checks the values a TOML file can get wrong but serde cannot see.
@@ -295,6 +350,11 @@ impl Config {
         }
         if p.printer.walls == 0 {
             return Err("print.printer.walls must be at least 1".into());
+        }
+        if let MemoryLimit::Gigabytes(gb) = self.limits.memory_gb {
+            if !(gb > 0.0 && gb.is_finite()) {
+                return Err("limits.memory_gb must be a positive number of gigabytes or \"auto\"".into());
+            }
         }
         Ok(())
     }

@@ -110,6 +110,7 @@ pub fn load_classifier(config: &Config) -> Result<(ModelFile, String)> {
 
 /// Every element of `input` through the pipeline into the folder `out`.
 pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn Progress) -> Result<ModelRun> {
+    config.apply_limits();
     let (classifier, classifier_name) = load_classifier(config)?;
     let source = &input.source;
     let raw = read_raw_bytes(source, input.bytes, input.format, input.unit)?;
@@ -170,6 +171,8 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
             if outcome.is_err() {
                 // No half-written folder: the report says what failed.
                 let _ = std::fs::remove_dir_all(dir.staging().join(element_folder(folder)));
+            } else {
+                crate::foundation::output::test_pause("element-written");
             }
             let verdict = match &outcome {
                 Ok((row, _)) => Ok(row.modules.len()),
@@ -201,7 +204,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
     let report_json = layout::to_json(&report);
     write_text(&dir.path(layout::MODEL_REPORT), &report_json)?;
     write_text(&dir.path(layout::MODEL_REPORT_MD), &report.markdown())?;
-    write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text())?;
+    write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text()?)?;
     let folder = dir.commit()?;
     Ok(ModelRun { report, report_json, folder, times })
 }

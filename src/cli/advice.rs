@@ -3,7 +3,7 @@
 //! `modularize`, …), whose settings are options (`swarmcast run` words the
 //! same hints in `swarmcast.toml` keys, [`swarmcast::app::advice`]).
 
-use swarmcast::foundation::error::Hint;
+use swarmcast::foundation::error::{Hint, MemoryHint};
 
 /// The advice for `hint`, naming the option to change.
 pub(crate) fn advice(hint: Hint) -> String {
@@ -29,10 +29,20 @@ pub(crate) fn advice(hint: Hint) -> String {
         }
         Hint::NameFieldProperty => "name the vertex property with --deflection-property".into(),
         Hint::OtherOutputFolder => "choose another --out".into(),
-        Hint::CheckUnit => "check --unit (the length unit of the model file)".into(),
+        Hint::CheckUnit => "check --unit (the length unit of the file: --unit mm for millimetres)".into(),
         Hint::LargerVoxelOrCoarserRefine => "use a larger --voxel or a smaller --refine".into(),
         Hint::CheckMassUnit => "check the mass limit (--max-mass, in kilograms)".into(),
         Hint::UsableShellSettings => "give --wall a positive thickness in millimetres".into(),
+        Hint::LessMemory(m) => {
+            let change = match m {
+                MemoryHint::LargerVoxel { at_least_m } => format!("use --voxel {at_least_m:.4} or larger"),
+                MemoryHint::CoarserOffset { voxel_fraction_at_least } => format!(
+                    "use --set print.shell.voxel_fraction={voxel_fraction_at_least:.2} or more (or a thicker --wall)"
+                ),
+                MemoryHint::CoarserRefine => "use a smaller --refine or a larger --voxel".into(),
+            };
+            format!("{change}, or raise --max-memory (GB)")
+        }
         Hint::RetrainClassifier => {
             "write a classifier with `swarmcast train`, or leave out --model to use the shipped one".into()
         }

@@ -21,8 +21,8 @@ pub(crate) struct AnalyseArgs {
 
 pub(crate) fn run(args: &AnalyseArgs) -> Result<ExitCode> {
     let mut options = Vec::new();
-    args.voxel.overrides(&mut options);
-    args.deflection.overrides(args.target.name(), &mut options);
+    args.voxel.overrides(&mut options)?;
+    args.deflection.overrides(args.target.name(), &mut options)?;
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let (mesh, element, out) = args.target.given();
     let start = std::time::Instant::now();

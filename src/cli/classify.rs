@@ -33,7 +33,7 @@ pub(crate) struct ClassifyArgs {
 
 pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
     let mut options = Vec::new();
-    set(&mut options, "classify.classifier", args.model_file.as_deref().map(absolute));
+    set(&mut options, "classify.classifier", args.model_file.as_deref().map(absolute))?;
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let (model, out) = (args.model.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
     let done = classify_file(model, args.unit, &config, out)?;

@@ -38,9 +38,9 @@ pub(crate) fn parse_modules(text: &str) -> std::result::Result<ModuleCount, Stri
 
 pub(crate) fn run(args: &ClusterArgs) -> Result<ExitCode> {
     let mut options = Vec::new();
-    set(&mut options, "modularize.modules", args.modules);
-    set(&mut options, "seed", args.seed);
-    args.stages.overrides(args.target.name(), &mut options);
+    set(&mut options, "modularize.modules", args.modules)?;
+    set(&mut options, "seed", args.seed)?;
+    args.stages.overrides(args.target.name(), &mut options)?;
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let (mesh, element, out) = args.target.given();
     let report = cluster_element(mesh, args.target.unit, element, &config, out)?;

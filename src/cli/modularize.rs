@@ -48,15 +48,15 @@ pub(crate) struct ModularizeArgs {
 
 pub(crate) fn run(args: &ModularizeArgs) -> Result<ExitCode> {
     let mut options = Vec::new();
-    set(&mut options, "modularize.modules", args.modules);
-    set(&mut options, "modularize.variants", args.variants);
-    set(&mut options, "seed", args.seed);
-    set(&mut options, "agents.limits.max_dimension_m", args.max_dimension);
-    set(&mut options, "agents.limits.max_mass_kg", args.max_mass);
-    set(&mut options, "agents.limits.min_mass_kg", args.min_mass);
-    set(&mut options, "agents.max_steps", args.max_steps);
-    set(&mut options, "agents.snapshot_every", args.snapshots);
-    args.stages.overrides(args.target.name(), &mut options);
+    set(&mut options, "modularize.modules", args.modules)?;
+    set(&mut options, "modularize.variants", args.variants)?;
+    set(&mut options, "seed", args.seed)?;
+    set(&mut options, "agents.limits.max_dimension_m", args.max_dimension)?;
+    set(&mut options, "agents.limits.max_mass_kg", args.max_mass)?;
+    set(&mut options, "agents.limits.min_mass_kg", args.min_mass)?;
+    set(&mut options, "agents.max_steps", args.max_steps)?;
+    set(&mut options, "agents.snapshot_every", args.snapshots)?;
+    args.stages.overrides(args.target.name(), &mut options)?;
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let (mesh, element, out) = args.target.given();
     let done = modularize_file_element(mesh, args.target.unit, element, &config, out)?;

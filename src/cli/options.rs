@@ -25,18 +25,23 @@ pub(crate) struct ConfigArgs {
     /// file, the options), and exit.
     #[arg(long)]
     pub print_config: bool,
+    /// Memory one stage of one element may use, GB (default: half of the
+    /// available memory) [limits.memory_gb].
+    #[arg(long, value_name = "GB")]
+    pub max_memory: Option<f64>,
 }
 
 impl ConfigArgs {
     /// The file, then `options`, then `--set`; `None` once `--print-config`
     /// has printed it (the command then stops).
     pub fn load(&self, mut options: Vec<Override>) -> Result<Option<Config>> {
+        set(&mut options, "limits.memory_gb", self.max_memory)?;
         for text in &self.set {
             options.push(Override::parse(text)?);
         }
         let config = Config::load(self.config.as_deref(), &options)?;
         if self.print_config {
-            print!("{}", config.to_toml_text());
+            print!("{}", config.to_toml_text()?);
             return Ok(None);
         }
         Ok(Some(config))
@@ -44,10 +49,11 @@ impl ConfigArgs {
 }
 
 /// `key = value` when the option was given.
-pub(crate) fn set(options: &mut Vec<Override>, key: &str, value: Option<impl serde::Serialize>) {
+pub(crate) fn set(options: &mut Vec<Override>, key: &str, value: Option<impl serde::Serialize>) -> Result<()> {
     if let Some(v) = value {
-        options.push(Override::new(key, v));
+        options.push(Override::new(key, v)?);
     }
+    Ok(())
 }
 
 /// A path given on the command line, absolute (relative ones are taken
@@ -103,9 +109,9 @@ pub(crate) struct VoxelArgs {
 }
 
 impl VoxelArgs {
-    pub fn overrides(&self, options: &mut Vec<Override>) {
-        set(options, "voxel.voxel_size", self.voxel);
-        set(options, "voxel.max_voxels", self.max_voxels);
+    pub fn overrides(&self, options: &mut Vec<Override>) -> Result<()> {
+        set(options, "voxel.voxel_size", self.voxel)?;
+        set(options, "voxel.max_voxels", self.max_voxels)
     }
 }
 
@@ -135,15 +141,15 @@ pub(crate) struct CutArgs {
 }
 
 impl CutArgs {
-    pub fn overrides(&self, options: &mut Vec<Override>) {
+    pub fn overrides(&self, options: &mut Vec<Override>) -> Result<()> {
         let interface = self.interface.map(|i| match i {
             InterfaceArg::Voxel => Interface::Voxel,
             InterfaceArg::Fine => Interface::Fine,
             InterfaceArg::Smooth => Interface::Smooth,
         });
-        set(options, "cut.interface", interface);
-        set(options, "cut.refine", self.refine);
-        set(options, "cut.smoothing_steps", self.smoothing);
+        set(options, "cut.interface", interface)?;
+        set(options, "cut.refine", self.refine)?;
+        set(options, "cut.smoothing_steps", self.smoothing)
     }
 }
 
@@ -177,19 +183,19 @@ pub(crate) struct DeflectionArgs {
 }
 
 impl DeflectionArgs {
-    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) {
+    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) -> Result<()> {
         if !self.fix.is_empty() {
-            options.push(Override::new("deflection.source", "builtin"));
-            options.push(Override::new("deflection.analysis.supports", &self.fix));
+            options.push(Override::new("deflection.source", "builtin")?);
+            options.push(Override::new("deflection.analysis.supports", &self.fix)?);
         }
         if !self.load.is_empty() {
-            options.push(Override::new("deflection.analysis.loads", &self.load));
+            options.push(Override::new("deflection.analysis.loads", &self.load)?);
         }
         if self.no_self_weight {
-            options.push(Override::new("deflection.analysis.self_weight", false));
+            options.push(Override::new("deflection.analysis.self_weight", false)?);
         }
         if self.no_deflection {
-            options.push(Override::new("deflection.source", "none"));
+            options.push(Override::new("deflection.source", "none")?);
         }
         if let (Some(file), Some(element)) = (&self.deflection, element) {
             let mut table = toml::Table::new();
@@ -199,6 +205,7 @@ impl DeflectionArgs {
             }
             options.push(Override::at(&["deflection", "imported", element], toml::Value::Table(table)));
         }
+        Ok(())
     }
 }
 
@@ -214,9 +221,9 @@ pub(crate) struct ModulesArgs {
 }
 
 impl ModulesArgs {
-    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) {
-        self.voxel.overrides(options);
-        self.cut.overrides(options);
-        self.deflection.overrides(element, options);
+    pub fn overrides(&self, element: Option<&str>, options: &mut Vec<Override>) -> Result<()> {
+        self.voxel.overrides(options)?;
+        self.cut.overrides(options)?;
+        self.deflection.overrides(element, options)
     }
 }

@@ -43,11 +43,11 @@ pub(crate) struct PrintArgs {
 pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     let mm = |v: Option<f64>| v.map(|v| v / 1e3);
     let mut options = Vec::new();
-    set(&mut options, "print.overhang_angle_deg", args.overhang_angle);
-    set(&mut options, "print.shell.wall_thickness_m", mm(args.wall));
-    set(&mut options, "print.printer.extrusion_width_m", mm(args.extrusion_width));
-    set(&mut options, "print.printer.layer_height_m", mm(args.layer_height));
-    set(&mut options, "print.printer.walls", args.walls);
+    set(&mut options, "print.overhang_angle_deg", args.overhang_angle)?;
+    set(&mut options, "print.shell.wall_thickness_m", mm(args.wall))?;
+    set(&mut options, "print.printer.extrusion_width_m", mm(args.extrusion_width))?;
+    set(&mut options, "print.printer.layer_height_m", mm(args.layer_height))?;
+    set(&mut options, "print.printer.walls", args.walls)?;
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let out = args.out.as_ref().expect("clap requires it");
     let (report, folder) = print_files(&args.modules, args.unit, &config, out)?;

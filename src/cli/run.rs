@@ -78,7 +78,7 @@ pub(crate) struct ConfigCommandArgs {
 
 pub(crate) fn config(args: &ConfigCommandArgs) -> Result<ExitCode> {
     debug_assert!(args.print_defaults);
-    print!("{}", Config::default().to_toml_text());
+    print!("{}", Config::default().to_toml_text()?);
     Ok(ExitCode::SUCCESS)
 }
 
@@ -104,7 +104,7 @@ pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
 /// The configuration, or `None` after `--print-config` printed it.
 fn load(args: &PipelineArgs) -> Result<Option<Config>> {
     let mut options = Vec::new();
-    set(&mut options, "seed", args.seed);
+    set(&mut options, "seed", args.seed)?;
     args.config.load(options)
 }
 

@@ -161,6 +161,20 @@ pub enum Error {
         /// How many elements it holds.
         elements: usize,
     },
+    /// A stage would need more memory than the budget allows.
+    #[error("{stage} would need about {} of memory, over the limit of {}{}", gigabytes(*estimate_bytes), gigabytes(*limit_bytes), implausible(*extent_m))]
+    MemoryLimit {
+        /// The stage (for example "formwork offset").
+        stage: &'static str,
+        /// Its estimated peak, bytes.
+        estimate_bytes: u64,
+        /// The budget, bytes.
+        limit_bytes: u64,
+        /// The object's largest extent, metres.
+        extent_m: f64,
+        /// The setting that would bring it under the limit.
+        hint: MemoryHint,
+    },
     /// A configuration file or option is not a valid `swarmcast.toml`.
     #[error("{origin}: {detail}")]
     Config {
@@ -280,6 +294,8 @@ impl Error {
             Error::ShellSettings { .. } => Some(Hint::UsableShellSettings),
             Error::TooHeavy { .. } => Some(Hint::CheckMassUnit),
             Error::Classifier { .. } => Some(Hint::RetrainClassifier),
+            Error::MemoryLimit { extent_m, .. } if *extent_m > IMPLAUSIBLE_EXTENT_M => Some(Hint::CheckUnit),
+            Error::MemoryLimit { hint, .. } => Some(Hint::LessMemory(*hint)),
             _ => None,
         }
     }
@@ -325,6 +341,49 @@ pub enum Hint {
     UsableShellSettings,
     /// A classifier written by `swarmcast train`, or the shipped one.
     RetrainClassifier,
+    /// The setting that brings a stage under the memory limit, or a higher limit.
+    LessMemory(MemoryHint),
+}
+
+/// Over this extent an object is implausible for swarmcast's stages (a
+/// precast module or element); a memory refusal then asks for the unit.
+pub const IMPLAUSIBLE_EXTENT_M: f64 = 20.0;
+
+fn gigabytes(bytes: u64) -> String {
+    let gb = bytes as f64 / 1e9;
+    if gb >= 1e3 {
+        format!("{:.1} TB", gb / 1e3)
+    } else if gb >= 0.1 {
+        format!("{gb:.1} GB")
+    } else {
+        format!("{:.0} MB", gb * 1e3)
+    }
+}
+
+fn implausible(extent_m: f64) -> String {
+    if extent_m > IMPLAUSIBLE_EXTENT_M {
+        format!(" (the object is {extent_m:.0} m across: is the length unit right?)")
+    } else {
+        String::new()
+    }
+}
+
+/// The setting that brings a stage under the memory budget.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum MemoryHint {
+    /// A voxel size of at least this, metres.
+    LargerVoxel {
+        /// The voxel size that fits, metres.
+        at_least_m: f64,
+    },
+    /// A coarser formwork offset: a voxel fraction of at least this (or a
+    /// thicker wall).
+    CoarserOffset {
+        /// The voxel fraction that fits.
+        voxel_fraction_at_least: f64,
+    },
+    /// A larger voxel size or fewer fine cells per voxel near interfaces.
+    CoarserRefine,
 }
 
 /// Why clusters or agents cannot be set up.
@@ -697,6 +756,14 @@ pub enum MeshDefect {
     NonOrientable {
         /// A triangle where the conflict shows.
         triangle: usize,
+    },
+    /// More separate closed surfaces than one element may have.
+    #[error("{shells} separate closed surfaces, more than the {limit} one element may have (is the file many elements in one object?)")]
+    TooManyShells {
+        /// How many surfaces (connected sets of triangles).
+        shells: usize,
+        /// The limit.
+        limit: usize,
     },
     /// A closed surface that encloses (almost) nothing.
     #[error("encloses no volume ({volume_m3:.3e} m³)")]

@@ -1,16 +1,43 @@
-//! Writing outputs so that a failure leaves nothing half-written.
+//! Writing outputs so that a failure, or the process being killed, leaves
+//! nothing half-written.
 //!
-//! Files are written to a temporary file in the destination folder and
-//! renamed into place. A command's output folder is assembled in a hidden
-//! staging folder beside it and renamed into place on [`OutputDir::commit`];
-//! dropping an uncommitted [`OutputDir`] removes the staging folder.
+//! Files are written to a temporary file beside their destination
+//! (`.<name>.XXXXXX.tmp`) and renamed into place. A command's output folder
+//! `<target>` is assembled in a hidden working folder beside it,
+//! `.<target>.swarmcast-staging-XXXXXX/out`, and moved into place on
+//! [`OutputDir::commit`]. On Linux an earlier output is swapped with the new
+//! one in a single rename (`RENAME_EXCHANGE`), so `<target>` is at every
+//! moment either the earlier output or the new one; elsewhere, or on a file
+//! system that cannot swap, the earlier output is first moved aside into
+//! `.<target>.swarmcast-old-XXXXXX/out`. Dropping an uncommitted
+//! [`OutputDir`] removes its working folder.
+//!
+//! Each working folder holds an `owner` file: the id and start time (field
+//! 22 of `/proc/<pid>/stat`) of the process that made it, as `<pid>
+//! <start>`. A process killed mid-run leaves its working folders behind;
+//! the next [`OutputDir::create`] for the same target removes those whose
+//! owner is gone (no such process, or one started at another time; without
+//! a readable owner, those older than 24 hours), after moving an earlier
+//! output that was left aside back into place if `<target>` is missing.
+//!
 //! An existing folder is only replaced if swarmcast made it (it holds
 //! [`OutputDir::MARKER`]), so nothing a user put there is lost.
+//!
+//! **Test hook:** with `SWARMCAST_TEST_PAUSE_AT=<point>` in the environment
+//! the process prints `paused at <point>` to stderr and sleeps for a minute
+//! when it reaches that point ([`test_pause`]), for a test to kill it
+//! there. The points: `staging-created` (end of [`OutputDir::create`]),
+//! `element-written` (`run`: an element's folder is written),
+//! `before-commit` (start of [`OutputDir::commit`], the folder complete) and
+//! `after-exchange` (the new output in place, the earlier one not yet
+//! removed).
 
 use crate::foundation::error::{Error, OutputProblem, Result};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+use std::time::Duration;
 
 fn parent_of(path: &Path) -> &Path {
     match path.parent() {
@@ -45,8 +72,13 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&mut dyn Write) -> std::
 
 /// An output folder being assembled; see the module docs.
 pub struct OutputDir {
-    staging: tempfile::TempDir,
+    /// `.<target>.swarmcast-staging-XXXXXX`: the owner file and `out`.
+    work: PathBuf,
+    /// `work/out`: the folder being assembled.
+    staging: PathBuf,
     target: PathBuf,
+    /// The working folder is gone or no longer ours to remove.
+    done: bool,
 }
 
 impl OutputDir {
@@ -54,8 +86,10 @@ impl OutputDir {
     pub const MARKER: &'static str = ".swarmcast-output";
 
     /// Starts assembling the folder `target`. Fails if `target` exists and is
-    /// not an earlier swarmcast output folder (or an empty folder).
+    /// not an earlier swarmcast output folder (or an empty folder). Working
+    /// folders that a killed run left beside `target` are removed first.
     pub fn create(target: &Path) -> Result<OutputDir> {
+        clean_leftovers(target);
         if target.exists() {
             let problem = if !target.is_dir() {
                 Some(OutputProblem::NotAFolder)
@@ -70,22 +104,21 @@ impl OutputDir {
         }
         let parent = parent_of(target);
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
-        let staging = tempfile::Builder::new()
-            .prefix(".swarmcast-staging-")
-            .permissions(readable_by_all(0o755))
-            .tempdir_in(parent)
-            .map_err(|e| Error::io(parent, e))?;
-        Ok(OutputDir { staging, target: target.to_path_buf() })
+        let work = make_work_dir(target, STAGING)?;
+        let dir = OutputDir { staging: work.join(CONTENT), work, target: target.to_path_buf(), done: false };
+        make_output_dir(&dir.staging).map_err(|e| Error::io(&dir.staging, e))?;
+        test_pause("staging-created");
+        Ok(dir)
     }
 
     /// Where a file of the folder goes while it is assembled.
     pub fn path(&self, relative: impl AsRef<Path>) -> PathBuf {
-        self.staging.path().join(relative)
+        self.staging.join(relative)
     }
 
     /// The staging folder itself.
     pub fn staging(&self) -> &Path {
-        self.staging.path()
+        &self.staging
     }
 
     /// Creates a subfolder inside the staging folder.
@@ -101,32 +134,228 @@ impl OutputDir {
     }
 
     /// Moves the assembled folder into place, replacing an earlier output.
-    pub fn commit(self) -> Result<PathBuf> {
+    pub fn commit(mut self) -> Result<PathBuf> {
         let marker = self.path(Self::MARKER);
         std::fs::write(&marker, b"written by swarmcast; this folder is replaced by the next run\n")
             .map_err(|e| Error::io(&marker, e))?;
+        test_pause("before-commit");
         let target = self.target.clone();
         if target.exists() {
-            let old = tempfile::Builder::new()
-                .prefix(".swarmcast-old-")
-                .tempdir_in(parent_of(&target))
-                .map_err(|e| Error::io(&target, e))?;
-            let previous = old.path().join("out");
-            std::fs::rename(&target, &previous).map_err(|e| Error::io(&target, e))?;
-            if let Err(e) = std::fs::rename(self.staging.path(), &target) {
-                // Put the earlier output back rather than leave nothing.
-                let _ = std::fs::rename(&previous, &target);
-                return Err(Error::io(&target, e));
+            if exchange(&self.staging, &target).map_err(|e| Error::io(&target, e))? {
+                // The earlier output is now in our working folder.
+                test_pause("after-exchange");
+            } else {
+                self.replace_by_moving_aside()?;
             }
-            let _ = self.staging.keep();
-            // `old` (holding the earlier output) is removed on drop; a failure
-            // there leaves a hidden folder but the new output is in place.
-            drop(old);
         } else {
-            std::fs::rename(self.staging.path(), &target).map_err(|e| Error::io(&target, e))?;
-            let _ = self.staging.keep();
+            std::fs::rename(&self.staging, &target).map_err(|e| Error::io(&target, e))?;
         }
+        // A failure here leaves a hidden, clearly named folder that the next
+        // run removes; the new output is in place.
+        self.done = true;
+        let _ = remove_work_dir(&self.work);
         Ok(target)
+    }
+
+    /// Where the file system cannot swap two folders: moves the earlier
+    /// output aside, the new one into place, then removes the earlier one.
+    fn replace_by_moving_aside(&mut self) -> Result<()> {
+        let target = &self.target;
+        let old = make_work_dir(target, OLD)?;
+        let previous = old.join(CONTENT);
+        if let Err(e) = std::fs::rename(target, &previous) {
+            let _ = remove_work_dir(&old);
+            return Err(Error::io(target, e));
+        }
+        if let Err(e) = std::fs::rename(&self.staging, target) {
+            // Put the earlier output back rather than leave nothing; if even
+            // that fails, the next run puts it back.
+            if std::fs::rename(&previous, target).is_ok() {
+                let _ = remove_work_dir(&old);
+            }
+            return Err(Error::io(target, e));
+        }
+        test_pause("after-exchange");
+        let _ = remove_work_dir(&old);
+        Ok(())
+    }
+}
+
+impl Drop for OutputDir {
+    fn drop(&mut self) {
+        if !self.done {
+            let _ = remove_work_dir(&self.work);
+        }
+    }
+}
+
+/// The working folders' kinds: `.<target>.<kind>XXXXXX`.
+const STAGING: &str = "swarmcast-staging-";
+const OLD: &str = "swarmcast-old-";
+/// A working folder's files: who made it, the output, an output being removed.
+const OWNER: &str = "owner";
+const CONTENT: &str = "out";
+const DISCARD: &str = "removing";
+/// How old a working folder without a readable owner must be to be removed.
+const UNOWNED_AGE: Duration = Duration::from_secs(24 * 3600);
+
+fn work_prefix(target: &Path, kind: &str) -> String {
+    let name = target.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "output".into());
+    format!(".{name}.{kind}")
+}
+
+/// Makes the working folder `.<target>.<kind>XXXXXX` beside `target`, with
+/// its owner file.
+fn make_work_dir(target: &Path, kind: &str) -> Result<PathBuf> {
+    let parent = parent_of(target);
+    let dir = tempfile::Builder::new()
+        .prefix(&work_prefix(target, kind))
+        .tempdir_in(parent)
+        .map_err(|e| Error::io(parent, e))?
+        .keep();
+    let pid = std::process::id();
+    let start = process_start(pid).ok().flatten().map_or_else(|| "-".to_string(), |s| s.to_string());
+    let owner = dir.join(OWNER);
+    if let Err(e) = std::fs::write(&owner, format!("{pid} {start}\n")) {
+        let _ = std::fs::remove_dir_all(&dir);
+        return Err(Error::io(&owner, e));
+    }
+    Ok(dir)
+}
+
+/// Removes a working folder. Its output is renamed first, so that a removal
+/// cut short never leaves a partial folder that looks like a whole output.
+fn remove_work_dir(dir: &Path) -> std::io::Result<()> {
+    let content = dir.join(CONTENT);
+    let discard = dir.join(DISCARD);
+    if content.symlink_metadata().is_ok() {
+        std::fs::rename(&content, &discard)?;
+    }
+    if discard.symlink_metadata().is_ok() {
+        std::fs::remove_dir_all(&discard)?;
+    }
+    std::fs::remove_dir_all(dir)
+}
+
+/// Removes the working folders a killed run left beside `target`. If
+/// `target` is missing and a dead run had moved the earlier output aside,
+/// that output is moved back first. Best effort: a folder that cannot be
+/// removed stays (clearly named) and the run goes on.
+fn clean_leftovers(target: &Path) {
+    let Ok(entries) = std::fs::read_dir(parent_of(target)) else { return };
+    let (staging, old) = (work_prefix(target, STAGING), work_prefix(target, OLD));
+    let random_part = |name: &str, prefix: &str| {
+        name.strip_prefix(prefix)
+            .is_some_and(|rest| !rest.is_empty() && rest.chars().all(|c| c.is_ascii_alphanumeric()))
+    };
+    let mut dead = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let is_old = random_part(name, &old);
+        if !(is_old || random_part(name, &staging)) || !entry.file_type().is_ok_and(|t| t.is_dir()) {
+            continue;
+        }
+        let dir = entry.path();
+        if owner_gone(&dir) {
+            dead.push((is_old, dir));
+        }
+    }
+    if target.symlink_metadata().is_err() {
+        // The newest earlier output left aside, if any.
+        let modified = |d: &Path| d.metadata().and_then(|m| m.modified()).ok();
+        let aside = dead
+            .iter()
+            .enumerate()
+            .filter(|(_, (is_old, dir))| *is_old && dir.join(CONTENT).join(OutputDir::MARKER).is_file())
+            .max_by_key(|(_, (_, dir))| modified(&dir.join(CONTENT)))
+            .map(|(i, _)| i);
+        if let Some(i) = aside {
+            let (_, dir) = dead.remove(i);
+            if std::fs::rename(dir.join(CONTENT), target).is_ok() {
+                dead.push((true, dir));
+            }
+        }
+    }
+    for (_, dir) in dead {
+        let _ = remove_work_dir(&dir);
+    }
+}
+
+/// Whether the process that made a working folder is gone.
+fn owner_gone(dir: &Path) -> bool {
+    let owner = std::fs::read_to_string(dir.join(OWNER)).ok();
+    let mut fields = owner.as_deref().unwrap_or("").split_whitespace();
+    let pid = fields.next().and_then(|p| p.parse::<u32>().ok());
+    let start = fields.next().and_then(|s| s.parse::<u64>().ok());
+    if let (Some(pid), Some(start)) = (pid, start) {
+        match process_start(pid) {
+            Ok(None) => return true,
+            Ok(Some(now)) => return now != start,
+            Err(_) => {}
+        }
+    }
+    // No readable owner (a folder being made, or /proc not there): by age.
+    let modified = dir.metadata().and_then(|m| m.modified());
+    modified.is_ok_and(|m| m.elapsed().is_ok_and(|age| age > UNOWNED_AGE))
+}
+
+/// A process's start time (field 22 of `/proc/<pid>/stat`, clock ticks
+/// since boot): `None` if there is no such process, an error if that cannot
+/// be told (no `/proc`).
+fn process_start(pid: u32) -> std::io::Result<Option<u64>> {
+    let unknown = || std::io::Error::other("no process start time");
+    if !cfg!(target_os = "linux") || !Path::new("/proc/self/stat").exists() {
+        return Err(unknown());
+    }
+    let stat = match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(s) => s,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e),
+    };
+    // `pid (comm) state ...`: comm may hold spaces and parentheses.
+    let after_comm = stat.rsplit_once(')').map(|(_, rest)| rest).ok_or_else(unknown)?;
+    let start = after_comm.split_whitespace().nth(22 - 3).and_then(|s| s.parse().ok()).ok_or_else(unknown)?;
+    Ok(Some(start))
+}
+
+/// Swaps two paths in one rename; `false` where that is not possible.
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> std::io::Result<bool> {
+    use rustix::fs::{renameat_with, RenameFlags, CWD};
+    use rustix::io::Errno;
+    match renameat_with(CWD, a, CWD, b, RenameFlags::EXCHANGE) {
+        Ok(()) => Ok(true),
+        Err(Errno::INVAL | Errno::NOSYS | Errno::OPNOTSUPP) => Ok(false),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Swaps two paths in one rename; `false` where that is not possible.
+#[cfg(not(target_os = "linux"))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<bool> {
+    Ok(false)
+}
+
+/// A folder of the output, with the permissions of one.
+fn make_output_dir(dir: &Path) -> std::io::Result<()> {
+    let mut builder = std::fs::DirBuilder::new();
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::DirBuilderExt;
+        builder.mode(0o755);
+    }
+    builder.create(dir)
+}
+
+/// The test hook of the module docs: at `point`, if
+/// `SWARMCAST_TEST_PAUSE_AT` names it, prints `paused at <point>` to stderr
+/// and sleeps for a minute.
+pub fn test_pause(point: &str) {
+    static AT: OnceLock<Option<String>> = OnceLock::new();
+    if AT.get_or_init(|| std::env::var("SWARMCAST_TEST_PAUSE_AT").ok()).as_deref() == Some(point) {
+        eprintln!("paused at {point}");
+        std::thread::sleep(Duration::from_secs(60));
     }
 }
 

@@ -4,11 +4,13 @@
 //! **Input → output:** a classified element and a [`Config`] →
 //! - standard: [`divide_standard`] by planes within the limits →
 //!   [`StandardElement`];
-//! - combinatorial or custom: voxelize (own frame) → deflection (built in,
-//!   imported or none) → agent variants → the best cut exactly (fine
-//!   interfaces by default) → per module its exact figures and the print
-//!   model (orientation, supports, opened formwork, print path) →
-//!   [`PrintedElement`].
+//! - combinatorial or custom: [`modularize_element`]: voxelize (own
+//!   frame) → deflection ([`deflection_field`]: imported, built in or none)
+//!   → agent variants → the best cut exactly (fine interfaces by default) →
+//!   per module its exact figures ([`ModularizedElement`], what
+//!   `swarmcast modularize` writes); then [`printed_element`]: the print
+//!   model of every module (orientation, supports, opened formwork, print
+//!   path) → [`PrintedElement`].
 //!
 //! Both give a [`ModuleRow`] per module for the report ([`ElementRow`],
 //! the paper's Figure 6c table), whose totals are sums of the rows.

@@ -11,8 +11,9 @@
 //!
 //! Checks, all reported together as [`MeshDefect`]s: finite coordinates,
 //! indices in range, size limits, closed (no boundary edges), edge-manifold,
-//! orientable, and a non-zero enclosed volume. Self-intersections are not
-//! checked here; Manifold reports them when the element is first cut.
+//! orientable, at most 10 000 separate surfaces, and a non-zero enclosed
+//! volume. Self-intersections are not checked here; Manifold reports them
+//! when the element is first cut.
 
 use super::topology::{triangle_components, triangle_neighbours};
 use super::{Element, Mesh};
@@ -156,7 +157,10 @@ fn weld(mesh: &mut Mesh, tolerance: f64) -> usize {
     // relative to: weld exact duplicates only, on a unit grid.
     let tolerance = if tolerance > 0.0 { tolerance } else { 0.0 };
     let cell = if tolerance > 0.0 { tolerance } else { 1.0 };
-    let key = |p: DVec3| (p / cell).floor().as_i64vec3().to_array();
+    // Keys from the lowest corner: coordinates far from the origin (1e14)
+    // would saturate i64 and fall into one cell.
+    let min = mesh.bounds().map_or(DVec3::ZERO, |b| b.min);
+    let key = |p: DVec3| ((p - min) / cell).floor().as_i64vec3().to_array();
     let mut cells: HashMap<[i64; 3], Vec<u32>> = HashMap::with_capacity(mesh.positions.len());
     let mut remap = Vec::with_capacity(mesh.positions.len());
     let mut kept: Vec<u32> = Vec::new();
@@ -228,6 +232,9 @@ fn drop_unused_vertices(mesh: &mut Mesh) -> usize {
 fn orient_outward(mesh: &mut Mesh) -> Result<usize, MeshDefect> {
     let neighbours = triangle_neighbours(mesh);
     let (component, count) = triangle_components(&neighbours);
+    if count > MAX_SHELLS {
+        return Err(MeshDefect::TooManyShells { shells: count, limit: MAX_SHELLS });
+    }
     let mut flip = vec![false; mesh.triangles.len()];
     let mut seen = vec![false; mesh.triangles.len()];
     let mut stack = Vec::new();
@@ -276,28 +283,63 @@ fn orient_outward(mesh: &mut Mesh) -> Result<usize, MeshDefect> {
     Ok(flipped)
 }
 
+/// Most separate closed surfaces (shells) one element may have: finding
+/// which shells nest in which takes time growing with the square of their
+/// number.
+const MAX_SHELLS: usize = 10_000;
+
 /// For each component, how many other components enclose it (exact parity of
-/// a vertical ray from a point on its largest triangle).
+/// a vertical ray from a point on its largest triangle). Memory grows with
+/// the triangles, not with the square of the components: only components
+/// whose bounding box holds a probe point are tested against it.
 fn nesting_depths(mesh: &Mesh, component: &[u32], count: usize) -> Vec<usize> {
     if count == 1 {
         return vec![0];
     }
     let mut probe = vec![(f64::NEG_INFINITY, DVec3::ZERO); count];
+    let mut boxes = vec![(DVec3::INFINITY, DVec3::NEG_INFINITY); count];
+    // Triangles of each component, contiguous (a counting sort).
+    let mut start = vec![0usize; count + 1];
     for (t, &c) in component.iter().enumerate() {
         let (area, c) = (mesh.triangle_area(t), c as usize);
+        let [a, b, cc] = mesh.corners(t);
         if area > probe[c].0 {
-            let [a, b, cc] = mesh.corners(t);
             probe[c] = (area, (a + b + cc) / 3.0);
         }
+        boxes[c].0 = boxes[c].0.min(a).min(b).min(cc);
+        boxes[c].1 = boxes[c].1.max(a).max(b).max(cc);
+        start[c + 1] += 1;
     }
-    let mut crossings = vec![vec![0usize; count]; count];
-    for (t, &owner) in component.iter().enumerate() {
-        let (owner, corners) = (owner as usize, mesh.corners(t));
-        for (c, &(_, p)) in probe.iter().enumerate() {
-            if c != owner && z_ray_crossing(corners, p) == ZCrossing::Above {
-                crossings[c][owner] += 1;
-            }
-        }
+    for c in 0..count {
+        start[c + 1] += start[c];
     }
-    crossings.iter().map(|row| row.iter().filter(|&&n| n % 2 == 1).count()).collect()
+    let mut next = start.clone();
+    let mut triangles = vec![0u32; component.len()];
+    for (t, &c) in component.iter().enumerate() {
+        triangles[next[c as usize]] = t as u32;
+        next[c as usize] += 1;
+    }
+    let mut by_min_x: Vec<usize> = (0..count).collect();
+    by_min_x.sort_by(|&a, &b| boxes[a].0.x.total_cmp(&boxes[b].0.x));
+    (0..count)
+        .map(|c| {
+            let p = probe[c].1;
+            // A triangle the upward ray crosses holds p in its xy extent and reaches above it.
+            let candidates = by_min_x.partition_point(|&o| boxes[o].0.x <= p.x);
+            by_min_x[..candidates]
+                .iter()
+                .filter(|&&o| {
+                    let (lo, hi) = boxes[o];
+                    o != c && p.x <= hi.x && (lo.y..=hi.y).contains(&p.y) && p.z <= hi.z
+                })
+                .filter(|&&o| {
+                    let crossings = triangles[start[o]..start[o + 1]]
+                        .iter()
+                        .filter(|&&t| z_ray_crossing(mesh.corners(t as usize), p) == ZCrossing::Above)
+                        .count();
+                    crossings % 2 == 1
+                })
+                .count()
+        })
+        .collect()
 }

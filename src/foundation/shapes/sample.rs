@@ -233,6 +233,34 @@ element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
         huge_stl += "    endloop\n  endfacet\n";
     }
     huge_stl += "endsolid bridge_deck\n";
+    // A PNG picture saved as .obj: binary from its first byte.
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10\0\0\0\x10\x08\x02\0\0\0\x90\x91h6".to_vec();
+    // An OBJ saved as UTF-16 (little-endian, with a byte-order mark).
+    let cube = String::from_utf8(obj_text("wall_05", &CUBE_V, &CUBE_F)).expect("ASCII");
+    let utf16: Vec<u8> = [0xFF, 0xFE].into_iter().chain(cube.encode_utf16().flat_map(u16::to_le_bytes)).collect();
+    // An OBJ cut short and padded with NUL bytes (a crash while saving).
+    let mut nul_padded = obj_text("slab_04", &CUBE_V, &CUBE_F[..4]);
+    nul_padded.extend([0u8; 64]);
+    // Deterministic noise (xorshift64) saved as .stl.
+    let mut x = 0x2545_F491_4F6C_DD1Du64;
+    let noise: Vec<u8> = (0..300)
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 32) as u8
+        })
+        .collect();
+    // A PLY whose header declares 2⁶⁴ − 1 vertices and that holds three.
+    let huge_count =
+        b"ply\nformat ascii 1.0\nelement vertex 18446744073709551615\nproperty float x\nproperty float y\n\
+property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+            .to_vec();
+    // A face element without properties, 2⁶⁴ − 1 times (a reader looping
+    // over nothing hangs).
+    let faceless = b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+element face 18446744073709551615\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+        .to_vec();
     vec![
         BadFixture { file_name: "open_mesh.obj", contents: obj_text("wall_03", &CUBE_V, &CUBE_F[..10]), expected_message: "wall_03: 4 boundary edges (mesh is open)" },
         BadFixture { file_name: "non_manifold_edge.obj", contents: shared_edge_obj(), expected_message: "wall_03: 1 edges shared by more than two triangles (not edge-manifold)" },
@@ -242,9 +270,17 @@ element face 4\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0
         BadFixture { file_name: "zero_volume.obj", contents: obj_text("sheet_01", &CUBE_V[..3], &[[1, 2, 3], [1, 3, 2]]), expected_message: "sheet_01: encloses no volume" },
         BadFixture { file_name: "non_orientable.obj", contents: obj_text("knot_01", &rp2_v, &rp2_faces), expected_message: "knot_01: cannot be oriented consistently" },
         BadFixture { file_name: "too_large.stl", contents: huge_stl.into_bytes(), expected_message: "bridge_deck: spans 5.0000e3 m, over the 1000 m limit (wrong length unit?)" },
-        BadFixture { file_name: "truncated.stl", contents: truncated, expected_message: "binary STL declares 12 triangles (684 bytes) but the file has 334 bytes (truncated?)" },
-        BadFixture { file_name: "not_a_mesh.ply", contents: b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nthis is not a header\nend_header\n".to_vec(), expected_message: "PLY: unexpected header line 'this is not a header'" },
+        BadFixture { file_name: "truncated.stl", contents: truncated, expected_message: "binary STL declares 12 triangles (684 bytes) but the file has 334 bytes (truncated?): it ends after triangle 5 of 12" },
+        BadFixture { file_name: "not_a_mesh.ply", contents: b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nthis is not a header\nend_header\n".to_vec(), expected_message: "PLY header line 5: 'this is not a header' is not a PLY header statement" },
         BadFixture { file_name: "no_faces.obj", contents: obj_text("beam_09", &CUBE_V, &[]), expected_message: "no elements (no triangles found)" },
+        BadFixture { file_name: "picture.obj", contents: png, expected_message: "not a text OBJ file: byte 0 (line 1, column 1) is not UTF-8 text" },
+        BadFixture { file_name: "utf16.obj", contents: utf16, expected_message: "not a text OBJ file: it is UTF-16 text (save it as UTF-8)" },
+        BadFixture { file_name: "nul_padded.obj", contents: nul_padded, expected_message: "not a text OBJ file: byte 106 (line 14, column 1) is a NUL (binary data or UTF-16 text)" },
+        BadFixture { file_name: "notes.obj", contents: b"Bridge deck, revision C\nsee drawing 12-044\n".to_vec(), expected_message: "not an OBJ file: it has no faces, and line 1 ('Bridge deck, revision C') is not an OBJ statement" },
+        BadFixture { file_name: "noise.stl", contents: noise, expected_message: "not an STL file swarmcast can read: it does not start with 'solid' (ASCII STL), and as binary STL bytes 80–83 declare 2576985660 triangles (128849283084 bytes) but the file has 300 bytes" },
+        BadFixture { file_name: "obj_as.ply", contents: obj_text("wall_03", &CUBE_V, &CUBE_F), expected_message: "not a PLY file: it does not start with the line 'ply'" },
+        BadFixture { file_name: "huge_count.ply", contents: huge_count, expected_message: "PLY: vertex 3 of 18446744073709551615: file ends early (its header declares more)" },
+        BadFixture { file_name: "faceless.ply", contents: faceless, expected_message: "PLY: element 'face' declares 18446744073709551615 faces but has no 'vertex_indices' list property" },
     ]
 }
 

@@ -68,7 +68,8 @@ impl Solid {
                 [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
             })
             .collect();
-        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &triangles).map_err(engine(context))?;
+        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &triangles)
+            .map_err(engine(&format!("{context}: solid from mesh")))?;
         let solid = Solid::checked(inner, context)?;
         if solid.is_empty() && !mesh.triangles.is_empty() {
             return Err(Error::EmptyResult { context: context.to_string() });
@@ -105,14 +106,21 @@ impl Solid {
 
     /// A boolean with `other`; `None` when the result is empty.
     pub fn boolean(&self, other: &Solid, op: BooleanOp) -> Result<Option<Solid>> {
-        let context = format!("{op:?}");
-        let inner = ffi::solid_boolean(&self.inner, &other.inner, op.code()).map_err(engine(&context))?;
-        let solid = Solid::checked(inner, &context)?;
+        self.boolean_named(other, op, &format!("{op:?}"))
+    }
+
+    /// [`boolean`](Self::boolean), its engine errors naming `context`
+    /// (Manifold evaluates booleans lazily: the work, and so any exception,
+    /// comes with the status check).
+    fn boolean_named(&self, other: &Solid, op: BooleanOp, context: &str) -> Result<Option<Solid>> {
+        let inner = ffi::solid_boolean(&self.inner, &other.inner, op.code()).map_err(engine(context))?;
+        let solid = Solid::checked(inner, context)?;
         Ok((!solid.is_empty()).then_some(solid))
     }
 
     fn non_empty(&self, other: &Solid, op: BooleanOp, context: &str) -> Result<Solid> {
-        self.boolean(other, op)?.ok_or_else(|| Error::EmptyResult { context: context.to_string() })
+        self.boolean_named(other, op, &format!("{context}: {op:?}"))?
+            .ok_or_else(|| Error::EmptyResult { context: context.to_string() })
     }
 
     /// A ∩ B; an empty result is an error (see [`boolean`](Self::boolean)).

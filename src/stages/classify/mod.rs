@@ -105,9 +105,9 @@ impl ModelFile {
 
     /// Checks what serde cannot: the classes and features are this
     /// version's ([`CLASS_NAMES`], [`FEATURE_NAMES`], in order), every array
-    /// has one entry per class (and per feature), the numbers are finite
-    /// and every variance is positive. The problem names the field, e.g.
-    /// `model.mean[1]: 2 values, expected 3`.
+    /// has one entry per class (and per feature), the numbers (the samples'
+    /// features too) are finite and every variance is positive. The problem
+    /// names the field, e.g. `model.mean[1]: 2 values, expected 3`.
     pub fn validate(&self) -> std::result::Result<(), ClassifierProblem> {
         let m = &self.model;
         let field =
@@ -160,6 +160,14 @@ impl ModelFile {
         if !(m.variance_floor >= 0.0 && m.variance_floor.is_finite()) {
             let found = m.variance_floor.to_string();
             return Err(field("model.variance_floor".into(), found, "a number of at least 0".into()));
+        }
+        for (i, sample) in self.samples.iter().enumerate() {
+            for (value, name) in sample.features.to_array().into_iter().zip(FEATURE_NAMES) {
+                if !value.is_finite() {
+                    let name = format!("samples[{i}].features.{name}");
+                    return Err(field(name, value.to_string(), "a finite number".into()));
+                }
+            }
         }
         Ok(())
     }

@@ -20,7 +20,8 @@
 
 use super::labels::{repair_manifold, DenseLabels, LabelStore, LabelledCells, NONE, NO_SOURCE};
 use super::lattice::{fine_index, COORD_BITS};
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{Error, MemoryHint, Result};
+use crate::foundation::memory;
 use crate::stages::cluster::majority_label;
 use glam::IVec3;
 use rayon::prelude::*;
@@ -43,6 +44,15 @@ impl RefinedLabels {
         let coarse = DenseLabels::new(cells, super::labels::GROWTH + 1);
         let block_of = vec![NO_BLOCK; coarse.label.len()];
         RefinedLabels { refine: 1, coarse, block_of, blocks: Vec::new() }
+    }
+
+    /// Peak bytes of refining `split` of `dense` coarse cells `refine`
+    /// times: the dense box's labels, slots and distances (about 25 B a
+    /// cell), and per split cell its fine labels, the surface graph's
+    /// per-cell arrays and its cutter faces.
+    pub fn memory_estimate(dense: usize, split: usize, refine: u32) -> f64 {
+        let r = refine as f64;
+        25.0 * dense as f64 + (18.0 * r.powi(3) + 32.0 * r * r + 150.0) * split as f64
     }
 
     /// Coarse labels with the cells next to interfaces refined `refine`
@@ -105,6 +115,8 @@ impl RefinedLabels {
             .collect();
         split.extend(extra);
         split.sort_unstable_by_key(|c| c.to_array());
+        let estimate = Self::memory_estimate(coarse.label.len(), split.len(), refine);
+        memory::check("the fine interface labels", estimate, 0.0, MemoryHint::CoarserRefine)?;
         // Per neighbour offset (of `neighbourhood`) and fine cell, the
         // distance from the fine cell's centre to the neighbour's.
         let r3 = (r * r * r) as usize;

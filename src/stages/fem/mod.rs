@@ -32,7 +32,8 @@ pub use field::VoxelField;
 pub use hex8::Material;
 pub use solve::{Convergence, SolverParams};
 
-use crate::foundation::error::{AnalysisProblem, Error, Result};
+use crate::foundation::error::{AnalysisProblem, Error, MemoryHint, Result};
+use crate::foundation::memory;
 use crate::stages::voxel::Voxelization;
 use glam::{DVec3, IVec3};
 use serde::{Deserialize, Serialize};
@@ -368,8 +369,22 @@ pub fn solve(voxels: &Voxelization, problem: &Problem, params: &FemParams, eleme
     Ok(Solution { displacement: u.chunks_exact(3).map(|d| DVec3::new(d[0], d[1], d[2])).collect(), convergence })
 }
 
+/// Peak bytes of analysing `voxels` voxels: per element its corners, keys,
+/// the smoother's scratch and its share of the hierarchy (about 290 B), per
+/// node (about 1.5 per voxel) the vectors of the conjugate gradients, the
+/// prolongations and the problem (about 580 B), and the coarsest level's
+/// dense factor.
+pub fn memory_estimate(voxels: usize) -> f64 {
+    (290.0 + 1.5 * 580.0) * voxels as f64 + 12e6
+}
+
 /// Problem, solution and the per-voxel field in one call.
 pub fn analyse(voxels: &Voxelization, params: &FemParams, element: &str) -> Result<(Problem, Solution, VoxelField)> {
+    let estimate = memory_estimate(voxels.coords.len());
+    let h = voxels.frame.voxel_size;
+    let extent = voxels.dims.max_element() as f64 * h;
+    let at_least_m = h * memory::excess(estimate).cbrt() * 1.01;
+    memory::check("the deflection analysis", estimate, extent, MemoryHint::LargerVoxel { at_least_m })?;
     let p = problem(voxels, params, element)?;
     let s = solve(voxels, &p, params, element)?;
     let f = field::voxel_field(voxels, &p, &s, &params.material);

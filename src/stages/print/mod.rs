@@ -29,7 +29,8 @@ pub use path::{print_path, PrintPath, PrinterParams};
 pub use shell::{closed_shell, opened, ShellParams};
 pub use support::{SupportEstimate, SupportModel};
 
-use crate::foundation::error::Result;
+use crate::foundation::error::{MemoryHint, Result};
+use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
 use glam::{DAffine3, DVec3};
@@ -119,6 +120,29 @@ pub struct PrintedModule {
     pub path: PrintPath,
 }
 
+/// Peak bytes of the print model of `module`: the formwork offset's
+/// narrow-band level set and its meshing (about 16 B × band width + 470 B
+/// per surface voxel at the offset voxel), the Manifold difference with the
+/// module, and each formwork placement tried (at once, about 1 kB per
+/// shell triangle: solid, opening, supports' BVH). Merged flat polygons
+/// (adaptivity > 0) leave about a seventh of the shell's triangles.
+pub fn memory_estimate(module: &Mesh, params: &PrintParams) -> f64 {
+    let s = &params.shell;
+    let h = s.wall_thickness_m * s.voxel_fraction;
+    if !(h > 0.0 && h.is_finite()) {
+        return 0.0; // the shell refuses such settings itself, naming them
+    }
+    let band = (s.wall_thickness_m / h).ceil() + 3.0;
+    let surface_voxels = module.surface_area() / (h * h);
+    let shell_triangles = 2.0 * surface_voxels * if s.adaptivity > 0.0 { 0.15 } else { 1.0 };
+    // As many as are asked for, whatever the threads: the verdict must not
+    // depend on the thread count.
+    let parallel = params.formwork_candidates.max(1) as f64;
+    (16.0 * band + 470.0) * surface_voxels
+        + 550.0 * (shell_triangles + module.triangles.len() as f64)
+        + 1000.0 * parallel * shell_triangles
+}
+
 /// Shell, orientation, opening, supports and print path of `module`.
 ///
 /// The orientation is searched on the module (the formwork's outside
@@ -128,6 +152,11 @@ pub struct PrintedModule {
 /// scored on the opened formwork itself, cavity ceilings included, and the
 /// best of those is printed.
 pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
+    let shell = &params.shell;
+    let estimate = memory_estimate(module, params);
+    let extent = module.bounds().map_or(0.0, |b| b.size().max_element());
+    let voxel_fraction_at_least = shell.voxel_fraction * memory::excess(estimate).sqrt() * 1.01;
+    memory::check("the formwork offset", estimate, extent, MemoryHint::CoarserOffset { voxel_fraction_at_least })?;
     // As a mesh: each thread builds its own Manifold solid from it.
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
     let mut finalists = orient::finalists(module, params)?;

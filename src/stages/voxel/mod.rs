@@ -18,9 +18,10 @@
 //! size that fits.
 
 use crate::foundation::bvh::TriangleBvh;
-use crate::foundation::error::{Error, Result};
+use crate::foundation::error::{Error, MemoryHint, Result};
 use crate::foundation::grid::{GridFrame, MaskGrid};
 use crate::foundation::mbb::{minimum_bounding_box, MbbParams, OrientedBox};
+use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
 use glam::{DMat3, DVec3, IVec3, UVec3};
 use rayon::prelude::*;
@@ -64,6 +65,14 @@ impl Voxelization {
         grid.activate(&self.coords)?;
         Ok(grid)
     }
+}
+
+/// Peak bytes of voxelizing `voxels` solid voxels in `columns` columns of
+/// a mesh of `triangles`: the coordinates per column and flattened (12 B
+/// each, with growth slack), the column vectors, the BVH and the local copy
+/// of the mesh.
+pub fn memory_estimate(voxels: f64, columns: usize, triangles: usize) -> f64 {
+    48.0 * voxels + 24.0 * columns as f64 + 250.0 * triangles as f64
 }
 
 /// The element's voxels in its own frame: the axes of its minimum bounding
@@ -110,6 +119,11 @@ pub fn voxelize(mesh: &Mesh, frame_box: Option<&OrientedBox>, params: &VoxelPara
         });
     }
     let columns = dims.x as usize * dims.y as usize;
+    let solid = mesh.signed_volume().abs() / h.powi(3);
+    let estimate = memory_estimate(solid, columns, mesh.triangles.len());
+    let extent = bounds.size().max_element();
+    let at_least_m = h * memory::excess(estimate).cbrt() * 1.01;
+    memory::check("the voxelization", estimate, extent, MemoryHint::LargerVoxel { at_least_m })?;
     // Centre the voxel lattice on the box.
     let offset = (dims.as_dvec3() * h - span) * 0.5;
     let centre = |i: u32, axis: usize| (i as f64 + 0.5) * h - offset[axis];

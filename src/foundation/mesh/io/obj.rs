@@ -5,57 +5,190 @@ use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::Mesh;
 use crate::foundation::output::write_atomically;
 use glam::DVec3;
+use std::collections::HashMap;
 use std::path::Path;
 
 pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
+    let text = text_of(bytes).map_err(|detail| Error::parse(path, detail))?;
+    let checked = check(text).map_err(|detail| Error::parse(path, detail))?;
     let options =
         tobj::LoadOptions { triangulate: true, ignore_points: true, ignore_lines: true, ..Default::default() };
-    let (models, _materials) = tobj::load_obj_buf(&mut &bytes[..], &options, |_| Err(tobj::LoadError::OpenFileFailed))
-        .map_err(|e| Error::parse(path, diagnose(bytes).unwrap_or_else(|| format!("OBJ: {e}"))))?;
-    // Consecutive runs of one object (tobj splits them at `usemtl`) form one element.
+    let (models, _materials) =
+        tobj::load_obj_buf(&mut checked.text.as_bytes(), &options, |_| Err(tobj::LoadError::OpenFileFailed)).map_err(
+            |e| {
+                let detail = match e {
+                    // `check` allows a face to use a vertex defined later in the
+                    // file; tobj resolves it only up to the end of its object.
+                    tobj::LoadError::FaceVertexOutOfBounds => "OBJ: a face refers to a vertex defined only after \
+                        the next 'o' or 'g' line (define vertices before the faces that use them)"
+                        .to_string(),
+                    e => format!("OBJ: {e}"),
+                };
+                Error::parse(path, detail)
+            },
+        )?;
+    // Runs of one object (tobj starts a new one at every `o`/`g`) form one
+    // element; an object without faces (a trailing `g`) is no element.
     let mut elements: Vec<RawElement> = Vec::new();
-    for model in models {
+    let mut by_name: HashMap<String, usize> = HashMap::new();
+    for model in models.into_iter().filter(|m| !m.mesh.indices.is_empty()) {
         let m = &model.mesh;
         let mesh = Mesh::new(
             m.positions.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect(),
             m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
         );
-        match elements.iter_mut().find(|e| e.name == model.name) {
-            Some(e) => e.mesh.append(&mesh),
-            None => elements.push(RawElement { name: model.name, mesh }),
+        match by_name.get(&model.name) {
+            Some(&i) => elements[i].mesh.append(&mesh),
+            None => {
+                by_name.insert(model.name.clone(), elements.len());
+                elements.push(RawElement { name: model.name, mesh });
+            }
+        }
+    }
+    if elements.is_empty() {
+        if let Some((line, statement)) = checked.first_unknown {
+            return Err(Error::parse(
+                path,
+                format!("not an OBJ file: it has no faces, and line {line} ('{statement}') is not an OBJ statement"),
+            ));
         }
     }
     Ok(elements)
 }
 
-/// tobj's errors name no line; find the first face line that refers to a
-/// vertex not defined before it, or that does not parse.
-fn diagnose(bytes: &[u8]) -> Option<String> {
-    let text = String::from_utf8_lossy(bytes);
+/// The file as text: UTF-8 (a byte-order mark is skipped) without NUL bytes;
+/// otherwise where it stops being text.
+fn text_of(bytes: &[u8]) -> std::result::Result<&str, String> {
+    if bytes.starts_with(&[0xFF, 0xFE]) || bytes.starts_with(&[0xFE, 0xFF]) {
+        return Err("not a text OBJ file: it is UTF-16 text (save it as UTF-8)".into());
+    }
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let valid = match std::str::from_utf8(bytes) {
+        Ok(_) => bytes.len(),
+        Err(e) => e.valid_up_to(),
+    };
+    let nul = bytes[..valid].iter().position(|&b| b == 0);
+    let at = |i: usize| {
+        let before = &bytes[..i];
+        let line = before.iter().filter(|&&b| b == b'\n').count() + 1;
+        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |p| p + 1);
+        // Characters, not bytes: the text before `i` is valid UTF-8.
+        let column = std::str::from_utf8(&before[line_start..]).map_or(0, |s| s.chars().count()) + 1;
+        (line, column)
+    };
+    if let Some(i) = nul {
+        let (line, column) = at(i);
+        return Err(format!(
+            "not a text OBJ file: byte {i} (line {line}, column {column}) is a NUL (binary data or UTF-16 text)"
+        ));
+    }
+    if valid < bytes.len() {
+        let (line, column) = at(valid);
+        return Err(format!("not a text OBJ file: byte {valid} (line {line}, column {column}) is not UTF-8 text"));
+    }
+    Ok(std::str::from_utf8(bytes).expect("checked above"))
+}
+
+/// OBJ text reduced to what swarmcast reads, for tobj.
+struct Checked {
+    /// One line per line of the file: `v x y z [w]`, `f` with vertex
+    /// indices only, `o`/`g` names; every other line blank.
+    text: String,
+    /// The first line that is not an OBJ statement, with (the start of) its text.
+    first_unknown: Option<(usize, String)>,
+}
+
+/// OBJ statements swarmcast skips (textures, normals, free-form geometry,
+/// materials, smoothing, rendering attributes).
+const SKIPPED: &str = "vt vn vp l p s mtllib usemtl cstype deg bmat step curv curv2 surf parm trim hole scrv sp end \
+                       con mg lod usemap maplib shadow_obj trace_obj ctech stech";
+
+/// Checks every vertex and face line swarmcast uses, naming the line, and
+/// keeps of each only what tobj needs: a face corner `v/vt/vn` becomes `v`
+/// (swarmcast reads positions only, and tobj does not check texture and
+/// normal indices), colours after a vertex are dropped.
+fn check(text: &str) -> std::result::Result<Checked, String> {
+    use std::fmt::Write;
+    let total = text.lines().filter(|l| l.split_whitespace().next() == Some("v")).count() as i64;
+    let mut out = String::with_capacity(text.len());
     let mut vertices = 0i64;
+    let mut first_unknown = None;
     for (n, line) in text.lines().enumerate() {
+        let n = n + 1;
         let mut words = line.split_whitespace();
         match words.next() {
-            Some("v") => vertices += 1,
-            Some("f") => {
-                for word in words {
-                    let index: i64 = match word.split('/').next().and_then(|i| i.parse().ok()) {
-                        Some(i) => i,
-                        None => return Some(format!("line {}: face corner '{word}' is not a vertex index", n + 1)),
-                    };
-                    let resolved = if index < 0 { vertices + index + 1 } else { index };
-                    if resolved < 1 || resolved > vertices {
-                        return Some(format!(
-                            "line {}: face refers to vertex {index}, but only {vertices} vertices are defined before it",
-                            n + 1
-                        ));
+            Some("v") => {
+                let values: Vec<&str> = words.collect();
+                let number = |w: &str| {
+                    w.parse::<f64>()
+                        .map_err(|_| format!("OBJ line {n}: vertex coordinate '{}' is not a number", snippet(w)))
+                };
+                if values.len() < 3 {
+                    return Err(format!("OBJ line {n}: a vertex needs 3 coordinates (x y z), found {}", values.len()));
+                }
+                for w in &values[..3] {
+                    number(w)?;
+                }
+                out.push_str("v ");
+                out.push_str(&values[..3].join(" "));
+                if values.len() == 4 {
+                    // x y z w: tobj divides by the weight.
+                    if number(values[3])? == 0.0 {
+                        return Err(format!("OBJ line {n}: vertex weight w is 0"));
                     }
+                    out.push(' ');
+                    out.push_str(values[3]);
+                }
+                vertices += 1;
+            }
+            Some("f") => {
+                out.push('f');
+                let mut corners = 0;
+                for word in words {
+                    let first = word.split('/').next().unwrap_or("");
+                    let index: i64 = first
+                        .parse()
+                        .map_err(|_| format!("OBJ line {n}: face corner '{}' is not a vertex index", snippet(word)))?;
+                    let resolved = if index < 0 { vertices.saturating_add(index).saturating_add(1) } else { index };
+                    if resolved < 1 || resolved > total {
+                        let defined = if total == vertices {
+                            format!("only {vertices} vertices are defined before it")
+                        } else {
+                            format!("the file defines only {total} vertices")
+                        };
+                        return Err(format!("OBJ line {n}: face refers to vertex {index}, but {defined}"));
+                    }
+                    write!(out, " {resolved}").expect("writing to a String");
+                    corners += 1;
+                }
+                if corners == 0 {
+                    return Err(format!("OBJ line {n}: a face needs corners, found none"));
                 }
             }
-            _ => {}
+            Some(word @ ("o" | "g")) => {
+                // tobj names the object after the rest of the line.
+                let name = line.trim_start()[word.len()..].trim();
+                out.push_str(word);
+                out.push(' ');
+                out.push_str(name);
+            }
+            None => {}
+            Some(word) if word.starts_with('#') || SKIPPED.split_whitespace().any(|w| w == word) => {}
+            Some(_) if first_unknown.is_none() => first_unknown = Some((n, snippet(line.trim()))),
+            Some(_) => {}
         }
+        out.push('\n');
     }
-    None
+    Ok(Checked { text: out, first_unknown })
+}
+
+/// The start of `text`, at most 40 characters, control characters escaped.
+fn snippet(text: &str) -> String {
+    let mut s: String = text.chars().take(40).collect::<String>().escape_debug().to_string();
+    if text.chars().nth(40).is_some() {
+        s.push('…');
+    }
+    s
 }
 
 /// One named group of an OBJ file, optionally with a material.

@@ -78,12 +78,14 @@ impl Body<'_> {
     fn next(&mut self, ty: Scalar) -> std::result::Result<f64, String> {
         match self {
             Body::Ascii { words } => {
-                let w = words.next().ok_or("file ends early")?;
+                let w = words.next().ok_or("file ends early (its header declares more)")?;
                 w.parse::<f64>().map_err(|_| format!("'{w}' is not a number"))
             }
             Body::Binary { bytes, at } => {
                 let end = *at + ty.size();
-                let slice = bytes.get(*at..end).ok_or_else(|| format!("file ends early at byte {at}"))?;
+                let slice = bytes
+                    .get(*at..end)
+                    .ok_or_else(|| format!("file ends early at byte {at} (its header declares more)"))?;
                 *at = end;
                 Ok(ty.decode(slice))
             }
@@ -91,63 +93,78 @@ impl Body<'_> {
     }
 }
 
-fn parse_header(text: &str) -> std::result::Result<(bool, Vec<ElementDecl>, usize), String> {
-    let mut lines = text.split_inclusive('\n');
+/// Parses the header: whether the body is binary, the elements, and the
+/// byte where the body starts. Errors name the header line.
+fn parse_header(bytes: &[u8]) -> std::result::Result<(bool, Vec<ElementDecl>, usize), String> {
+    let mut lines = bytes.split_inclusive(|&b| b == b'\n');
     let mut consumed = 0;
-    let mut next_line = || {
-        lines.next().map(|l| {
-            consumed += l.len();
-            l.trim_end_matches(['\n', '\r']).trim()
+    let mut number = 0;
+    let mut next_line = || -> Option<std::result::Result<(usize, &str), String>> {
+        let raw = lines.next()?;
+        let start = consumed;
+        consumed += raw.len();
+        number += 1;
+        Some(match std::str::from_utf8(raw) {
+            Ok(l) => Ok((number, l.trim_end_matches(['\n', '\r']).trim())),
+            Err(_) => Err(format!(
+                "PLY header line {number} (from byte {start}) is not text: is its 'end_header' line missing?"
+            )),
         })
     };
-    if next_line() != Some("ply") {
-        return Err("not a PLY file (first line is not 'ply')".into());
+    if !matches!(next_line(), Some(Ok((_, "ply")))) {
+        return Err("not a PLY file: it does not start with the line 'ply'".into());
     }
     let mut binary = None;
     let mut elements: Vec<ElementDecl> = Vec::new();
     loop {
-        let line = next_line().ok_or("header has no 'end_header'")?;
+        let (n, line) = next_line().ok_or("PLY header has no 'end_header' line")??;
+        let bad = |detail: String| format!("PLY header line {n}: {detail}");
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["end_header"] => break,
             ["format", "ascii", _] => binary = Some(false),
             ["format", "binary_little_endian", _] => binary = Some(true),
             ["format", other, _] => {
-                return Err(format!("PLY format '{other}' is not supported (use ascii or binary_little_endian)"))
+                return Err(bad(format!("PLY format '{other}' is not supported (use ascii or binary_little_endian)")))
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => elements.push(ElementDecl {
                 name: name.to_string(),
-                count: count.parse().map_err(|_| format!("element count '{count}' is not a number"))?,
+                count: count.parse().map_err(|_| bad(format!("element count '{count}' is not a whole number")))?,
                 properties: Vec::new(),
             }),
             ["property", "list", count, item, name] => {
-                let e = elements.last_mut().ok_or("property before any element")?;
-                let count = Scalar::parse(count).ok_or_else(|| format!("unknown type '{count}'"))?;
-                let item = Scalar::parse(item).ok_or_else(|| format!("unknown type '{item}'"))?;
+                let e = elements.last_mut().ok_or_else(|| bad("property before any element".into()))?;
+                let count = Scalar::parse(count).ok_or_else(|| bad(format!("unknown type '{count}'")))?;
+                let item = Scalar::parse(item).ok_or_else(|| bad(format!("unknown type '{item}'")))?;
                 e.properties.push(Property::List { name: name.to_string(), count, item });
             }
             ["property", ty, name] => {
-                let e = elements.last_mut().ok_or("property before any element")?;
-                let ty = Scalar::parse(ty).ok_or_else(|| format!("unknown type '{ty}'"))?;
+                let e = elements.last_mut().ok_or_else(|| bad("property before any element".into()))?;
+                let ty = Scalar::parse(ty).ok_or_else(|| bad(format!("unknown type '{ty}'")))?;
                 e.properties.push(Property::Scalar { name: name.to_string(), ty });
             }
-            _ => return Err(format!("unexpected header line '{line}'")),
+            _ => {
+                let shown: String = line.chars().take(60).collect();
+                return Err(bad(format!("'{}' is not a PLY header statement", shown.escape_debug())));
+            }
         }
     }
-    Ok((binary.ok_or("header has no 'format' line")?, elements, consumed))
+    Ok((binary.ok_or("PLY header has no 'format' line")?, elements, consumed))
 }
 
 pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Mesh> {
     let err = |detail: String| Error::parse(path, format!("PLY: {detail}"));
-    let header_end = bytes.windows(10).position(|w| w == b"end_header").ok_or_else(|| err("no 'end_header'".into()))?;
-    let header_len = bytes[header_end..].iter().position(|&b| b == b'\n').map_or(bytes.len(), |i| header_end + i + 1);
-    let header = std::str::from_utf8(&bytes[..header_len]).map_err(|_| err("header is not text".into()))?;
-    let (binary, decls, body_start) = parse_header(header).map_err(err)?;
+    let (binary, decls, body_start) = parse_header(bytes).map_err(|detail| Error::parse(path, detail))?;
     let mut body = if binary {
         Body::Binary { bytes, at: body_start }
     } else {
-        let text = std::str::from_utf8(&bytes[body_start..]).map_err(|_| err("ASCII body is not text".into()))?;
+        let body = &bytes[body_start..];
+        let text = std::str::from_utf8(body).map_err(|e| {
+            let at = body_start + e.valid_up_to();
+            let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            err(format!("the ASCII body is not text: byte {at} (line {line}) is not UTF-8"))
+        })?;
         Body::Ascii { words: text.split_ascii_whitespace() }
     };
     let mut seen = std::collections::HashSet::new();
@@ -192,7 +209,7 @@ fn read_vertices(decl: &ElementDecl, body: &mut Body, mesh: &mut Mesh) -> std::r
     for v in 0..decl.count {
         for (slot, p) in row.iter_mut().zip(&decl.properties) {
             let Property::Scalar { ty, .. } = p else { unreachable!() };
-            *slot = body.next(*ty).map_err(|e| format!("vertex {v}: {e}"))?;
+            *slot = body.next(*ty).map_err(|e| format!("vertex {v} of {}: {e}", decl.count))?;
         }
         mesh.positions.push(DVec3::new(row[ix], row[iy], row[iz]));
         let extras = row.iter().enumerate().filter(|(i, _)| ![ix, iy, iz].contains(i));
@@ -204,31 +221,41 @@ fn read_vertices(decl: &ElementDecl, body: &mut Body, mesh: &mut Mesh) -> std::r
 }
 
 fn read_faces(decl: &ElementDecl, body: &mut Body, mesh: &mut Mesh) -> std::result::Result<(), String> {
-    for f in 0..decl.count {
+    let rows = decl.count;
+    let has_indices = decl
+        .properties
+        .iter()
+        .any(|p| matches!(p, Property::List { name, .. } if name == "vertex_indices" || name == "vertex_index"));
+    if rows > 0 && !has_indices {
+        return Err(format!("element 'face' declares {rows} faces but has no 'vertex_indices' list property"));
+    }
+    for f in 0..rows {
         for p in &decl.properties {
             match p {
                 Property::List { name, count, item } if name == "vertex_indices" || name == "vertex_index" => {
-                    let n = body.next(*count).map_err(|e| format!("face {f}: {e}"))?;
+                    let n = body.next(*count).map_err(|e| format!("face {f} of {rows}: {e}"))?;
                     if !(0.0..=1024.0).contains(&n) || n.fract() != 0.0 {
-                        return Err(format!("face {f}: corner count {n} is not a whole number from 3 to 1024"));
+                        return Err(format!(
+                            "face {f} of {rows}: corner count {n} is not a whole number from 3 to 1024"
+                        ));
                     }
                     let n = n as usize;
                     let mut corners = Vec::new();
                     for _ in 0..n {
-                        let i = body.next(*item).map_err(|e| format!("face {f}: {e}"))?;
+                        let i = body.next(*item).map_err(|e| format!("face {f} of {rows}: {e}"))?;
                         if !(0.0..u32::MAX as f64).contains(&i) || i.fract() != 0.0 {
-                            return Err(format!("face {f}: vertex index {i} is not a valid index"));
+                            return Err(format!("face {f} of {rows}: vertex index {i} is not a valid index"));
                         }
                         corners.push(i as u32);
                     }
                     if n < 3 {
-                        return Err(format!("face {f} has {n} corners"));
+                        return Err(format!("face {f} of {rows} has {n} corners, at least 3 are needed"));
                     }
                     for k in 1..n - 1 {
                         mesh.triangles.push([corners[0], corners[k], corners[k + 1]]);
                     }
                 }
-                other => skip_property(other, body).map_err(|e| format!("face {f}: {e}"))?,
+                other => skip_property(other, body).map_err(|e| format!("face {f} of {rows}: {e}"))?,
             }
         }
     }
@@ -246,8 +273,14 @@ fn skip_property(p: &Property, body: &mut Body) -> std::result::Result<(), Strin
 }
 
 fn skip(decl: &ElementDecl, body: &mut Body) -> std::result::Result<(), String> {
-    for _ in 0..decl.count {
-        decl.properties.iter().try_for_each(|p| skip_property(p, body))?;
+    if decl.properties.is_empty() {
+        return Ok(());
+    }
+    for row in 0..decl.count {
+        decl.properties
+            .iter()
+            .try_for_each(|p| skip_property(p, body))
+            .map_err(|e| format!("{} {row} of {}: {e}", decl.name, decl.count))?;
     }
     Ok(())
 }

@@ -11,27 +11,76 @@ const HEADER: usize = 80;
 const RECORD: usize = 50;
 
 pub(super) fn read(path: &Path, bytes: &[u8], stem: &str) -> Result<Vec<RawElement>> {
-    let declared =
-        (bytes.len() >= HEADER + 4).then(|| u32::from_le_bytes(bytes[HEADER..HEADER + 4].try_into().unwrap()) as usize);
-    let binary_size = declared.map(|n| HEADER + 4 + n * RECORD);
-    if binary_size == Some(bytes.len()) {
+    let len = bytes.len() as u64;
+    let declared = (bytes.len() >= HEADER + 4)
+        .then(|| u32::from_le_bytes([bytes[HEADER], bytes[HEADER + 1], bytes[HEADER + 2], bytes[HEADER + 3]]));
+    // u32 × 50 + 84 always fits a u64.
+    let binary_size = declared.map(|n| (HEADER + 4) as u64 + u64::from(n) * RECORD as u64);
+    if binary_size == Some(len) {
         return Ok(vec![RawElement { name: stem.to_string(), mesh: read_binary(bytes) }]);
     }
-    let looks_ascii = bytes.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid"))
-        && std::str::from_utf8(bytes).is_ok();
-    if looks_ascii {
-        return read_ascii(path, std::str::from_utf8(bytes).unwrap(), stem);
+    let text = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    let starts_solid = text.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid"));
+    let utf8 = std::str::from_utf8(text);
+    if let (true, Ok(text)) = (starts_solid, &utf8) {
+        return read_ascii(path, text, stem);
     }
-    match (declared, binary_size) {
-        (Some(n), Some(size)) => Err(Error::parse(
+    let (Some(n), Some(size)) = (declared, binary_size) else {
+        return Err(Error::parse(
             path,
             format!(
-                "binary STL declares {n} triangles ({size} bytes) but the file has {} bytes (truncated?)",
-                bytes.len()
+                "not an STL file swarmcast can read: it does not start with 'solid' (ASCII STL), and at {len} bytes \
+                 it is too short for a binary STL (at least 84 bytes)"
             ),
-        )),
-        _ => Err(Error::parse(path, format!("too short for an STL file ({} bytes)", bytes.len()))),
+        ));
+    };
+    if looks_binary(bytes, size, len) {
+        let detail = if size > len {
+            let whole = (len - (HEADER + 4) as u64) / RECORD as u64;
+            let partial = (len - (HEADER + 4) as u64) % RECORD as u64;
+            let at = match (whole, partial) {
+                (0, 0) => "after the header".to_string(),
+                (k, 0) => format!("after triangle {k} of {n}"),
+                (k, _) => format!("in triangle {} of {n}", k + 1),
+            };
+            format!("binary STL declares {n} triangles ({size} bytes) but the file has {len} bytes (truncated?): it ends {at}")
+        } else {
+            format!(
+                "binary STL declares {n} triangles ({size} bytes) but the file has {len} bytes ({} bytes too many)",
+                len - size
+            )
+        };
+        return Err(Error::parse(path, detail));
     }
+    let binary = format!("as binary STL bytes 80–83 declare {n} triangles ({size} bytes) but the file has {len} bytes");
+    let detail = match (starts_solid, utf8) {
+        (true, Err(e)) => {
+            let at = e.valid_up_to();
+            let line = text[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+            let at = at + (bytes.len() - text.len());
+            format!(
+                "not an STL file swarmcast can read: it starts with 'solid' like an ASCII STL, but byte {at} \
+                 (line {line}) is not UTF-8 text, and {binary}"
+            )
+        }
+        _ => format!("not an STL file swarmcast can read: it does not start with 'solid' (ASCII STL), and {binary}"),
+    };
+    Err(Error::parse(path, detail))
+}
+
+/// Whether a binary STL of the wrong length (`size` declared, `len` found)
+/// is a damaged binary STL rather than something else: at least a
+/// thousandth of what it declares is there, and its first records hold
+/// finite coordinates of plausible size.
+fn looks_binary(bytes: &[u8], size: u64, len: u64) -> bool {
+    let records = bytes[HEADER + 4..].chunks_exact(RECORD).take(4);
+    size <= 1024 * len
+        && records.into_iter().all(|r| {
+            r[..48].chunks_exact(4).all(|c| {
+                let v = f32::from_le_bytes([c[0], c[1], c[2], c[3]]).abs();
+                v == 0.0 || (1e-30..1e9).contains(&v)
+            })
+        })
 }
 
 fn read_binary(bytes: &[u8]) -> Mesh {
