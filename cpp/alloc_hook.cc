@@ -8,11 +8,12 @@
 // Off unless the environment variable SWARMCAST_TEST_CXX_ALLOC_LIMIT is set:
 //
 //   <bytes>         the first C++ allocation that would take the C++ heap more
-//                   than <bytes> past its size at start-up throws std::bad_alloc
-//                   and says so on stderr. Once: later allocations succeed, as
-//                   after a single oversized request, so the engines can clean
-//                   up and the process can go on to the next element. (Until
-//                   then, nothrow forms past the limit return nullptr.)
+//                   than <bytes> past its size at start-up throws std::bad_alloc.
+//                   Once: later allocations succeed, as after a single oversized
+//                   request, so the engines can clean up and the process can go
+//                   on to the next element. (Until then, nothrow forms past the
+//                   limit return nullptr.) The hook says on stderr when it
+//                   throws, and when it first returns nullptr.
 //   <bytes>,always  every allocation past the limit fails, like a hard memory
 //                   ceiling. OpenVDB 10 then can call std::terminate by itself:
 //                   Tree::clear(), run by ~Tree(), allocates, and a tree dropped
@@ -108,13 +109,16 @@ inline void counted(void* p) {
   if (p != nullptr) g_live.fetch_add(static_cast<int64_t>(malloc_usable_size(p)), std::memory_order_relaxed);
 }
 
-// Says on stderr that the hook threw std::bad_alloc (write(2): no stdio
-// buffer, no allocation), so a test knows the limit was reached.
-void announce_failure() {
-  static std::atomic<bool> announced{false};
-  if (announced.exchange(true, std::memory_order_relaxed)) return;  // ",always" would repeat it
-  static const char kMessage[] = "SWARMCAST_TEST_CXX_ALLOC_LIMIT: throwing std::bad_alloc\n";
-  const ssize_t ignored = write(STDERR_FILENO, kMessage, sizeof kMessage - 1);
+// Says on stderr, once for each kind, that the hook failed an allocation
+// (write(2): no stdio buffer, no allocation), so a test knows the limit was
+// reached.
+void announce_failure(bool nothrow) {
+  static std::atomic<bool> announced[2] = {{false}, {false}};
+  if (announced[nothrow].exchange(true, std::memory_order_relaxed)) return;
+  static const char kThrew[] = "SWARMCAST_TEST_CXX_ALLOC_LIMIT: throwing std::bad_alloc\n";
+  static const char kNull[] = "SWARMCAST_TEST_CXX_ALLOC_LIMIT: returning nullptr from a nothrow new\n";
+  const ssize_t ignored =
+      nothrow ? write(STDERR_FILENO, kNull, sizeof kNull - 1) : write(STDERR_FILENO, kThrew, sizeof kThrew - 1);
   (void)ignored;
 }
 
@@ -122,7 +126,7 @@ void* allocate(std::size_t size, std::size_t alignment, bool nothrow) {
   if (size == 0) size = 1;
   const bool limit = limited();
   if (limit && refused(size, nothrow)) {
-    if (!nothrow) announce_failure();
+    announce_failure(nothrow);
     return nullptr;
   }
   for (;;) {
