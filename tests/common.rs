@@ -161,3 +161,29 @@ pub fn point_triangle_distance(p: DVec3, [a, b, c]: [DVec3; 3]) -> f64 {
     let denom = 1.0 / (va + vb + vc);
     p.distance(a + ab * (vb * denom) + ac * (vc * denom))
 }
+
+/// The pipeline at a size a test affords: coarse voxels, thick formwork
+/// walls and layers, a short orientation search, `variants` agent variants.
+pub fn small_config(seed: u64, variants: usize) -> String {
+    format!(
+        "seed = {seed}\n[voxel]\nvoxel_size = 0.08\n[modularize]\nvariants = {variants}\n[print]\nhull_candidates = 8\n\
+         sphere_candidates = 40\nrefine_best = 2\nformwork_candidates = 2\n[print.shell]\nwall_thickness_m = 0.012\n\
+         [print.printer]\nextrusion_width_m = 0.006\nlayer_height_m = 0.004\n"
+    )
+}
+
+/// A model file in `dir` holding the named elements of the sample model.
+pub fn model_of(dir: &Scratch, file: &str, names: &[&str]) -> PathBuf {
+    use swarmcast::foundation::mesh::io::{load_model, write_obj, ObjGroup, Unit};
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
+    let groups: Vec<ObjGroup> = names
+        .iter()
+        .map(|n| {
+            let e = model.element(n).unwrap();
+            ObjGroup { name: e.name(), mesh: e.mesh(), material: None }
+        })
+        .collect();
+    let path = dir.path(file);
+    write_obj(&path, &groups, None).unwrap();
+    path
+}

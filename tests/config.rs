@@ -8,7 +8,6 @@ use crate::common::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-use swarmcast::foundation::mesh::io::{load_model, write_obj, ObjGroup, Unit};
 
 fn swarmcast(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(args).output().expect("run swarmcast")
@@ -22,21 +21,6 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// A model file holding the named elements of the sample model.
-fn model_of(dir: &Scratch, file: &str, names: &[&str]) -> PathBuf {
-    let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
-    let groups: Vec<ObjGroup> = names
-        .iter()
-        .map(|n| {
-            let e = model.element(n).unwrap();
-            ObjGroup { name: e.name(), mesh: e.mesh(), material: None }
-        })
-        .collect();
-    let path = dir.path(file);
-    write_obj(&path, &groups, None).unwrap();
-    path
-}
-
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))).unwrap()
 }
@@ -44,25 +28,6 @@ fn json(path: &Path) -> Value {
 fn keys(v: &Value) -> Vec<String> {
     v.as_object().unwrap().keys().cloned().collect()
 }
-
-/// A smaller pipeline for the comparisons (same for every command).
-const SMALL: &str = r#"
-seed = 5
-[voxel]
-voxel_size = 0.08
-[modularize]
-variants = 2
-[print]
-hull_candidates = 8
-sphere_candidates = 40
-refine_best = 2
-formwork_candidates = 2
-[print.shell]
-wall_thickness_m = 0.012
-[print.printer]
-extrusion_width_m = 0.006
-layer_height_m = 0.004
-"#;
 
 #[test]
 fn every_command_accepts_the_printed_defaults_unchanged() {
@@ -116,7 +81,7 @@ fn every_command_accepts_the_printed_defaults_unchanged() {
 fn modularize_print_and_classify_agree_with_run() {
     let dir = scratch("config_agree");
     let config = dir.path("small.toml");
-    std::fs::write(&config, SMALL).unwrap();
+    std::fs::write(&config, small_config(5, 2)).unwrap();
     let element = "custom_column_twisted_01";
     let model = model_of(&dir, "column.obj", &[element]);
     let run_out = dir.path("run");

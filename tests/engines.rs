@@ -29,25 +29,6 @@ const HOOK_SAYS: &str = "SWARMCAST_TEST_CXX_ALLOC_LIMIT: ";
 /// Never reached by any of the commands here.
 const UNREACHED: u64 = 500_000_000;
 
-/// The pipeline at a size a test affords (as in tests/pipeline.rs).
-const SMALL: &str = r#"
-seed = 3
-[voxel]
-voxel_size = 0.08
-[modularize]
-variants = 2
-[print]
-hull_candidates = 8
-sphere_candidates = 40
-refine_best = 2
-formwork_candidates = 2
-[print.shell]
-wall_thickness_m = 0.012
-[print.printer]
-extrusion_width_m = 0.006
-layer_height_m = 0.004
-"#;
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Engine {
     Manifold,
@@ -248,7 +229,7 @@ fn run_reports_engine_allocation_failures_as_failed_rows() {
     )
     .unwrap();
     let config = dir.path("swarmcast.toml");
-    std::fs::write(&config, SMALL).unwrap();
+    std::fs::write(&config, small_config(3, 2)).unwrap();
     let names = ["custom_column_twisted_01", "standard_beam"];
     let mut outcomes = Vec::new();
     for (i, limit) in

@@ -16,25 +16,6 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use swarmcast::foundation::output::OutputDir;
 
-/// A pipeline that runs the two elements below in about a second.
-const SMALL: &str = r#"
-seed = 3
-[voxel]
-voxel_size = 0.08
-[modularize]
-variants = 1
-[print]
-hull_candidates = 8
-sphere_candidates = 40
-refine_best = 2
-formwork_candidates = 2
-[print.shell]
-wall_thickness_m = 0.012
-[print.printer]
-extrusion_width_m = 0.006
-layer_height_m = 0.004
-"#;
-
 /// A standard element and a small printed one of the sample model.
 const ELEMENTS: [&str; 2] = ["standard_column_rect_01", "custom_column_twisted_01"];
 
@@ -95,7 +76,7 @@ fn setup(name: &str) -> Setup {
     let model = dir.path("model.obj");
     write_obj(&model, &groups, None).unwrap();
     let config = dir.path("small.toml");
-    std::fs::write(&config, SMALL).unwrap();
+    std::fs::write(&config, small_config(3, 1)).unwrap();
     let runs = dir.path("runs");
     std::fs::create_dir(&runs).unwrap();
     let out = runs.join("out");

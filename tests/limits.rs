@@ -3,7 +3,7 @@
 //! change; a part given in millimetres but read as metres is caught at once.
 
 use crate::common::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 use swarmcast::foundation::mesh::io::{load_model, write_obj, write_stl, ObjGroup, Unit};
 
@@ -17,21 +17,6 @@ fn text(o: &Output) -> String {
 
 fn swarmcast(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(args).output().expect("run swarmcast")
-}
-
-/// A model file with the named sample elements.
-fn model_of(dir: &Scratch, file: &str, names: &[&str]) -> PathBuf {
-    let model = load_model(&fixture("sample_model.obj"), Unit::M, &Default::default()).unwrap();
-    let groups: Vec<ObjGroup> = names
-        .iter()
-        .map(|n| {
-            let e = model.element(n).unwrap();
-            ObjGroup { name: e.name(), mesh: e.mesh(), material: None }
-        })
-        .collect();
-    let path = dir.path(file);
-    write_obj(&path, &groups, None).unwrap();
-    path
 }
 
 /// `swarmcast print` on a 150 mm part saved in millimetres, without

@@ -10,25 +10,6 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// The demo's pipeline at a size CI can afford.
-const SMALL: &str = r#"
-seed = 3
-[voxel]
-voxel_size = 0.08
-[modularize]
-variants = 2
-[print]
-hull_candidates = 8
-sphere_candidates = 40
-refine_best = 2
-formwork_candidates = 2
-[print.shell]
-wall_thickness_m = 0.012
-[print.printer]
-extrusion_width_m = 0.006
-layer_height_m = 0.004
-"#;
-
 fn swarmcast(args: &[&str], threads: &str) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarmcast"))
         .env("RAYON_NUM_THREADS", threads)
@@ -96,7 +77,7 @@ fn assert_totals(totals: &Value, rows: &[Value], what: &str) {
 fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     let dir = scratch("pipeline_demo");
     let config = dir.path("small.toml");
-    std::fs::write(&config, SMALL).unwrap();
+    std::fs::write(&config, small_config(3, 2)).unwrap();
     let (one, two) = (dir.path("one"), dir.path("two"));
     let started = std::time::Instant::now();
     let a = swarmcast(&["demo", "--config", config.to_str().unwrap(), "--out", one.to_str().unwrap(), "--json"], "2");
@@ -368,8 +349,11 @@ fn run_takes_an_imported_deflection_for_a_named_element() {
     }
     std::fs::write(dir.path("field.csv"), csv).unwrap();
     let config = dir.path("swarmcast.toml");
-    std::fs::write(&config, format!("{SMALL}\n[deflection.imported.custom_column_twisted_01]\nfile = \"field.csv\"\n"))
-        .unwrap();
+    std::fs::write(
+        &config,
+        format!("{}\n[deflection.imported.custom_column_twisted_01]\nfile = \"field.csv\"\n", small_config(3, 2)),
+    )
+    .unwrap();
     let out = dir.path("out");
     let r = swarmcast(
         &[

@@ -389,7 +389,8 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
         layout::file_names(meshes.iter().map(|(p, _)| p.file_stem().and_then(|s| s.to_str()).unwrap_or("module")));
     let mut modules = Vec::new();
     for ((path, element), stem) in meshes.iter().zip(stems) {
-        let p: PrintedModule = print_module(element.mesh(), &config.print)?;
+        let p: PrintedModule = print_module(element.mesh(), &config.print)
+            .map_err(|e| Error::InFile { path: path.to_path_buf(), error: Box::new(e) })?;
         let (module_name, shell_name) = layout::write_print_files(&print_dir, &stem, &p)?;
         modules.push(PrintEntry {
             file: path.display().to_string(),

@@ -175,6 +175,14 @@ pub enum Error {
         /// The setting that would bring it under the limit.
         hint: MemoryHint,
     },
+    /// An error while working on one input file of several (`print`'s modules).
+    #[error("{}: {error}", path.display())]
+    InFile {
+        /// The file.
+        path: PathBuf,
+        /// What went wrong.
+        error: Box<Error>,
+    },
     /// A configuration file or option is not a valid `swarmcast.toml`.
     #[error("{origin}: {detail}")]
     Config {
@@ -296,6 +304,7 @@ impl Error {
             Error::Classifier { .. } => Some(Hint::RetrainClassifier),
             Error::MemoryLimit { extent_m, .. } if *extent_m > IMPLAUSIBLE_EXTENT_M => Some(Hint::CheckUnit),
             Error::MemoryLimit { hint, .. } => Some(Hint::LessMemory(*hint)),
+            Error::InFile { error, .. } => error.hint(),
             _ => None,
         }
     }
