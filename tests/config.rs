@@ -13,10 +13,6 @@ fn swarmcast(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(args).output().expect("run swarmcast")
 }
 
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }

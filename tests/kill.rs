@@ -25,20 +25,10 @@ const PAUSE: &str = "SWARMCAST_TEST_PAUSE_AT";
 type Snapshot = BTreeMap<PathBuf, Vec<u8>>;
 
 fn snapshot(dir: &Path) -> Snapshot {
-    let mut files = Snapshot::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let hash = Sha256::digest(std::fs::read(&p).unwrap()).to_vec();
-                files.insert(p.strip_prefix(dir).unwrap().to_path_buf(), hash);
-            }
-        }
-    }
-    files
+    files_under(dir)
+        .into_iter()
+        .map(|f| (f.clone(), Sha256::digest(std::fs::read(dir.join(f)).unwrap()).to_vec()))
+        .collect()
 }
 
 /// What differs between two snapshots, for a failure message.

@@ -11,10 +11,6 @@ fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
 fn swarmcast(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_swarmcast")).args(args).output().expect("run swarmcast")
 }
