@@ -82,7 +82,7 @@ fn benches(c: &mut Criterion) {
     let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
     let mut g = c.benchmark_group("extract");
     g.sample_size(10);
-    for (mode, interface) in [("voxel", Interface::Voxel), ("fine", Interface::Fine)] {
+    for (mode, interface) in [("voxel", Interface::Voxel), ("fine", Interface::Fine), ("planar", Interface::Planar)] {
         let params = CutParams { interface, ..Default::default() };
         let meshes = first_cutters(column.mesh(), &v, &labels, &distance, 12, &params).unwrap();
         println!(

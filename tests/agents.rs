@@ -211,7 +211,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
         let (av, ap, exact) = figures(&done.clustered);
         let (bv, bp, _) = figures(&baseline);
         eprintln!("{name}: K {}, agents settled at step {}: {av} modules outside limits, print path {ap:.0} m; random lines: {bv} outside, {bp:.0} m ({:+.1} %)", params.modules, done.run.settled_step, 100.0 * (ap / bp - 1.0));
-        let (_, e) = measure(name, element.mesh().signed_volume(), &done.clustered).unwrap();
+        let (_, e) = measure(name, element.mesh(), &done.clustered).unwrap();
         assert!(
             (e.modules_volume_sum_m3 / e.volume_m3 - 1.0).abs() < 1e-6,
             "{name}: volumes {} vs {}",

@@ -12,6 +12,7 @@ mod engines;
 mod fem;
 mod grid;
 mod hygiene;
+mod joints;
 mod kill;
 mod layers;
 mod limits;

@@ -186,7 +186,7 @@ fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
         let params = BaselineParams { modules: k, seed: 5, voxel: params(0.04), cut };
         let clustered = random_line_modules(e.mesh(), name, &params).unwrap();
         let volume = e.mesh().signed_volume();
-        let (modules, report) = measure(name, volume, &clustered).unwrap();
+        let (modules, report) = measure(name, e.mesh(), &clustered).unwrap();
         let what = format!("{name} ({interface:?})");
         assert_eq!(modules.len(), k);
         assert_close(report.modules_volume_sum_m3, volume, 1e-6, &format!("{what}: volume sum"));
@@ -385,7 +385,7 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
 
 #[test]
 fn cutters_are_closed_manifolds_of_exactly_their_cells() {
-    use swarmcast::stages::cut::{cutters, extend_labels, repair_checkerboards, RefinedLabels};
+    use swarmcast::stages::cut::{cutters, extend_labels, repair_checkerboards, JointShape, RefinedLabels};
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
     let e = model.elements.iter().find(|e| e.name() == "custom_node_branching_01").unwrap();
     let mbb = minimum_bounding_box(&e.mesh().positions, &MbbParams::default()).unwrap();
@@ -401,7 +401,8 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     assert!(changed > 0, "this configuration has diagonal contacts to repair");
     let h3 = v.frame.voxel_size.powi(3);
     let mut faces = 0;
-    for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame, 0).iter().enumerate() {
+    for (i, c) in cutters(&RefinedLabels::uniform(&cells), k, &v.frame, &JointShape::Lattice).meshes.iter().enumerate()
+    {
         assert!(c.edge_census().is_closed_manifold(), "cutter {i}");
         let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter")
             .unwrap_or_else(|err| panic!("cutter {i}: {err}"));
@@ -416,7 +417,7 @@ fn cutters_are_closed_manifolds_of_exactly_their_cells() {
     // closed cutters of exactly their (mixed-size) cells.
     let fine = RefinedLabels::refined(&cells, 4).unwrap();
     assert!(fine.refined_cells() > 0);
-    for (i, c) in cutters(&fine, k, &v.frame, 0).iter().enumerate() {
+    for (i, c) in cutters(&fine, k, &v.frame, &JointShape::Lattice).meshes.iter().enumerate() {
         assert!(c.edge_census().is_closed_manifold(), "fine cutter {i}");
         let solid = swarmcast::foundation::solid::Solid::from_mesh(c, "cutter")
             .unwrap_or_else(|err| panic!("fine cutter {i}: {err}"));

@@ -215,7 +215,7 @@ pub fn cluster_element(model: &Path, unit: Unit, element: &str, config: &Config,
     };
     let params = BaselineParams { modules, seed: config.seed, voxel: config.voxel, cut: config.cut };
     let clustered = random_line_modules(element.mesh(), name, &params)?;
-    let (mut kernel, partition) = measure(name, element.mesh().signed_volume(), &clustered)?;
+    let (mut kernel, partition) = measure(name, element.mesh(), &clustered)?;
     let deflection = deflection_field(&clustered.voxels, &config.deflection, name)?;
     if let Some(d) = &deflection {
         add_deflection_means(&mut kernel, &clustered, &d.field.mapped);

@@ -118,6 +118,8 @@ impl VoxelArgs {
 /// Interface shapes of the cut.
 #[derive(Clone, Copy, ValueEnum)]
 pub(crate) enum InterfaceArg {
+    /// One plane per joint.
+    Planar,
     /// Voxel faces.
     Voxel,
     /// Voxel faces re-derived `--refine` times finer next to interfaces.
@@ -138,18 +140,23 @@ pub(crate) struct CutArgs {
     /// Smoothing steps (smooth) [cut.smoothing_steps].
     #[arg(long)]
     smoothing: Option<u32>,
+    /// Gap between modules at each joint, metres (planar) [cut.joint_gap_m].
+    #[arg(long, value_name = "METRES")]
+    joint_gap: Option<f64>,
 }
 
 impl CutArgs {
     pub fn overrides(&self, options: &mut Vec<Override>) -> Result<()> {
         let interface = self.interface.map(|i| match i {
+            InterfaceArg::Planar => Interface::Planar,
             InterfaceArg::Voxel => Interface::Voxel,
             InterfaceArg::Fine => Interface::Fine,
             InterfaceArg::Smooth => Interface::Smooth,
         });
         set(options, "cut.interface", interface)?;
         set(options, "cut.refine", self.refine)?;
-        set(options, "cut.smoothing_steps", self.smoothing)
+        set(options, "cut.smoothing_steps", self.smoothing)?;
+        set(options, "cut.joint_gap_m", self.joint_gap)
     }
 }
 

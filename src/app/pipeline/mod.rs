@@ -178,7 +178,7 @@ pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -
         cut_element(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)
     })?;
     let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
-        let (mut kernel, partition) = measure(name, mesh.signed_volume(), &clustered)?;
+        let (mut kernel, partition) = measure(name, mesh, &clustered)?;
         if let Some(d) = &deflection {
             add_deflection_means(&mut kernel, &clustered, &d.field.mapped);
         }

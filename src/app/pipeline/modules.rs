@@ -4,6 +4,7 @@
 use super::{ModularizedElement, PrintedElement, StandardElement};
 use crate::stages::agents::{Limits, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
+use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
 use crate::stages::print::PrintedModule;
 use glam::DVec3;
@@ -210,11 +211,17 @@ pub struct PartitionRow {
     pub relative_difference: f64,
     /// Largest intersection of two modules, m³.
     pub max_overlap_m3: f64,
+    /// Volume of the joint gaps between the modules, m³ (0 without a gap):
+    /// the element less the union of its modules.
+    pub joint_volume_m3: f64,
+    /// Per joint its shape and roughness.
+    pub joints: Vec<JointMeasures>,
 }
 
 impl PartitionRow {
-    /// The modules fill the element (volume sum within 1e-6 relative) and
-    /// do not overlap (largest overlap within 1e-9 of its volume).
+    /// The modules and the joint gaps fill the element (volume sum within
+    /// 1e-6 relative) and the modules do not overlap (largest overlap
+    /// within 1e-9 of its volume).
     pub fn exact(&self) -> bool {
         self.relative_difference <= 1e-6 && self.max_overlap_m3 <= 1e-9 * self.volume_m3.abs()
     }
@@ -225,9 +232,11 @@ impl From<&PartitionCheck> for PartitionRow {
         PartitionRow {
             volume_m3: e.volume_m3,
             modules_volume_sum_m3: e.modules_volume_sum_m3,
-            relative_difference: (e.modules_volume_sum_m3 - e.volume_m3).abs()
+            relative_difference: (e.modules_volume_sum_m3 + e.joint_volume_m3 - e.volume_m3).abs()
                 / e.volume_m3.abs().max(f64::MIN_POSITIVE),
             max_overlap_m3: e.max_overlap_m3,
+            joint_volume_m3: e.joint_volume_m3,
+            joints: e.joints.clone(),
         }
     }
 }

@@ -5,6 +5,7 @@
 use super::{ElementRow, Totals};
 use crate::app::config::Config;
 use crate::stages::classify::Class;
+use crate::stages::cut::joint_measures::JointMeasures;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -223,5 +224,32 @@ fn element_section(s: &mut String, e: &ElementRow) {
     );
     for m in e.modules.iter().filter(|m| m.print_error.is_some()) {
         let _ = writeln!(s, "\nModule {}: {}", m.id, m.print_error.as_deref().unwrap_or_default());
+    }
+    joint_table(s, &p.joints);
+}
+
+/// The joints of an element: shape, plane, flatness and roughness.
+fn joint_table(s: &mut String, joints: &[JointMeasures]) {
+    if joints.is_empty() {
+        return;
+    }
+    let _ = writeln!(s, "\n| joint | mode | area m² | plane normal | RMS off plane mm | area ratio | > 10° off | rim share | lattice vertices | gap mm |\n|---|---|---:|---|---:|---:|---:|---:|---:|---:|");
+    for j in joints {
+        let normal = j.plane_normal.map_or("–".into(), |n| format!("{:.3}, {:.3}, {:.3}", n[0], n[1], n[2]));
+        let rim = if j.area_m2 > 0.0 { j.rim_area_m2 / j.area_m2 } else { 0.0 };
+        let _ = writeln!(
+            s,
+            "| {}–{} | {} | {:.3} | {normal} | {} | {:.4} | {:.1} % | {:.0} % | {} | {:.1} |",
+            j.modules[0],
+            j.modules[1],
+            j.mode,
+            j.area_m2,
+            opt(j.plane_rms_m.map(|m| m * 1e3), 3),
+            j.area_ratio,
+            100.0 * j.off_10_deg,
+            100.0 * rim,
+            j.lattice_vertices,
+            j.gap_m * 1e3
+        );
     }
 }

@@ -9,6 +9,7 @@
 //! has as a corner is inserted into the edges of the rectangles it lies
 //! on, so no rectangle has a T-junction and every cutter is watertight.
 
+use super::joints::Placement;
 use super::labels::NONE;
 use super::lattice::{fine_index, COORD_BITS};
 use super::refine::RefinedLabels;
@@ -17,6 +18,7 @@ use crate::foundation::mesh::{split_sheets, Mesh};
 use glam::{DVec3, IVec3};
 use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::collections::{BTreeMap, BTreeSet};
 
 /// An axis-aligned rectangle of the fine lattice between two labels:
 /// `back` on its −axis side, `front` on its +axis side.
@@ -141,8 +143,8 @@ fn cell_faces(labels: &RefinedLabels, c: IVec3, coarse: &mut Vec<Face>, fine: &m
 
 /// Greedy maximal rectangles over unit squares grouped by key, scaled by
 /// `scale` into fine lattice units; faces between two clusters stay unit
-/// squares unless `merge_interfaces`.
-fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> {
+/// squares unless `merge_interfaces`, the others unless `merge_outer`.
+fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool, merge_outer: bool) -> Vec<Rect> {
     faces.par_sort_unstable_by_key(|&(k, u, v)| (k, v, u));
     let groups: Vec<&[Face]> = faces.chunk_by(|a, b| a.0 == b.0).collect();
     let rects: Vec<Vec<Rect>> = groups
@@ -150,7 +152,7 @@ fn merge(mut faces: Vec<Face>, scale: i32, merge_interfaces: bool) -> Vec<Rect> 
         .map(|group| {
             let (axis, plane, back, front) = group[0].0;
             let interface = back >= 0 && back != NONE && front >= 0 && front != NONE;
-            if interface && !merge_interfaces {
+            if (interface && !merge_interfaces) || (!interface && !merge_outer) {
                 let s = scale;
                 return group
                     .iter()
@@ -364,17 +366,45 @@ fn smoothed(rects: &[Rect], triangles: &[Vec<[IVec3; 3]>], r: i32, steps: u32) -
     keys.into_iter().zip(p).enumerate().filter(|(v, _)| !fixed[*v]).map(|(_, kp)| kp).collect()
 }
 
+/// How [`cutters`] shape the faces between two clusters.
+pub enum JointShape<'a> {
+    /// On the lattice.
+    Lattice,
+    /// Laplacian smoothing, this many steps.
+    Smoothed(u32),
+    /// Onto the joints' planes.
+    Planar(Placement<'a>),
+}
+
+/// The cutters of an element, one per cluster.
+pub struct Cutters {
+    /// One closed mesh per cluster id, world coordinates.
+    pub meshes: Vec<Mesh>,
+    /// Per joint with a plane (pair of cluster ids): its vertices moved
+    /// onto the plane and those kept on the lattice because moving them
+    /// would fold a triangle.
+    pub joint_vertices: JointVertices,
+}
+
+/// Per joint (pair of cluster ids): vertices moved onto its plane, and
+/// vertices kept on the lattice.
+pub type JointVertices = BTreeMap<(i32, i32), (usize, usize)>;
+
 /// One closed cutter mesh per cluster id `0..clusters` (world
-/// coordinates), interfaces smoothed `smoothing_steps` times (0: on the
-/// lattice).
-pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoothing_steps: u32) -> Vec<Mesh> {
+/// coordinates), interfaces shaped by `shape`.
+pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, shape: &JointShape) -> Cutters {
     let r = labels.refine;
     let (coarse, fine) = faces(labels);
     // Smoothing moves interface vertices: unit faces keep the triangles
-    // small and regular, so none folds over.
-    let merge_interfaces = smoothing_steps == 0;
-    let mut rects = merge(coarse, r, merge_interfaces);
-    rects.extend(merge(fine, 1, merge_interfaces));
+    // small and regular, so none folds over. Planar joints move along
+    // their faces affinely, but the outer faces next to them do not.
+    // Planar joints stay unit squares too: a junction vertex, which
+    // cannot lie on all of its planes, then tilts only the faces within a
+    // voxel of it.
+    let merge_interfaces = matches!(shape, JointShape::Lattice);
+    let merge_outer = !matches!(shape, JointShape::Planar(_));
+    let mut rects = merge(coarse, r, merge_interfaces, merge_outer);
+    rects.extend(merge(fine, 1, merge_interfaces, merge_outer));
     let lines = Lines::new(&rects);
     let triangles: Vec<Vec<[IVec3; 3]>> = rects.par_iter().map(|rect| triangulate(rect, &lines)).collect();
     let mut sides: Vec<Vec<(usize, bool)>> = vec![Vec::new(); clusters];
@@ -386,18 +416,28 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoot
         }
     }
     let scale = 1.0 / (2 * r) as f64;
-    let moved = if smoothing_steps > 0 { smoothed(&rects, &triangles, r, smoothing_steps) } else { HashMap::default() };
-    sides
+    let lattice = |p: IVec3| p.as_dvec3() * scale - 0.5;
+    let mut joint_vertices = BTreeMap::new();
+    let placed: Placed = match shape {
+        JointShape::Lattice => Placed::Shared(HashMap::default()),
+        JointShape::Smoothed(steps) => Placed::Shared(smoothed(&rects, &triangles, r, *steps)),
+        JointShape::Planar(placement) => {
+            let (placed, counts) = planar(&rects, &triangles, &sides, placement, &lattice);
+            joint_vertices = counts;
+            placed
+        }
+    };
+    let meshes = sides
         .par_iter()
-        .map(|side| {
+        .enumerate()
+        .map(|(l, side)| {
             let mut mesh = Mesh::default();
             let mut vertex: HashMap<IVec3, u32> = HashMap::default();
             for &(i, reversed) in side {
                 for t in &triangles[i] {
                     let idx = t.map(|p| {
                         *vertex.entry(p).or_insert_with(|| {
-                            let ijk = moved.get(&p).copied().unwrap_or_else(|| p.as_dvec3() * scale - 0.5);
-                            mesh.positions.push(frame.to_world(ijk));
+                            mesh.positions.push(frame.to_world(placed.get(p, l).unwrap_or_else(|| lattice(p))));
                             mesh.positions.len() as u32 - 1
                         })
                     });
@@ -407,5 +447,176 @@ pub fn cutters(labels: &RefinedLabels, clusters: usize, frame: &GridFrame, smoot
             split_sheets(&mut mesh, None);
             mesh
         })
-        .collect()
+        .collect();
+    Cutters { meshes, joint_vertices }
 }
+
+/// Moved vertex positions (index space): one for all cutters, or one per
+/// cutter where a joint gap sets each side back.
+enum Placed {
+    Shared(HashMap<IVec3, DVec3>),
+    PerCutter(Vec<HashMap<IVec3, DVec3>>),
+}
+
+impl Placed {
+    fn get(&self, p: IVec3, cutter: usize) -> Option<DVec3> {
+        match self {
+            Placed::Shared(m) => m.get(&p).copied(),
+            Placed::PerCutter(m) => m[cutter].get(&p).copied(),
+        }
+    }
+}
+
+/// The joints a lattice vertex lies on (sorted pairs of cluster ids, each
+/// with a plane), and whether it is also on a cutter's outer face.
+type VertexJoints = HashMap<IVec3, (Vec<(i32, i32)>, bool)>;
+
+/// Positions of planar joints' vertices (see `joints`): each projected
+/// onto its joints' planes, then, round after round, the vertices of every
+/// triangle the move would fold kept on the lattice — a junction's or an
+/// outer face's first, a joint's inner ones where the triangle has no
+/// other — until no triangle of any cutter folds. Returns the positions
+/// and per joint the vertices moved and kept.
+fn planar(
+    rects: &[Rect],
+    triangles: &[Vec<[IVec3; 3]>],
+    sides: &[Vec<(usize, bool)>],
+    placement: &Placement,
+    lattice: &(dyn Fn(IVec3) -> DVec3 + Sync),
+) -> (Placed, JointVertices) {
+    let mut on: VertexJoints = HashMap::default();
+    for (rect, tris) in rects.iter().zip(triangles) {
+        let pair = (rect.back.min(rect.front), rect.back.max(rect.front));
+        let joint = placement.planes.planes.contains_key(&pair);
+        for p in tris.iter().flatten() {
+            let entry = on.entry(*p).or_default();
+            if joint {
+                if !entry.0.contains(&pair) {
+                    entry.0.push(pair);
+                }
+            } else {
+                entry.1 = true;
+            }
+        }
+    }
+    on.retain(|_, (pairs, _)| !pairs.is_empty());
+    on.values_mut().for_each(|(pairs, _)| pairs.sort_unstable());
+    let gap = placement.gap > 0.0;
+    // A vertex's position after `tries` folds: a junction's least-squares
+    // point, then its projection onto each of its planes alone; another
+    // vertex's projection, then half and a quarter of the way; then the
+    // lattice (`None`).
+    let position = |p: IVec3, tries: u32, owner: Option<i32>| -> Option<DVec3> {
+        let (pairs, _) = on.get(&p)?;
+        let x = lattice(p);
+        let k = tries as usize;
+        if pairs.len() > 1 {
+            match k {
+                0 => placement.place(x, pairs, owner),
+                _ if k <= pairs.len() => placement.place(x, &pairs[k - 1..k], owner),
+                _ => None,
+            }
+        } else {
+            let f = share(tries);
+            placement.place(x, pairs, owner).filter(|_| f > 0.0).map(|y| x.lerp(y, f))
+        }
+    };
+    let is_joint: Vec<bool> = rects
+        .iter()
+        .map(|r| placement.planes.planes.contains_key(&(r.back.min(r.front), r.back.max(r.front))))
+        .collect();
+    // Per vertex, how many of its positions folded a triangle.
+    let mut halved: BTreeMap<[i32; 3], u32> = BTreeMap::new();
+    loop {
+        let folded: Vec<Vec<[i32; 3]>> = sides
+            .par_iter()
+            .enumerate()
+            .map(|(l, side)| {
+                let owner = gap.then_some(l as i32);
+                let at = |p: IVec3| -> (DVec3, bool) {
+                    match position(p, halved.get(&p.to_array()).copied().unwrap_or(0), owner) {
+                        Some(x) => (x, true),
+                        None => (lattice(p), false),
+                    }
+                };
+                let mut out = Vec::new();
+                for &(i, _) in side {
+                    // A cutter's outer faces lie outside the element (beyond
+                    // the band's first layer): one folding there changes no
+                    // module, and keeping its vertex would fold the joint.
+                    if !is_joint[i] {
+                        continue;
+                    }
+                    let normal = AXES[rects[i].axis];
+                    for t in &triangles[i] {
+                        let moved = t.map(at);
+                        if !moved.iter().any(|m| m.1) {
+                            continue;
+                        }
+                        let n = (moved[1].0 - moved[0].0).cross(moved[2].0 - moved[0].0);
+                        if n.dot(normal) > FOLD * n.length() && n.length() > 1e-12 {
+                            continue;
+                        }
+                        let movable: Vec<IVec3> = (0..3).filter(|&k| moved[k].1).map(|k| t[k]).collect();
+                        let edge: Vec<IVec3> =
+                            movable.iter().copied().filter(|p| on[p].0.len() > 1 || on[p].1).collect();
+                        let keep = if edge.is_empty() { movable } else { edge };
+                        out.extend(keep.iter().map(|p| p.to_array()));
+                    }
+                }
+                out.sort_unstable();
+                out.dedup();
+                out
+            })
+            .collect();
+        let mut folds: Vec<[i32; 3]> = folded.into_iter().flatten().collect();
+        if folds.is_empty() {
+            break;
+        }
+        folds.sort_unstable();
+        folds.dedup();
+        for p in folds {
+            *halved.entry(p).or_default() += 1;
+        }
+    }
+    let kept: BTreeSet<[i32; 3]> = halved.keys().copied().collect();
+    let mut counts = JointVertices::new();
+    for (p, (pairs, _)) in &on {
+        let stays = kept.contains(&p.to_array());
+        for pair in pairs {
+            let c = counts.entry(*pair).or_default();
+            if stays {
+                c.1 += 1;
+            } else {
+                c.0 += 1;
+            }
+        }
+    }
+    let moves = |owner: Option<i32>| -> HashMap<IVec3, DVec3> {
+        on.keys()
+            .filter_map(|&p| position(p, halved.get(&p.to_array()).copied().unwrap_or(0), owner).map(|x| (p, x)))
+            .collect()
+    };
+    let placed = if gap {
+        Placed::PerCutter((0..sides.len()).into_par_iter().map(|l| moves(Some(l as i32))).collect())
+    } else {
+        Placed::Shared(moves(None))
+    };
+    (placed, counts)
+}
+
+/// The share of its move a vertex makes after `halvings` folds: 1, ½, ¼,
+/// then none.
+fn share(halvings: u32) -> f64 {
+    if halvings >= 3 {
+        0.0
+    } else {
+        0.5f64.powi(halvings as i32)
+    }
+}
+
+/// Cosine below which a moved triangle counts as folded against the
+/// lattice face it came from.
+const FOLD: f64 = 1e-6;
+
+const AXES: [DVec3; 3] = [DVec3::X, DVec3::Y, DVec3::Z];

@@ -25,6 +25,8 @@ pub mod baseline;
 mod cutter;
 mod extract;
 mod fragments;
+pub mod joint_measures;
+pub mod joints;
 mod labels;
 mod lattice;
 mod refine;
@@ -32,21 +34,28 @@ pub mod report;
 mod surface;
 
 pub use baseline::{random_line_modules, BaselineParams};
-pub use cutter::cutters;
+pub use cutter::{cutters, Cutters, JointShape};
 pub use extract::{extract_modules, self_contacts, CutModules};
 use extract::{finish_modules, intersect_all};
 pub use labels::{extend_labels, repair_checkerboards, LabelledCells, NONE};
 pub use refine::RefinedLabels;
 
-use crate::foundation::error::Result;
+use crate::foundation::error::{MemoryHint, Result};
+use crate::foundation::grid::GridFrame;
+use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
 use crate::stages::voxel::Voxelization;
+use glam::DVec3;
+use joints::{JointPlanes, Placement};
 use serde::{Deserialize, Serialize};
 
 /// How module interfaces are shaped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Interface {
+    /// One plane per joint, fitted to the two clusters' interface (see
+    /// [`joints`]).
+    Planar,
     /// Voxel faces at the clustering resolution.
     Voxel,
     /// Voxel faces, re-derived `refine` times finer next to interfaces.
@@ -71,12 +80,30 @@ pub struct CutParams {
     pub refine: u32,
     /// Laplacian smoothing steps for [`Interface::Smooth`].
     pub smoothing_steps: u32,
+    /// Gap between modules at their joints, metres ([`Interface::Planar`]
+    /// only): each module is set back by half of it from each joint.
+    pub joint_gap_m: f64,
 }
 
 impl Default for CutParams {
     fn default() -> Self {
-        CutParams { band: 2, interface: Interface::Fine, refine: 4, smoothing_steps: 10 }
+        CutParams { band: 2, interface: Interface::Fine, refine: 4, smoothing_steps: 10, joint_gap_m: 0.0 }
     }
+}
+
+/// A joint between two modules, as cut.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    /// The two modules, lower id first.
+    pub modules: (usize, usize),
+    /// For a planar joint, a point of its plane and its unit normal (from
+    /// the first module toward the second), world.
+    pub plane: Option<(DVec3, DVec3)>,
+    /// Cutter vertices of the joint moved onto its plane.
+    pub vertices_on_plane: usize,
+    /// Cutter vertices kept on the lattice because moving them would fold
+    /// a cutter triangle.
+    pub vertices_kept: usize,
 }
 
 /// An element cut into modules: the cut stage's result.
@@ -91,6 +118,13 @@ pub struct CutElement {
     pub cutter_triangles: usize,
     /// Voxels (or band cells) split into fine cells.
     pub refined_cells: usize,
+    /// The joints that have a plane ([`Interface::Planar`]), by pair of
+    /// modules.
+    pub joints: Vec<Joint>,
+    /// The interface mode it was cut with.
+    pub interface: Interface,
+    /// The joint gap it was cut with, m.
+    pub joint_gap_m: f64,
 }
 
 /// Cuts `element` into `clusters` modules along the voxel clusters
@@ -106,31 +140,48 @@ pub fn cut_element(
     name: &str,
 ) -> Result<CutElement> {
     let frame = &voxels.frame;
-    let smoothing = smoothing_steps(params);
-    let mut refined = cut_labels(element, &voxels, labels, distance, params)?;
-    let mut meshes = cutters(&refined, clusters, frame, smoothing);
-    let mut solids = intersect_all(element, &meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
+    let (mut refined, planes) = cut_labels(element, &voxels, labels, distance, params)?;
+    let shape = joint_shape(params, &planes, frame);
+    let mut set = cutters(&refined, clusters, frame, &shape);
+    let mut solids = intersect_all(element, &set.meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
     // the modules whose cutters changed are cut again.
     for _pass in 0..FRAGMENT_PASSES {
         if fragments::relabel_fragments(&mut refined, &solids, frame)? == 0 {
             break;
         }
-        let next = cutters(&refined, clusters, frame, smoothing);
-        let redo: Vec<usize> = (0..clusters).filter(|&i| next[i] != meshes[i]).collect();
-        for (i, s) in redo.iter().zip(intersect_all(element, &next, &redo, name)?) {
+        let next = cutters(&refined, clusters, frame, &shape);
+        let redo: Vec<usize> = (0..clusters).filter(|&i| next.meshes[i] != set.meshes[i]).collect();
+        for (i, s) in redo.iter().zip(intersect_all(element, &next.meshes, &redo, name)?) {
             solids[*i] = s;
         }
-        meshes = next;
+        set = next;
     }
     let modules = finish_modules(element, solids)?;
     let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
+    let joints = planes
+        .planes
+        .iter()
+        .map(|(&(a, b), plane)| {
+            let (moved, kept) = set.joint_vertices.get(&(a, b)).copied().unwrap_or_default();
+            let normal = frame.rotation * plane.normal;
+            Joint {
+                modules: (a as usize, b as usize),
+                plane: Some((frame.to_world(plane.normal * plane.offset), normal)),
+                vertices_on_plane: moved,
+                vertices_kept: kept,
+            }
+        })
+        .collect();
     Ok(CutElement {
         voxels,
         labels,
         modules,
-        cutter_triangles: meshes.iter().map(|m| m.triangles.len()).sum(),
+        cutter_triangles: set.meshes.iter().map(|m| m.triangles.len()).sum(),
         refined_cells: refined.refined_cells(),
+        joints,
+        interface: params.interface,
+        joint_gap_m: if params.interface == Interface::Planar { params.joint_gap_m } else { 0.0 },
     })
 }
 
@@ -148,35 +199,46 @@ pub fn first_cutters(
     clusters: usize,
     params: &CutParams,
 ) -> Result<Vec<Mesh>> {
-    Ok(cutters(
-        &cut_labels(element, voxels, labels, distance, params)?,
-        clusters,
-        &voxels.frame,
-        smoothing_steps(params),
-    ))
+    let (refined, planes) = cut_labels(element, voxels, labels, distance, params)?;
+    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &planes, &voxels.frame)).meshes)
 }
 
-/// Labelled cells, refined near interfaces and conformed to the element.
+/// Labelled cells, refined near interfaces and conformed to the element;
+/// for planar joints, relabelled by the joints' planes (and not refined:
+/// the planes, not the lattice, shape the joints), with those planes.
 fn cut_labels(
     element: &Mesh,
     voxels: &Voxelization,
     labels: &[i32],
     distance: &[f32],
     params: &CutParams,
-) -> Result<RefinedLabels> {
+) -> Result<(RefinedLabels, JointPlanes)> {
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
-    let refine = if params.interface == Interface::Voxel { 1 } else { params.refine };
+    let mut planes = JointPlanes::default();
+    if params.interface == Interface::Planar {
+        let estimate = joints::memory_estimate(&cells);
+        let h = voxels.frame.voxel_size;
+        let at_least_m = h * memory::excess(estimate).cbrt() * 1.01;
+        memory::check("the planar joints", estimate, 0.0, MemoryHint::LargerVoxel { at_least_m })?;
+        planes = joints::fit_planes(&cells, voxels.coords.len());
+        joints::relabel_by_planes(&mut cells, &planes);
+        repair_checkerboards(&mut cells)?;
+    }
+    let refine = match params.interface {
+        Interface::Voxel | Interface::Planar => 1,
+        Interface::Fine | Interface::Smooth => params.refine,
+    };
     let mut refined = RefinedLabels::refined(&cells, refine)?;
     surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame, CONFORM_PASSES)?;
-    Ok(refined)
+    Ok((refined, planes))
 }
 
-fn smoothing_steps(params: &CutParams) -> u32 {
-    if params.interface == Interface::Smooth {
-        params.smoothing_steps
-    } else {
-        0
+fn joint_shape<'a>(params: &CutParams, planes: &'a JointPlanes, frame: &GridFrame) -> JointShape<'a> {
+    match params.interface {
+        Interface::Planar => JointShape::Planar(Placement { planes, gap: params.joint_gap_m / frame.voxel_size }),
+        Interface::Smooth => JointShape::Smoothed(params.smoothing_steps),
+        Interface::Voxel | Interface::Fine => JointShape::Lattice,
     }
 }
 

@@ -1,7 +1,9 @@
 //! Per-module measures and the partition check of an element.
 
+use super::joint_measures::{measure_joints, JointMeasures};
 use super::CutElement;
 use crate::foundation::error::Result;
+use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::{BooleanOp, Solid};
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -63,18 +65,38 @@ pub struct PartitionCheck {
     pub reassigned_fragments: usize,
     /// Vertices merged because single precision cannot tell them apart.
     pub welded_vertices: usize,
+    /// Volume of the joint gaps, m³: the element less the union of the
+    /// modules (0 without a gap).
+    pub joint_volume_m3: f64,
+    /// Per joint between two modules, its shape and roughness.
+    pub joints: Vec<JointMeasures>,
 }
 
 /// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
 /// = twice the shared area) and overlaps, for every pair of modules whose
 /// bounding boxes touch.
-pub fn measure(
-    name: &str,
-    element_volume: f64,
-    clustered: &CutElement,
-) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
+pub fn measure(name: &str, element: &Mesh, clustered: &CutElement) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let m = &clustered.modules;
-    measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)
+    let element_volume = element.signed_volume();
+    let (modules, mut check) =
+        measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)?;
+    if clustered.joint_gap_m > 0.0 {
+        let mut union = Solid::empty()?;
+        for s in &m.solids {
+            union = union.union(s, "the union of the modules")?;
+        }
+        check.joint_volume_m3 = Solid::from_mesh(element, name)?.difference(&union, "the joint gaps")?.volume();
+    }
+    let meshes = m.solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let mode = serde_json::to_value(clustered.interface).ok().and_then(|v| v.as_str().map(String::from));
+    check.joints = measure_joints(
+        &meshes,
+        &clustered.joints,
+        mode.as_deref().unwrap_or("lattice"),
+        clustered.joint_gap_m,
+        clustered.voxels.frame.voxel_size,
+    );
+    Ok((modules, check))
 }
 
 /// [`measure`] for any modules of an element: `labels` are their voxels'
@@ -135,6 +157,8 @@ pub fn measure_solids(
         max_overlap_m3: max_overlap,
         reassigned_fragments,
         welded_vertices,
+        joint_volume_m3: 0.0,
+        joints: Vec::new(),
     };
     Ok((reports, element))
 }
