@@ -125,3 +125,22 @@ fn fixture_elements_get_planar_joints() {
         assert_planar(name, &e.partition.joints);
     }
 }
+
+#[test]
+fn planar_cuts_are_identical_at_any_thread_count() {
+    let cut_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let (_, cut, _) = wall_in_two(0.0);
+            let (_, gapped, _) = wall_in_two(0.01);
+            [meshes(&cut), meshes(&gapped)]
+        })
+    };
+    let bits = |m: &Mesh| {
+        (m.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>(), m.triangles.clone())
+    };
+    let (one, two) = (cut_with(1), cut_with(2));
+    for (a, b) in one.iter().flatten().zip(two.iter().flatten()) {
+        assert!(bits(a) == bits(b), "a module differs between 1 and 2 threads");
+    }
+}
