@@ -144,3 +144,14 @@ fn planar_cuts_are_identical_at_any_thread_count() {
         assert!(bits(a) == bits(b), "a module differs between 1 and 2 threads");
     }
 }
+
+#[test]
+fn a_joint_gap_without_planar_joints_is_refused() {
+    use swarmcast::app::config::Config;
+    let check = |text: &str| Config::from_toml(text).unwrap().validate();
+    let fine = check("[cut]\ninterface = \"fine\"\njoint_gap_m = 0.01\n").unwrap_err();
+    assert!(fine.contains("cut.joint_gap_m needs cut.interface = \"planar\""), "{fine}");
+    let negative = check("[cut]\ninterface = \"planar\"\njoint_gap_m = -0.01\n").unwrap_err();
+    assert!(negative.contains("cut.joint_gap_m must be"), "{negative}");
+    assert!(check("[cut]\ninterface = \"planar\"\njoint_gap_m = 0.01\n").is_ok());
+}

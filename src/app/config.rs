@@ -7,7 +7,7 @@
 use crate::foundation::error::{Error, Result};
 use crate::stages::agents::AgentParams;
 use crate::stages::classify::FeatureParams;
-use crate::stages::cut::CutParams;
+use crate::stages::cut::{CutParams, Interface};
 use crate::stages::fem::{FemParams, Support};
 use crate::stages::print::PrintParams;
 use crate::stages::voxel::VoxelParams;
@@ -331,6 +331,14 @@ impl Config {
         }
         if !(1..=16).contains(&self.cut.refine) {
             return Err("cut.refine must be between 1 and 16".into());
+        }
+        if !(self.cut.joint_gap_m >= 0.0 && self.cut.joint_gap_m.is_finite()) {
+            return Err("cut.joint_gap_m must be a length in metres, 0 or more".into());
+        }
+        if self.cut.joint_gap_m > 0.0 && self.cut.interface != Interface::Planar {
+            return Err(
+                "cut.joint_gap_m needs cut.interface = \"planar\" (a gap is set back from each joint's plane)".into()
+            );
         }
         if self.agents.density_kg_m3.is_nan() || self.agents.density_kg_m3 <= 0.0 {
             return Err("agents.density_kg_m3 must be positive".into());

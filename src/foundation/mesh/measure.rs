@@ -73,3 +73,20 @@ impl Mesh {
         (b - a).cross(c - a)
     }
 }
+
+/// Pairs of the `meshes` (lower index first, sorted) whose bounding boxes
+/// come within `slack` of each other.
+pub fn touching_pairs(meshes: &[Mesh], slack: f64) -> Vec<(usize, usize)> {
+    let boxes: Vec<_> = meshes.iter().map(|m| m.bounds()).collect();
+    let mut pairs = Vec::new();
+    for i in 0..boxes.len() {
+        for j in i + 1..boxes.len() {
+            if let (Some(a), Some(b)) = (&boxes[i], &boxes[j]) {
+                if (a.min - slack).cmple(b.max).all() && (b.min - slack).cmple(a.max).all() {
+                    pairs.push((i, j));
+                }
+            }
+        }
+    }
+    pairs
+}

@@ -25,7 +25,7 @@ mod topology;
 mod weld;
 
 pub use hygiene::{prepare_element, HygieneParams, Repairs};
-pub use measure::Aabb;
+pub use measure::{touching_pairs, Aabb};
 pub use topology::{split_nonmanifold_vertices, split_sheets, EdgeCensus};
 
 use glam::DVec3;

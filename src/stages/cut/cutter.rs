@@ -381,13 +381,13 @@ pub struct Cutters {
     /// One closed mesh per cluster id, world coordinates.
     pub meshes: Vec<Mesh>,
     /// Per joint with a plane (pair of cluster ids): its vertices moved
-    /// onto the plane and those kept on the lattice because moving them
-    /// would fold a triangle.
+    /// onto the plane, and those that fell back (part of the way, or the
+    /// lattice) because the full move would fold a triangle.
     pub joint_vertices: JointVertices,
 }
 
 /// Per joint (pair of cluster ids): vertices moved onto its plane, and
-/// vertices kept on the lattice.
+/// vertices that fell back.
 pub type JointVertices = BTreeMap<(i32, i32), (usize, usize)>;
 
 /// One closed cutter mesh per cluster id `0..clusters` (world
@@ -472,11 +472,12 @@ impl Placed {
 type VertexJoints = HashMap<IVec3, (Vec<(i32, i32)>, bool)>;
 
 /// Positions of planar joints' vertices (see `joints`): each projected
-/// onto its joints' planes, then, round after round, the vertices of every
-/// triangle the move would fold kept on the lattice — a junction's or an
-/// outer face's first, a joint's inner ones where the triangle has no
-/// other — until no triangle of any cutter folds. Returns the positions
-/// and per joint the vertices moved and kept.
+/// onto its joints' planes; then, round after round, every vertex of a
+/// joint triangle the moves would fold (a junction's or an outer face's
+/// first, a joint's inner ones where the triangle has no other) falls back
+/// to its next position (see `position` below), until no joint triangle
+/// folds. Returns the positions and per joint its vertices that made their
+/// first move and those that fell back.
 fn planar(
     rects: &[Rect],
     triangles: &[Vec<[IVec3; 3]>],
@@ -484,10 +485,13 @@ fn planar(
     placement: &Placement,
     lattice: &(dyn Fn(IVec3) -> DVec3 + Sync),
 ) -> (Placed, JointVertices) {
+    let is_joint: Vec<bool> = rects
+        .iter()
+        .map(|r| placement.planes.planes.contains_key(&(r.back.min(r.front), r.back.max(r.front))))
+        .collect();
     let mut on: VertexJoints = HashMap::default();
-    for (rect, tris) in rects.iter().zip(triangles) {
+    for ((rect, tris), &joint) in rects.iter().zip(triangles).zip(&is_joint) {
         let pair = (rect.back.min(rect.front), rect.back.max(rect.front));
-        let joint = placement.planes.planes.contains_key(&pair);
         for p in tris.iter().flatten() {
             let entry = on.entry(*p).or_default();
             if joint {
@@ -521,12 +525,8 @@ fn planar(
             placement.place(x, pairs, owner).filter(|_| f > 0.0).map(|y| x.lerp(y, f))
         }
     };
-    let is_joint: Vec<bool> = rects
-        .iter()
-        .map(|r| placement.planes.planes.contains_key(&(r.back.min(r.front), r.back.max(r.front))))
-        .collect();
     // Per vertex, how many of its positions folded a triangle.
-    let mut halved: BTreeMap<[i32; 3], u32> = BTreeMap::new();
+    let mut tries: BTreeMap<[i32; 3], u32> = BTreeMap::new();
     loop {
         let folded: Vec<Vec<[i32; 3]>> = sides
             .par_iter()
@@ -534,7 +534,7 @@ fn planar(
             .map(|(l, side)| {
                 let owner = gap.then_some(l as i32);
                 let at = |p: IVec3| -> (DVec3, bool) {
-                    match position(p, halved.get(&p.to_array()).copied().unwrap_or(0), owner) {
+                    match position(p, tries.get(&p.to_array()).copied().unwrap_or(0), owner) {
                         Some(x) => (x, true),
                         None => (lattice(p), false),
                     }
@@ -542,8 +542,9 @@ fn planar(
                 let mut out = Vec::new();
                 for &(i, _) in side {
                     // A cutter's outer faces lie outside the element (beyond
-                    // the band's first layer): one folding there changes no
-                    // module, and keeping its vertex would fold the joint.
+                    // the band's first layer), so one folding there is taken
+                    // to change no module (the partition check would show
+                    // it); keeping its vertex would fold the joint instead.
                     if !is_joint[i] {
                         continue;
                     }
@@ -576,13 +577,13 @@ fn planar(
         folds.sort_unstable();
         folds.dedup();
         for p in folds {
-            *halved.entry(p).or_default() += 1;
+            *tries.entry(p).or_default() += 1;
         }
     }
-    let kept: BTreeSet<[i32; 3]> = halved.keys().copied().collect();
+    let fell_back: BTreeSet<[i32; 3]> = tries.keys().copied().collect();
     let mut counts = JointVertices::new();
     for (p, (pairs, _)) in &on {
-        let stays = kept.contains(&p.to_array());
+        let stays = fell_back.contains(&p.to_array());
         for pair in pairs {
             let c = counts.entry(*pair).or_default();
             if stays {
@@ -594,7 +595,7 @@ fn planar(
     }
     let moves = |owner: Option<i32>| -> HashMap<IVec3, DVec3> {
         on.keys()
-            .filter_map(|&p| position(p, halved.get(&p.to_array()).copied().unwrap_or(0), owner).map(|x| (p, x)))
+            .filter_map(|&p| position(p, tries.get(&p.to_array()).copied().unwrap_or(0), owner).map(|x| (p, x)))
             .collect()
     };
     let placed = if gap {

@@ -14,7 +14,7 @@
 
 use super::Joint;
 use crate::foundation::bvh::TriangleBvh;
-use crate::foundation::mesh::Mesh;
+use crate::foundation::mesh::{touching_pairs, Mesh};
 use glam::{DVec3, IVec3};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
@@ -51,7 +51,8 @@ pub struct JointMeasures {
     /// (planar).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub plane_max_m: Option<f64>,
-    /// Cutter vertices kept on the voxel lattice (planar).
+    /// Cutter vertices that fell back from the plane, part of the way or
+    /// onto the voxel lattice (planar).
     pub lattice_vertices: usize,
     /// Joint gap, m: the plane is then the lower module's set-back face.
     pub gap_m: f64,
@@ -110,18 +111,8 @@ const ON_PLANE: f64 = 1e-6;
 /// joints, `mode` names the interface otherwise, `gap` is the joint gap
 /// and `voxel` the voxel size (m).
 pub fn measure_joints(modules: &[Mesh], joints: &[Joint], mode: &str, gap: f64, voxel: f64) -> Vec<JointMeasures> {
-    let boxes: Vec<_> = modules.iter().map(|m| m.bounds()).collect();
-    let mut pairs = Vec::new();
-    for i in 0..modules.len() {
-        for j in i + 1..modules.len() {
-            if let (Some(a), Some(b)) = (&boxes[i], &boxes[j]) {
-                let slack = voxel * 1e-6;
-                if (a.min - slack).cmple(b.max).all() && (b.min - slack).cmple(a.max).all() {
-                    pairs.push((i, j));
-                }
-            }
-        }
-    }
+    // Modules a gap apart are neighbours too.
+    let pairs = touching_pairs(modules, gap + voxel * 1e-6);
     pairs
         .par_iter()
         .filter_map(|&(i, j)| {

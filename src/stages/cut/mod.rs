@@ -101,8 +101,8 @@ pub struct Joint {
     pub plane: Option<(DVec3, DVec3)>,
     /// Cutter vertices of the joint moved onto its plane.
     pub vertices_on_plane: usize,
-    /// Cutter vertices kept on the lattice because moving them would fold
-    /// a cutter triangle.
+    /// Cutter vertices that fell back from the plane (part of the way, or
+    /// on the lattice) because moving them would fold a cutter triangle.
     pub vertices_kept: usize,
 }
 

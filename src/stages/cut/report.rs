@@ -6,7 +6,6 @@ use crate::foundation::error::Result;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::{BooleanOp, Solid};
 use serde::Serialize;
-use std::collections::BTreeSet;
 
 /// A neighbouring module and the area of the interface shared with it.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -78,8 +77,16 @@ pub struct PartitionCheck {
 pub fn measure(name: &str, element: &Mesh, clustered: &CutElement) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let m = &clustered.modules;
     let element_volume = element.signed_volume();
-    let (modules, mut check) =
-        measure_solids(name, element_volume, &m.solids, &clustered.labels, m.reassigned_fragments, m.welded_vertices)?;
+    let meshes = m.solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let (modules, mut check) = measure_meshes(
+        name,
+        element_volume,
+        &m.solids,
+        &meshes,
+        &clustered.labels,
+        m.reassigned_fragments,
+        m.welded_vertices,
+    )?;
     if clustered.joint_gap_m > 0.0 {
         let mut union = Solid::empty()?;
         for s in &m.solids {
@@ -87,7 +94,6 @@ pub fn measure(name: &str, element: &Mesh, clustered: &CutElement) -> Result<(Ve
         }
         check.joint_volume_m3 = Solid::from_mesh(element, name)?.difference(&union, "the joint gaps")?.volume();
     }
-    let meshes = m.solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
     let mode = serde_json::to_value(clustered.interface).ok().and_then(|v| v.as_str().map(String::from));
     check.joints = measure_joints(
         &meshes,
@@ -110,17 +116,22 @@ pub fn measure_solids(
     welded_vertices: usize,
 ) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    measure_meshes(name, element_volume, solids, &meshes, labels, reassigned_fragments, welded_vertices)
+}
+
+/// [`measure_solids`] with the solids' meshes already made.
+fn measure_meshes(
+    name: &str,
+    element_volume: f64,
+    solids: &[Solid],
+    meshes: &[Mesh],
+    labels: &[i32],
+    reassigned_fragments: usize,
+    welded_vertices: usize,
+) -> Result<(Vec<ModuleMeasures>, PartitionCheck)> {
     let boxes: Vec<_> = meshes.iter().map(|m| m.bounds().expect("non-empty module")).collect();
     let slack = boxes.iter().map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
-    let mut adjacent = BTreeSet::new();
-    for i in 0..boxes.len() {
-        for j in i + 1..boxes.len() {
-            let (a, b) = (&boxes[i], &boxes[j]);
-            if (a.min - slack).cmple(b.max).all() && (b.min - slack).cmple(a.max).all() {
-                adjacent.insert((i, j));
-            }
-        }
-    }
+    let adjacent = crate::foundation::mesh::touching_pairs(meshes, slack);
     let mut reports = Vec::with_capacity(solids.len());
     for (id, s) in solids.iter().enumerate() {
         let b = &boxes[id];
