@@ -10,7 +10,7 @@ use swarmcast::foundation::mesh::{HygieneParams, Mesh};
 use swarmcast::foundation::shapes::box_mesh;
 use swarmcast::stages::cut::joint_measures::JointMeasures;
 use swarmcast::stages::cut::report::measure;
-use swarmcast::stages::cut::{cut_element, CutElement, CutParams, Interface};
+use swarmcast::stages::cut::{cut_element, CutElement, CutParams, Interface, JointMode};
 use swarmcast::stages::voxel::{voxelize_element, VoxelParams};
 
 /// A 3 × 1 × 0.25 m wall, turned off the grid about two axes.
@@ -36,6 +36,27 @@ fn wall_in_two(gap: f64) -> (Mesh, CutElement, DVec3) {
     let params = CutParams { interface: Interface::Planar, joint_gap_m: gap, ..Default::default() };
     let cut = cut_element(&wall, voxels, &labels, &distance, 2, &params, "wall").unwrap();
     (wall, cut, normal)
+}
+
+/// The wall cut in two along a cylinder across its thickness (radius 1 m,
+/// bulging 0.13 m — over three voxels — over the wall's height): no plane
+/// fits, a smooth surface does.
+fn wall_in_two_curved(gap: f64) -> (Mesh, CutElement) {
+    let wall = turned_wall();
+    let voxels = voxelize_element(&wall, &VoxelParams { voxel_size: 0.04, ..Default::default() }).unwrap();
+    let turn = DQuat::from_rotation_z(0.3) * DQuat::from_rotation_x(0.2);
+    let labels: Vec<i32> = voxels
+        .coords
+        .iter()
+        .map(|c| {
+            let p = turn.inverse() * voxels.frame.to_world(c.as_dvec3());
+            i32::from((p.x - 0.5).hypot(p.z - 0.5) > 1.0)
+        })
+        .collect();
+    let distance = vec![0.0; labels.len()];
+    let params = CutParams { interface: Interface::Planar, joint_gap_m: gap, ..Default::default() };
+    let cut = cut_element(&wall, voxels, &labels, &distance, 2, &params, "wall").unwrap();
+    (wall, cut)
 }
 
 fn meshes(cut: &CutElement) -> Vec<Mesh> {
@@ -83,6 +104,41 @@ fn an_oblique_joint_through_a_wall_is_one_plane_and_the_modules_partition_the_wa
     for v in meshlab(&files) {
         assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
     }
+}
+
+#[test]
+fn a_curved_joint_falls_back_to_a_smooth_surface_and_still_partitions_the_wall() {
+    let (wall, cut) = wall_in_two_curved(0.0);
+    assert_eq!(cut.joints.len(), 1);
+    assert_eq!(cut.joints[0].mode, JointMode::Smooth, "{:?}", cut.joints[0]);
+    assert!(cut.joints[0].plane.is_none() && cut.joints[0].fit_deviation_m < 0.06, "{:?}", cut.joints[0]);
+    let (modules, check) = measure("wall", &wall, &cut).unwrap();
+    let joint = &check.joints[0];
+    assert_eq!(joint.mode, "smooth");
+    assert!(joint.area_ratio <= 1.01 && joint.off_10_deg <= 0.01, "{joint:?}");
+    let volume = wall.signed_volume();
+    assert!((check.modules_volume_sum_m3 - volume).abs() <= 1e-6 * volume, "{check:?}");
+    assert!(check.max_overlap_m3 <= 1e-9 * volume, "{check:?}");
+    assert!(modules.iter().all(|m| m.pieces == 1 && m.self_contacts == 0), "{modules:?}");
+    let dir = scratch("smooth_wall");
+    let mut files = Vec::new();
+    for (i, m) in meshes(&cut).iter().enumerate() {
+        let stl = dir.path(&format!("module_{i}.stl"));
+        write_stl(&stl, m).unwrap();
+        files.push(stl);
+    }
+    for v in meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
+    }
+    // With a 10 mm gap: the modules and the joint fill the wall, and the
+    // joint's faces lie 10 mm from the other module's.
+    let gap = 0.010;
+    let (_, gapped) = wall_in_two_curved(gap);
+    let (_, check) = measure("wall", &wall, &gapped).unwrap();
+    let sum = check.modules_volume_sum_m3 + check.joint_volume_m3;
+    assert!((sum - volume).abs() <= 1e-6 * volume, "{sum} against {volume}");
+    let joint = &check.joints[0];
+    assert!((check.joint_volume_m3 / (gap * joint.area_m2) - 1.0).abs() < 0.03, "{check:?}");
 }
 
 #[test]

@@ -487,7 +487,7 @@ fn planar(
 ) -> (Placed, JointVertices) {
     let is_joint: Vec<bool> = rects
         .iter()
-        .map(|r| placement.planes.planes.contains_key(&(r.back.min(r.front), r.back.max(r.front))))
+        .map(|r| placement.surfaces.surfaces.contains_key(&(r.back.min(r.front), r.back.max(r.front))))
         .collect();
     let mut on: VertexJoints = HashMap::default();
     for ((rect, tris), &joint) in rects.iter().zip(triangles).zip(&is_joint) {
@@ -525,62 +525,89 @@ fn planar(
             placement.place(x, pairs, owner).filter(|_| f > 0.0).map(|y| x.lerp(y, f))
         }
     };
-    // Per vertex, how many of its positions folded a triangle.
-    let mut tries: BTreeMap<[i32; 3], u32> = BTreeMap::new();
-    loop {
-        let folded: Vec<Vec<[i32; 3]>> = sides
+    // The joint triangles of every cutter, as (cutter, rectangle,
+    // triangle), and per moving vertex those it is a corner of. A cutter's
+    // outer faces lie outside the element (beyond the band's first layer),
+    // so one folding there is taken to change no module (the partition
+    // check would show it); keeping its vertex would fold the joint
+    // instead.
+    let checks: Vec<(u32, u32, u32)> = sides
+        .iter()
+        .enumerate()
+        .flat_map(|(l, side)| {
+            side.iter()
+                .filter(|(i, _)| is_joint[*i])
+                .flat_map(move |&(i, _)| (0..triangles[i].len()).map(move |t| (l as u32, i as u32, t as u32)))
+        })
+        .collect();
+    // The direction each joint face is seen from: its joint's normal there,
+    // to the side the lattice face looks (vertices move along it, which
+    // keeps the orientation of every face that looks to that side); the
+    // face's own axis where it lies along the normal.
+    let view: Vec<DVec3> = rects
+        .iter()
+        .map(|r| {
+            let e = AXES[r.axis];
+            let c = corners(r);
+            let Some(s) = placement.surfaces.surfaces.get(&(r.back.min(r.front), r.back.max(r.front))) else {
+                return e;
+            };
+            let m = s.normal_near(lattice(c[0] + c[2]));
+            if m.dot(e).abs() > 1e-9 {
+                m * m.dot(e).signum()
+            } else {
+                e
+            }
+        })
+        .collect();
+    let mut corner_of: HashMap<IVec3, Vec<u32>> = HashMap::default();
+    for (k, &(_, i, t)) in checks.iter().enumerate() {
+        for p in triangles[i as usize][t as usize] {
+            if on.contains_key(&p) {
+                corner_of.entry(p).or_default().push(k as u32);
+            }
+        }
+    }
+    // Per vertex, how many of its positions folded a triangle. Each round
+    // checks the triangles whose corners changed in the last (all, first).
+    let mut tries: HashMap<IVec3, u32> = HashMap::default();
+    let mut pending: Vec<u32> = (0..checks.len() as u32).collect();
+    while !pending.is_empty() {
+        let mut folds: Vec<[i32; 3]> = pending
             .par_iter()
-            .enumerate()
-            .map(|(l, side)| {
+            .flat_map_iter(|&k| {
+                let (l, i, t) = checks[k as usize];
                 let owner = gap.then_some(l as i32);
                 let at = |p: IVec3| -> (DVec3, bool) {
-                    match position(p, tries.get(&p.to_array()).copied().unwrap_or(0), owner) {
+                    match position(p, tries.get(&p).copied().unwrap_or(0), owner) {
                         Some(x) => (x, true),
                         None => (lattice(p), false),
                     }
                 };
-                let mut out = Vec::new();
-                for &(i, _) in side {
-                    // A cutter's outer faces lie outside the element (beyond
-                    // the band's first layer), so one folding there is taken
-                    // to change no module (the partition check would show
-                    // it); keeping its vertex would fold the joint instead.
-                    if !is_joint[i] {
-                        continue;
-                    }
-                    let normal = AXES[rects[i].axis];
-                    for t in &triangles[i] {
-                        let moved = t.map(at);
-                        if !moved.iter().any(|m| m.1) {
-                            continue;
-                        }
-                        let n = (moved[1].0 - moved[0].0).cross(moved[2].0 - moved[0].0);
-                        if n.dot(normal) > FOLD * n.length() && n.length() > 1e-12 {
-                            continue;
-                        }
-                        let movable: Vec<IVec3> = (0..3).filter(|&k| moved[k].1).map(|k| t[k]).collect();
-                        let edge: Vec<IVec3> =
-                            movable.iter().copied().filter(|p| on[p].0.len() > 1 || on[p].1).collect();
-                        let keep = if edge.is_empty() { movable } else { edge };
-                        out.extend(keep.iter().map(|p| p.to_array()));
-                    }
+                let t = triangles[i as usize][t as usize];
+                let moved = t.map(at);
+                let normal = view[i as usize];
+                let n = (moved[1].0 - moved[0].0).cross(moved[2].0 - moved[0].0);
+                let folded = moved.iter().any(|m| m.1) && !(n.dot(normal) > FOLD * n.length() && n.length() > 1e-12);
+                let mut keep: Vec<[i32; 3]> = Vec::new();
+                if folded {
+                    let movable: Vec<IVec3> = (0..3).filter(|&k| moved[k].1).map(|k| t[k]).collect();
+                    let edge: Vec<IVec3> = movable.iter().copied().filter(|p| on[p].0.len() > 1 || on[p].1).collect();
+                    keep = if edge.is_empty() { movable } else { edge }.iter().map(|p| p.to_array()).collect();
                 }
-                out.sort_unstable();
-                out.dedup();
-                out
+                keep
             })
             .collect();
-        let mut folds: Vec<[i32; 3]> = folded.into_iter().flatten().collect();
-        if folds.is_empty() {
-            break;
-        }
         folds.sort_unstable();
         folds.dedup();
-        for p in folds {
-            *tries.entry(p).or_default() += 1;
+        for p in &folds {
+            *tries.entry(IVec3::from_array(*p)).or_default() += 1;
         }
+        pending = folds.iter().flat_map(|p| corner_of[&IVec3::from_array(*p)].iter().copied()).collect();
+        pending.sort_unstable();
+        pending.dedup();
     }
-    let fell_back: BTreeSet<[i32; 3]> = tries.keys().copied().collect();
+    let fell_back: BTreeSet<[i32; 3]> = tries.keys().map(|p| p.to_array()).collect();
     let mut counts = JointVertices::new();
     for (p, (pairs, _)) in &on {
         let stays = fell_back.contains(&p.to_array());
@@ -594,9 +621,7 @@ fn planar(
         }
     }
     let moves = |owner: Option<i32>| -> HashMap<IVec3, DVec3> {
-        on.keys()
-            .filter_map(|&p| position(p, tries.get(&p.to_array()).copied().unwrap_or(0), owner).map(|x| (p, x)))
-            .collect()
+        on.keys().filter_map(|&p| position(p, tries.get(&p).copied().unwrap_or(0), owner).map(|x| (p, x))).collect()
     };
     let placed = if gap {
         Placed::PerCutter((0..sides.len()).into_par_iter().map(|l| moves(Some(l as i32))).collect())

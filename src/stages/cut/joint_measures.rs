@@ -28,9 +28,15 @@ pub const NEIGHBOURHOOD: f64 = 2.5;
 pub struct JointMeasures {
     /// The two modules, lower id first.
     pub modules: [usize; 2],
-    /// Shape of the joint: "planar" (its vertices on one plane), or the
+    /// Shape of the joint: "planar" (one plane), "smooth" (a smooth
+    /// surface: no plane came close enough to the clusters' interface),
+    /// "lattice" (neither came close enough), or without a planar cut the
     /// interface mode it was cut with.
     pub mode: String,
+    /// How far the clusters' voxel interface lay from the fitted surface
+    /// (planar cut), m.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_deviation_m: Option<f64>,
     /// Area, m².
     pub area_m2: f64,
     /// For a planar joint: a point of the plane, world.
@@ -74,9 +80,9 @@ fn key(p: DVec3) -> [u32; 3] {
 }
 
 /// The faces of the joint between `low` and `high`: `low`'s triangles
-/// (indices) whose centre lies on `high`'s surface, found by a ray along
-/// the face's normal from just inside `low`.
-fn joint_faces(low: &Mesh, high: &Mesh, voxel: f64) -> Vec<usize> {
+/// (indices) whose centre lies on `high`'s surface (`gap` beyond it), found
+/// by a ray along the face's normal from just inside `low`.
+fn joint_faces(low: &Mesh, high: &Mesh, voxel: f64, gap: f64) -> Vec<usize> {
     let bvh = TriangleBvh::new(high);
     // Far beyond rounding and far below any feature (the hierarchy's f32
     // traversal misses rays much shorter).
@@ -86,10 +92,12 @@ fn joint_faces(low: &Mesh, high: &Mesh, voxel: f64) -> Vec<usize> {
             let n = low.triangle_normal(t).normalize_or_zero();
             let centre = low.corners(t).iter().sum::<DVec3>() / 3.0;
             n != DVec3::ZERO
-                && bvh.closest_hit(centre - n * reach, n, 2.0 * reach).is_some_and(|h| {
-                    // On `high`'s face, which looks the other way.
+                && bvh.closest_hit(centre - n * reach, n, 2.0 * reach + 2.0 * gap).is_some_and(|h| {
+                    // On `high`'s face, which looks the other way (a gap
+                    // apart: within 1 % of it, the set-back of a curved
+                    // joint being along its normal at another point).
                     let m = high.triangle_normal(h.triangle as usize).normalize_or_zero();
-                    (h.t - reach).abs() <= reach * 1e-3 && m.dot(n) < -0.999
+                    (h.t - reach - gap).abs() <= reach * 1e-3 + gap * 1e-2 && m.dot(n) < -0.99
                 })
         })
         .collect()
@@ -122,12 +130,14 @@ pub fn measure_joints(modules: &[Mesh], joints: &[Joint], mode: &str, gap: f64, 
                     let back = point - n * (gap / 2.0);
                     (faces_on_plane(&modules[i], back, n), Some((back, n)))
                 }
-                plane => (joint_faces(&modules[i], &modules[j], voxel), plane),
+                plane => (joint_faces(&modules[i], &modules[j], voxel, gap), plane),
             };
             if faces.is_empty() {
                 return None;
             }
-            let mut m = measure_joint(&modules[i], &faces, [i, j], plane, mode, voxel);
+            let mode = joint.map_or(mode.to_string(), |g| format!("{:?}", g.mode).to_lowercase());
+            let mut m = measure_joint(&modules[i], &faces, [i, j], plane, &mode, voxel);
+            m.fit_deviation_m = joint.map(|g| g.fit_deviation_m);
             m.lattice_vertices = joint.map_or(0, |j| j.vertices_kept);
             m.gap_m = gap;
             Some(m)
@@ -210,7 +220,8 @@ fn measure_joint(
     let rms = |sum: f64, area: f64| if area > 0.0 { (sum / area).max(0.0).sqrt() } else { 0.0 };
     JointMeasures {
         modules,
-        mode: if plane.is_some() { "planar".into() } else { mode.into() },
+        mode: mode.into(),
+        fit_deviation_m: None,
         area_m2: total,
         plane_point: plane.map(|p| p.0.to_array()),
         plane_normal: plane.map(|p| p.1.to_array()),

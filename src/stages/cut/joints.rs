@@ -1,58 +1,174 @@
-//! Planar joints: one plane per pair of neighbouring clusters, the cells
-//! next to each joint handed across to the side of its plane they lie on,
-//! and the cutter vertices of each joint moved onto its plane.
+//! Planar and smooth joints: one surface per pair of neighbouring
+//! clusters, the cells next to each joint handed across to the side of its
+//! surface they lie on, and the cutter vertices of each joint moved onto
+//! its surface.
 //!
-//! **Input → output:** labelled coarse cells → [`JointPlanes`] (per pair of
-//! clusters sharing faces inside the material, the plane fitted to those
-//! faces) → the same cells, those within [`REACH`] steps of a joint and on
-//! the other side of its plane relabelled, so that each joint's lattice
-//! faces form a digital plane (a staircase every face of which looks to the
-//! same side of the plane) → in `cutter`, every vertex of a joint's faces
-//! projected onto its plane ([`Placement`]), a vertex on several joints
-//! onto the least-squares point of their planes.
+//! **Input → output:** labelled coarse cells → [`JointSurfaces`] (per pair
+//! of clusters sharing faces inside the material, a plane fitted to those
+//! faces, or where no plane comes within [`PLANAR_DEVIATION`] of them a
+//! smooth height field over it, a quadric; where neither fits, the joint
+//! stays on the lattice) → the same cells, those on the wrong side of
+//! their joint's surface relabelled, so that each joint's lattice faces
+//! form a staircase every face of which looks to the same side of the
+//! surface → in `cutter`, every vertex of a joint's faces moved along the
+//! joint's normal onto its surface ([`Placement`]), a vertex on several
+//! joints onto the least-squares point of their surfaces.
 //!
-//! Projection onto a plane is affine, so a triangle of a digital plane's
-//! staircase keeps its orientation; a vertex whose move would still fold a
-//! triangle of some cutter (where the label repair or a fragment pass broke
-//! the staircase, or next to a junction) stays on the lattice, and the
-//! joint reports how many did. A moved vertex moves in every cutter that
-//! has it, so without a joint gap neighbouring cutters still meet on
-//! identical triangles and the modules partition the element exactly. The
-//! element's surface is never moved: cutters only decide to which side of a
-//! joint the material goes.
+//! Moving along one direction keeps every staircase triangle's orientation
+//! seen from that direction, so the moved triangles do not fold; a vertex
+//! whose move would still fold a triangle of some cutter (where the label
+//! repair or a fragment pass broke the staircase, or next to a junction)
+//! falls back, and the joint reports how many did. A moved vertex moves in
+//! every cutter that has it, so without a joint gap neighbouring cutters
+//! still meet on identical triangles and the modules partition the element
+//! exactly. The element's surface is never moved: cutters only decide to
+//! which side of a joint the material goes.
 
 use super::labels::{DenseLabels, LabelledCells, NONE};
+use crate::foundation::union_find::UnionFind;
 use glam::{DMat3, DVec3, IVec3};
 use rayon::prelude::*;
+use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
+
+/// Tangent-plane steps toward the nearest point of a curved surface (its
+/// curvature over a voxel is small: each step gains orders of magnitude).
+const NEAREST_ITERATIONS: usize = 4;
 
 /// Steps (face neighbours) from a joint within which cells change sides.
 pub const REACH: u32 = 4;
 
-/// A joint's plane in index space: the lower cluster's side is
-/// `normal · x < offset`.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointPlane {
-    /// Unit normal, from the lower cluster id toward the higher.
-    pub normal: DVec3,
-    /// `normal · x` on the plane.
-    pub offset: f64,
-    /// Material faces the plane was fitted to.
-    pub faces: usize,
+/// Largest distance of a joint's voxel faces from its fitted plane, in
+/// voxels, for the joint to be planar.
+pub const PLANAR_DEVIATION: f64 = 1.5;
+
+/// Largest distance of a joint's voxel faces from its fitted height field,
+/// in voxels, for the joint to be smooth (within [`REACH`], so the
+/// relabelling can straighten the staircase); beyond, it stays on the
+/// lattice.
+pub const SMOOTH_DEVIATION: f64 = 3.0;
+
+/// The shape a joint was given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum JointMode {
+    /// One plane.
+    Planar,
+    /// A smooth height field over a plane (no plane came close enough).
+    Smooth,
+    /// Voxel faces (no surface came close enough).
+    Lattice,
 }
 
-impl JointPlane {
-    /// Signed distance of index-space point `x` (positive: higher cluster).
+/// A joint's surface in index space: the height `w = h(u, v)` over the
+/// plane through `origin` normal to `normal`; the lower cluster's side is
+/// below it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointSurface {
+    /// The mean of the faces it was fitted to.
+    pub origin: DVec3,
+    /// Unit normal, from the lower cluster id toward the higher.
+    pub normal: DVec3,
+    /// In-plane axes (`u × v = normal`).
+    pub u: DVec3,
+    /// See `u`.
+    pub v: DVec3,
+    /// `h(u, v) = c₀u² + c₁uv + c₂v² + c₃u + c₄v + c₅` (all zero when planar).
+    pub height: [f64; 6],
+    /// Material faces it was fitted to.
+    pub faces: usize,
+    /// Planar or smooth.
+    pub mode: JointMode,
+    /// Largest distance of those faces from it, voxels.
+    pub deviation: f64,
+}
+
+impl JointSurface {
+    /// The plane `normal · x = offset`.
+    pub fn plane(normal: DVec3, offset: f64, faces: usize) -> Self {
+        let (u, v) = normal.any_orthonormal_pair();
+        JointSurface {
+            origin: normal * offset,
+            normal,
+            u,
+            v,
+            height: [0.0; 6],
+            faces,
+            mode: JointMode::Planar,
+            deviation: 0.0,
+        }
+    }
+
+    fn local(&self, x: DVec3) -> DVec3 {
+        let d = x - self.origin;
+        DVec3::new(d.dot(self.u), d.dot(self.v), d.dot(self.normal))
+    }
+
+    fn h(&self, u: f64, v: f64) -> f64 {
+        let c = &self.height;
+        c[0] * u * u + c[1] * u * v + c[2] * v * v + c[3] * u + c[4] * v + c[5]
+    }
+
+    /// Unit normal of the surface above `(u, v)`.
+    fn normal_at(&self, u: f64, v: f64) -> DVec3 {
+        let c = &self.height;
+        let (hu, hv) = (2.0 * c[0] * u + c[1] * v + c[3], c[1] * u + 2.0 * c[2] * v + c[4]);
+        (self.normal - hu * self.u - hv * self.v).normalize()
+    }
+
+    /// Height of index-space point `x` above the surface, along the normal
+    /// (positive: the higher cluster's side).
     pub fn distance(&self, x: DVec3) -> f64 {
-        self.normal.dot(x) - self.offset
+        let l = self.local(x);
+        l.z - self.h(l.x, l.y)
+    }
+
+    /// The point of the surface nearest `x` (for a plane, along the
+    /// normal; for a curved surface found from there by projecting onto
+    /// the tangent plane and back), then `shift` along the surface's
+    /// normal there (a joint gap's set-back).
+    pub fn project(&self, x: DVec3, shift: f64) -> DVec3 {
+        let vertical = |x: DVec3| {
+            let l = self.local(x);
+            x + (self.h(l.x, l.y) - l.z) * self.normal
+        };
+        let mut on = vertical(x);
+        if self.mode != JointMode::Planar {
+            for _ in 0..NEAREST_ITERATIONS {
+                let m = self.normal_near(on);
+                on = vertical(x - m.dot(x - on) * m);
+            }
+        }
+        if shift == 0.0 {
+            on
+        } else {
+            on + shift * self.normal_near(on)
+        }
+    }
+
+    /// Unit normal of the surface above or below `x`.
+    pub fn normal_near(&self, x: DVec3) -> DVec3 {
+        let l = self.local(x);
+        self.normal_at(l.x, l.y)
+    }
+
+    /// The tangent plane `(m, m · q)` at `x`'s projection `q`.
+    fn tangent(&self, x: DVec3, shift: f64) -> (DVec3, f64) {
+        let q = self.project(x, shift);
+        let m = self.normal_near(q);
+        (m, m.dot(q))
     }
 }
 
-/// The planes of an element's joints, by pair of cluster ids (lower first).
+/// The surfaces of an element's joints, by pair of cluster ids (lower
+/// first), and the joints that have none.
 #[derive(Debug, Clone, Default, PartialEq)]
-pub struct JointPlanes {
-    /// One plane per pair.
-    pub planes: BTreeMap<(i32, i32), JointPlane>,
+pub struct JointSurfaces {
+    /// One surface per planar or smooth joint.
+    pub surfaces: BTreeMap<(i32, i32), JointSurface>,
+    /// Joints left on the lattice, with how far their faces lie from the
+    /// best height field (voxels; infinite where none could be fitted).
+    pub lattice: BTreeMap<(i32, i32), f64>,
 }
 
 const AXES: [IVec3; 3] = [IVec3::X, IVec3::Y, IVec3::Z];
@@ -71,13 +187,16 @@ pub fn memory_estimate(cells: &LabelledCells) -> f64 {
     25.0 * dense + 400.0 * cells.coords.len() as f64
 }
 
-/// The plane of every joint: through the mean of its faces between two
-/// material voxels, normal to their summed oriented normals (the joint's
-/// area vector, which for a staircase is the area-weighted normal of the
-/// surface it steps along). `material`: the first cells that are voxels.
-pub fn fit_planes(cells: &LabelledCells, material: usize) -> JointPlanes {
+/// The surface of every joint: the plane through the mean of its faces
+/// between two material voxels, normal to their summed oriented normals
+/// (the joint's area vector, which for a staircase is the area-weighted
+/// normal of the surface it steps along); where some face lies more than
+/// [`PLANAR_DEVIATION`] from it, the least-squares quadric height field
+/// over it, if that comes within [`SMOOTH_DEVIATION`] of every face.
+/// `material`: the first cells that are voxels.
+pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
     let dense = DenseLabels::new(cells, 1);
-    let mut sums: BTreeMap<(i32, i32), (usize, DVec3, DVec3)> = BTreeMap::new();
+    let mut faces: BTreeMap<(i32, i32), (Vec<DVec3>, DVec3)> = BTreeMap::new();
     for (c, &l) in cells.coords[..material].iter().zip(&cells.labels) {
         if !is_cluster(l) {
             continue;
@@ -89,47 +208,161 @@ pub fn fit_planes(cells: &LabelledCells, material: usize) -> JointPlanes {
                 continue;
             }
             let normal = if l < m { e.as_dvec3() } else { -e.as_dvec3() };
-            let s = sums.entry((l.min(m), l.max(m))).or_insert((0, DVec3::ZERO, DVec3::ZERO));
-            s.0 += 1;
-            s.1 += c.as_dvec3() + e.as_dvec3() * 0.5;
-            s.2 += normal;
+            let f = faces.entry((l.min(m), l.max(m))).or_default();
+            f.0.push(c.as_dvec3() + e.as_dvec3() * 0.5);
+            f.1 += normal;
         }
     }
-    let planes = sums
-        .into_iter()
-        .filter(|(_, (_, _, area))| area.length() > 0.0)
-        .map(|(pair, (faces, centres, area))| {
-            let normal = area.normalize();
-            let offset = normal.dot(centres / faces as f64);
-            (pair, JointPlane { normal, offset, faces })
-        })
-        .collect();
-    JointPlanes { planes }
+    let fitted: Vec<((i32, i32), Result<JointSurface, f64>)> =
+        faces.into_par_iter().map(|(pair, (centres, area))| (pair, fit(&centres, area))).collect();
+    let mut out = JointSurfaces::default();
+    for (pair, fit) in fitted {
+        match fit {
+            Ok(surface) => {
+                out.surfaces.insert(pair, surface);
+            }
+            Err(deviation) => {
+                out.lattice.insert(pair, deviation);
+            }
+        }
+    }
+    out
+}
+
+/// A plane, else a quadric height field, through face centres with the
+/// area vector `area`; the deviation of the best when neither fits.
+fn fit(centres: &[DVec3], area: DVec3) -> Result<JointSurface, f64> {
+    if area.length() == 0.0 {
+        return Err(f64::INFINITY);
+    }
+    let normal = area.normalize();
+    let mean = centres.iter().sum::<DVec3>() / centres.len() as f64;
+    let mut plane = JointSurface::plane(normal, normal.dot(mean), centres.len());
+    plane.origin = mean;
+    let local: Vec<DVec3> = centres.iter().map(|&c| plane.local(c)).collect();
+    plane.deviation = local.iter().fold(0.0f64, |m, l| m.max(l.z.abs()));
+    if plane.deviation <= PLANAR_DEVIATION {
+        return Ok(plane);
+    }
+    let Some(height) = fit_quadric(&local) else { return Err(f64::INFINITY) };
+    let mut smooth = JointSurface { height, mode: JointMode::Smooth, ..plane };
+    smooth.deviation = local.iter().fold(0.0f64, |m, l| m.max((l.z - smooth.h(l.x, l.y)).abs()));
+    if smooth.deviation <= SMOOTH_DEVIATION {
+        Ok(smooth)
+    } else {
+        Err(smooth.deviation)
+    }
+}
+
+/// Least-squares `w = c₀u² + c₁uv + c₂v² + c₃u + c₄v + c₅` through the
+/// points `(u, v, w)`; `None` when they do not determine it.
+fn fit_quadric(points: &[DVec3]) -> Option<[f64; 6]> {
+    // In units of the points' spread, so the normal equations are well
+    // conditioned whatever the joint's size.
+    let s = points.iter().fold(1.0f64, |m, p| m.max(p.x.abs()).max(p.y.abs()));
+    let basis = |p: &DVec3| {
+        let (u, v) = (p.x / s, p.y / s);
+        [u * u, u * v, v * v, u, v, 1.0]
+    };
+    let mut a = [[0.0; 7]; 6];
+    for p in points {
+        let b = basis(p);
+        for i in 0..6 {
+            for j in 0..6 {
+                a[i][j] += b[i] * b[j];
+            }
+            a[i][6] += b[i] * p.z;
+        }
+    }
+    // Gaussian elimination with partial pivoting.
+    let scale = (0..6).map(|i| a[i][i]).fold(0.0f64, f64::max);
+    for col in 0..6 {
+        let pivot = (col..6).max_by(|&x, &y| a[x][col].abs().total_cmp(&a[y][col].abs()))?;
+        if a[pivot][col].abs() <= 1e-9 * scale {
+            return None;
+        }
+        a.swap(col, pivot);
+        let pivot_row = a[col];
+        for (row, r) in a.iter_mut().enumerate() {
+            if row != col {
+                let f = r[col] / pivot_row[col];
+                for (x, p) in r.iter_mut().zip(pivot_row).skip(col) {
+                    *x -= f * p;
+                }
+            }
+        }
+    }
+    let c: [f64; 6] = std::array::from_fn(|i| a[i][6] / a[i][i]);
+    // Back to index units.
+    Some([c[0] / (s * s), c[1] / (s * s), c[2] / (s * s), c[3] / s, c[4] / s, c[5]])
 }
 
 /// Hands every cell within [`REACH`] face steps of a joint (through cells
-/// of its two clusters) to the cluster on whose side of the joint's plane
-/// its centre lies; a cell that several joints would move goes to the one
-/// it lies farthest across (ties: the lower id). Returns how many cells
-/// changed.
-pub fn relabel_by_planes(cells: &mut LabelledCells, planes: &JointPlanes) -> usize {
+/// of its two clusters) to the cluster on whose side of the joint's
+/// surface its centre lies. Once the moves settle (within a few rounds, a cell that
+/// several joints would move going to the one it lies farthest across,
+/// ties to the lower id), every part of a cluster's material cut off from
+/// its largest part goes back to the labels it had. `material`: the first
+/// cells that are voxels. Returns how many cells changed.
+pub fn relabel_by_surfaces(cells: &mut LabelledCells, surfaces: &JointSurfaces, material: usize) -> usize {
+    let before = cells.labels.clone();
+    for _round in 0..RELABEL_ROUNDS {
+        if relabel_round(cells, surfaces) == 0 {
+            break;
+        }
+    }
+    restore_stranded(cells, &before, material);
+    cells.labels.iter().zip(&before).filter(|(a, b)| a != b).count()
+}
+
+/// Rounds of [`relabel_round`]: a move can make a new interface between
+/// two other clusters that a later round straightens.
+const RELABEL_ROUNDS: usize = 3;
+
+fn relabel_round(cells: &mut LabelledCells, surfaces: &JointSurfaces) -> usize {
     let dense = DenseLabels::new(cells, 1);
     let label = |c: IVec3| dense.at(c).map_or(NONE, |i| dense.label[i]);
-    let moves: Vec<Vec<(usize, i32, f64)>> = planes
-        .planes
-        .par_iter()
-        .map(|(&(a, b), plane)| {
-            let ours = |l: i32| l == a || l == b;
-            let other = |l: i32| if l == a { b } else { a };
-            let mut depth: BTreeMap<usize, u32> = BTreeMap::new();
-            let mut queue = VecDeque::new();
-            for (s, (&c, &l)) in cells.coords.iter().zip(&cells.labels).enumerate() {
-                let l = if is_cluster(l) { l } else { NONE };
-                if ours(l) && AXES.iter().any(|&e| label(c + e) == other(l) || label(c - e) == other(l)) {
-                    depth.insert(s, 0);
-                    queue.push_back(s);
+    // Per joint, its cells that touch the other cluster (one scan).
+    let mut seeds: BTreeMap<(i32, i32), Vec<usize>> = BTreeMap::new();
+    for (s, (&c, &l)) in cells.coords.iter().zip(&cells.labels).enumerate() {
+        if !is_cluster(l) {
+            continue;
+        }
+        let mut pairs: Vec<(i32, i32)> = Vec::new();
+        for e in AXES {
+            for n in [c + e, c - e] {
+                let m = label(n);
+                let pair = (l.min(m), l.max(m));
+                if is_cluster(m) && m != l && surfaces.surfaces.contains_key(&pair) && !pairs.contains(&pair) {
+                    pairs.push(pair);
                 }
             }
+        }
+        for pair in pairs {
+            seeds.entry(pair).or_default().push(s);
+        }
+    }
+    let moves: Vec<Vec<(usize, i32, f64)>> = seeds
+        .par_iter()
+        .map(|(&(a, b), seeds)| {
+            let surface = &surfaces.surfaces[&(a, b)];
+            // How far across its joint's surface a cell of `a` or `b` lies
+            // (positive: on the other's side).
+            let across = |s: usize| {
+                let side = surface.distance(cells.coords[s].as_dvec3());
+                match cells.labels[s] {
+                    l if l == a => side,
+                    l if l == b => -side,
+                    _ => f64::NEG_INFINITY,
+                }
+            };
+            let wrong = |s: usize| {
+                let d = across(s);
+                d > 0.0 || (d == 0.0 && cells.labels[s] == b)
+            };
+            let ours = |t: usize| cells.labels[t] == a || cells.labels[t] == b;
+            let mut depth: BTreeMap<usize, u32> = seeds.iter().map(|&s| (s, 0)).collect();
+            let mut queue: VecDeque<usize> = seeds.iter().copied().collect();
             while let Some(s) = queue.pop_front() {
                 let d = depth[&s];
                 if d == REACH {
@@ -138,24 +371,15 @@ pub fn relabel_by_planes(cells: &mut LabelledCells, planes: &JointPlanes) -> usi
                 for e in AXES {
                     for n in [cells.coords[s] + e, cells.coords[s] - e] {
                         let Some(t) = dense.slot(n) else { continue };
-                        if ours(label(n)) && !depth.contains_key(&t) {
+                        if ours(t) && !depth.contains_key(&t) {
                             depth.insert(t, d + 1);
                             queue.push_back(t);
                         }
                     }
                 }
             }
-            depth
-                .keys()
-                .filter_map(|&s| {
-                    let side = plane.distance(cells.coords[s].as_dvec3());
-                    match cells.labels[s] {
-                        l if l == a && side > 0.0 => Some((s, b, side)),
-                        l if l == b && side <= 0.0 => Some((s, a, -side)),
-                        _ => None,
-                    }
-                })
-                .collect()
+            depth.retain(|&s, _| wrong(s));
+            depth.keys().map(|&s| (s, if cells.labels[s] == a { b } else { a }, across(s))).collect()
         })
         .collect();
     let mut best: BTreeMap<usize, (f64, i32)> = BTreeMap::new();
@@ -171,19 +395,59 @@ pub fn relabel_by_planes(cells: &mut LabelledCells, planes: &JointPlanes) -> usi
     best.len()
 }
 
-/// Where the cutter vertices of planar joints go.
+/// Gives every face-connected part of a cluster's material (the first
+/// `material` cells) other than its largest the labels its cells had in
+/// `before`, where they differ.
+fn restore_stranded(cells: &mut LabelledCells, before: &[i32], material: usize) {
+    let dense = DenseLabels::new(cells, 1);
+    let mut parts = UnionFind::new(material);
+    for (s, (&c, &l)) in cells.coords[..material].iter().zip(&cells.labels).enumerate() {
+        if !is_cluster(l) {
+            continue;
+        }
+        for e in AXES {
+            if let Some(t) = dense.slot(c + e).filter(|&t| t < material && cells.labels[t] == l) {
+                parts.union(s as u32, t as u32);
+            }
+        }
+    }
+    let mut size: BTreeMap<u32, usize> = BTreeMap::new();
+    for s in 0..material {
+        *size.entry(parts.find(s as u32)).or_default() += 1;
+    }
+    // The largest part of each cluster (ties: the lower root).
+    let mut largest: BTreeMap<i32, (usize, u32)> = BTreeMap::new();
+    for (s, &l) in cells.labels[..material].iter().enumerate() {
+        let root = parts.find(s as u32);
+        let e = largest.entry(l).or_insert((size[&root], root));
+        if size[&root] > e.0 || (size[&root] == e.0 && root < e.1) {
+            *e = (size[&root], root);
+        }
+    }
+    for (s, &was) in before[..material].iter().enumerate() {
+        let l = cells.labels[s];
+        if is_cluster(l) && parts.find(s as u32) != largest[&l].1 {
+            cells.labels[s] = was;
+        }
+    }
+}
+
+/// Where the cutter vertices of planar and smooth joints go.
 pub struct Placement<'a> {
-    /// The joints' planes.
-    pub planes: &'a JointPlanes,
+    /// The joints' surfaces.
+    pub surfaces: &'a JointSurfaces,
     /// Joint gap in index units: each cluster's cutter is set back by half
-    /// of it from each of its joints' planes.
+    /// of it from each of its joints' surfaces.
     pub gap: f64,
 }
 
 /// Pull of a junction vertex toward its lattice position (index units⁻²):
-/// small, so it only decides where planes that meet in a line leave the
+/// small, so it only decides where surfaces that meet in a line leave the
 /// point free.
 const ANCHOR: f64 = 0.05;
+
+/// Linearisations of curved surfaces at a junction vertex.
+const JUNCTION_ITERATIONS: usize = 3;
 
 impl Placement<'_> {
     /// Position of the lattice vertex at index-space `at`, which lies on
@@ -191,33 +455,40 @@ impl Placement<'_> {
     /// (`None`: the position every cutter shares, without a gap). `None`
     /// when the vertex stays where it is.
     pub fn place(&self, at: DVec3, pairs: &[(i32, i32)], owner: Option<i32>) -> Option<DVec3> {
-        let planes: Vec<(DVec3, f64)> = pairs
+        let surfaces: Vec<(&JointSurface, f64)> = pairs
             .iter()
             .filter(|pair| owner.is_none_or(|l| pair.0 == l || pair.1 == l))
             .filter_map(|pair| {
-                let p = self.planes.planes.get(pair)?;
+                let s = self.surfaces.surfaces.get(pair)?;
                 // The owner's side is toward the lower id for the lower id.
                 let shift = match owner {
                     Some(l) if l == pair.0 => -self.gap / 2.0,
                     Some(_) => self.gap / 2.0,
                     None => 0.0,
                 };
-                Some((p.normal, p.offset + shift))
+                Some((s, shift))
             })
             .collect();
-        match planes.as_slice() {
+        match surfaces.as_slice() {
             [] => None,
-            [(n, d)] => Some(at - (n.dot(at) - d) * *n),
+            [(s, shift)] => Some(s.project(at, *shift)),
             _ => {
-                // Least squares over the planes, anchored to `at`.
-                let mut m = DMat3::from_diagonal(DVec3::splat(ANCHOR));
-                let mut rhs = at * ANCHOR;
-                for (n, d) in &planes {
-                    m += DMat3::from_cols(*n * n.x, *n * n.y, *n * n.z);
-                    rhs += *n * *d;
+                // Least squares over the tangent planes, anchored to `at`,
+                // the curved ones linearised again where it lands.
+                let mut x = at;
+                let iterations =
+                    if surfaces.iter().all(|(s, _)| s.mode == JointMode::Planar) { 1 } else { JUNCTION_ITERATIONS };
+                for _ in 0..iterations {
+                    let mut m = DMat3::from_diagonal(DVec3::splat(ANCHOR));
+                    let mut rhs = at * ANCHOR;
+                    for (s, shift) in &surfaces {
+                        let (n, d) = s.tangent(x, *shift);
+                        m += DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+                        rhs += n * d;
+                    }
+                    x = m.inverse() * rhs;
                 }
-                let x = m.inverse() * rhs;
-                // Nearly parallel planes meet far away: stay on the lattice.
+                // Nearly parallel surfaces meet far away: stay on the lattice.
                 (x.is_finite() && x.distance(at) <= MAX_JUNCTION_MOVE).then_some(x)
             }
         }
@@ -231,38 +502,75 @@ const MAX_JUNCTION_MOVE: f64 = 1.5;
 mod tests {
     use super::*;
 
-    fn placement(planes: &[((i32, i32), DVec3, f64)], gap: f64) -> JointPlanes {
-        let _ = gap;
-        JointPlanes {
-            planes: planes
-                .iter()
-                .map(|&(pair, n, d)| (pair, JointPlane { normal: n.normalize(), offset: d, faces: 1 }))
-                .collect(),
+    fn placement(planes: &[((i32, i32), DVec3, f64)]) -> JointSurfaces {
+        JointSurfaces {
+            surfaces: planes.iter().map(|&(pair, n, d)| (pair, JointSurface::plane(n.normalize(), d, 1))).collect(),
+            lattice: BTreeMap::new(),
         }
     }
 
     #[test]
     fn a_joint_vertex_lands_on_its_plane_and_a_gap_sets_each_side_back() {
-        let planes = placement(&[((0, 1), DVec3::new(1.0, 1.0, 0.0), 0.3)], 0.0);
-        let p = Placement { planes: &planes, gap: 0.2 };
+        let planes = placement(&[((0, 1), DVec3::new(1.0, 1.0, 0.0), 0.3)]);
+        let p = Placement { surfaces: &planes, gap: 0.2 };
         let at = DVec3::new(0.5, -0.5, 2.5);
         let shared = p.place(at, &[(0, 1)], None).unwrap();
-        assert!(planes.planes[&(0, 1)].distance(shared).abs() < 1e-12);
+        assert!(planes.surfaces[&(0, 1)].distance(shared).abs() < 1e-12);
         let low = p.place(at, &[(0, 1)], Some(0)).unwrap();
         let high = p.place(at, &[(0, 1)], Some(1)).unwrap();
-        assert!((planes.planes[&(0, 1)].distance(low) + 0.1).abs() < 1e-12);
-        assert!((planes.planes[&(0, 1)].distance(high) - 0.1).abs() < 1e-12);
+        assert!((planes.surfaces[&(0, 1)].distance(low) + 0.1).abs() < 1e-12);
+        assert!((planes.surfaces[&(0, 1)].distance(high) - 0.1).abs() < 1e-12);
     }
 
     #[test]
     fn a_junction_vertex_lands_where_its_planes_meet() {
-        let planes = placement(&[((0, 1), DVec3::X, 0.2), ((0, 2), DVec3::Y, -0.1), ((1, 2), DVec3::Z, 0.3)], 0.0);
-        let p = Placement { planes: &planes, gap: 0.0 };
+        let planes = placement(&[((0, 1), DVec3::X, 0.2), ((0, 2), DVec3::Y, -0.1), ((1, 2), DVec3::Z, 0.3)]);
+        let p = Placement { surfaces: &planes, gap: 0.0 };
         let x = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2), (1, 2)], None).unwrap();
         // Within the anchor's pull (5 %) of where they meet.
         assert!(x.distance(DVec3::new(0.2, -0.1, 0.3)) < 0.05 * 0.7, "{x}");
         // Two planes leave a line: the point on it nearest the vertex.
         let y = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2)], None).unwrap();
         assert!(y.distance(DVec3::new(0.2, -0.1, 0.5)) < 0.05 * 0.7 && (y.z - 0.5).abs() < 1e-12, "{y}");
+    }
+
+    #[test]
+    fn a_curved_interface_gets_a_smooth_surface_and_its_vertices_land_on_it() {
+        // The faces of a voxel staircase under w = 0.02 (u² + v²) over a
+        // 30 × 30 patch: some 4.5 voxels from any plane.
+        let h = |u: f64, v: f64| 0.02 * (u * u + v * v);
+        let mut centres = Vec::new();
+        let mut area = DVec3::ZERO;
+        for u in -15..15 {
+            for v in -15..15 {
+                let (x, y) = (u as f64 + 0.5, v as f64 + 0.5);
+                centres.push(DVec3::new(x, y, h(x, y).round()));
+                area += DVec3::Z;
+            }
+        }
+        let surface = fit(&centres, area).expect("a quadric fits");
+        assert_eq!(surface.mode, JointMode::Smooth);
+        assert!(surface.deviation <= 0.75, "{}", surface.deviation);
+        // A vertex two voxels off the surface, as far as joint vertices lie.
+        let at = DVec3::new(3.0, -4.0, 2.5);
+        let on = surface.project(at, 0.0);
+        // The nearest point: on the surface, straight below along its normal.
+        let m = surface.normal_near(on);
+        assert!(surface.distance(on).abs() < 1e-9, "{}", surface.distance(on));
+        assert!((at - on).cross(m).length() < 1e-4 * (at - on).length(), "{on} {m}");
+        // The set-back is along the surface's own normal, so its distance
+        // from the surface is the shift.
+        let back = surface.project(at, -0.25);
+        let foot = surface.project(back, 0.0);
+        let closest = (0..2000)
+            .map(|k| {
+                let d = DVec3::new((k % 40) as f64 / 40.0 - 0.5, (k / 40) as f64 / 40.0 - 0.5, 0.0);
+                surface.project(foot + d, 0.0).distance(back)
+            })
+            .fold(f64::INFINITY, f64::min);
+        assert!((closest - 0.25).abs() < 2e-3, "{closest}");
+        // Far from any quadric: left on the lattice.
+        let zigzag: Vec<DVec3> = (0..40).map(|u| DVec3::new(u as f64, 0.0, 10.0 * (u % 2) as f64)).collect();
+        assert!(fit(&zigzag, DVec3::Z * 40.0).is_err());
     }
 }

@@ -46,7 +46,8 @@ use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
-use joints::{JointPlanes, Placement};
+pub use joints::JointMode;
+use joints::{JointSurfaces, Placement};
 use serde::{Deserialize, Serialize};
 
 /// How module interfaces are shaped.
@@ -96,13 +97,18 @@ impl Default for CutParams {
 pub struct Joint {
     /// The two modules, lower id first.
     pub modules: (usize, usize),
+    /// Planar, smooth, or on the lattice (no surface came close enough).
+    pub mode: JointMode,
     /// For a planar joint, a point of its plane and its unit normal (from
     /// the first module toward the second), world.
     pub plane: Option<(DVec3, DVec3)>,
-    /// Cutter vertices of the joint moved onto its plane.
+    /// Largest distance of the clusters' voxel interface from the fitted
+    /// surface (from the best height field for a lattice joint), m.
+    pub fit_deviation_m: f64,
+    /// Cutter vertices of the joint moved onto its surface.
     pub vertices_on_plane: usize,
-    /// Cutter vertices that fell back from the plane (part of the way, or
-    /// on the lattice) because moving them would fold a cutter triangle.
+    /// Cutter vertices that fell back from the surface (part of the way,
+    /// or on the lattice) because moving them would fold a cutter triangle.
     pub vertices_kept: usize,
 }
 
@@ -118,8 +124,8 @@ pub struct CutElement {
     pub cutter_triangles: usize,
     /// Voxels (or band cells) split into fine cells.
     pub refined_cells: usize,
-    /// The joints that have a plane ([`Interface::Planar`]), by pair of
-    /// modules.
+    /// The joints between clusters, by pair of modules
+    /// ([`Interface::Planar`]; none otherwise).
     pub joints: Vec<Joint>,
     /// The interface mode it was cut with.
     pub interface: Interface,
@@ -140,8 +146,8 @@ pub fn cut_element(
     name: &str,
 ) -> Result<CutElement> {
     let frame = &voxels.frame;
-    let (mut refined, planes) = cut_labels(element, &voxels, labels, distance, params)?;
-    let shape = joint_shape(params, &planes, frame);
+    let (mut refined, surfaces) = cut_labels(element, &voxels, labels, distance, params)?;
+    let shape = joint_shape(params, &surfaces, frame);
     let mut set = cutters(&refined, clusters, frame, &shape);
     let mut solids = intersect_all(element, &set.meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
@@ -159,20 +165,32 @@ pub fn cut_element(
     }
     let modules = finish_modules(element, solids)?;
     let labels = voxels.coords.iter().map(|&c| refined.cell_label(c)).collect();
-    let joints = planes
-        .planes
+    let h = frame.voxel_size;
+    let mut joints: Vec<Joint> = surfaces
+        .surfaces
         .iter()
-        .map(|(&(a, b), plane)| {
+        .map(|(&(a, b), surface)| {
             let (moved, kept) = set.joint_vertices.get(&(a, b)).copied().unwrap_or_default();
-            let normal = frame.rotation * plane.normal;
+            let planar = surface.mode == JointMode::Planar;
             Joint {
                 modules: (a as usize, b as usize),
-                plane: Some((frame.to_world(plane.normal * plane.offset), normal)),
+                mode: surface.mode,
+                plane: planar.then(|| (frame.to_world(surface.origin), frame.rotation * surface.normal)),
+                fit_deviation_m: surface.deviation * h,
                 vertices_on_plane: moved,
                 vertices_kept: kept,
             }
         })
         .collect();
+    joints.extend(surfaces.lattice.iter().map(|(&(a, b), &deviation)| Joint {
+        modules: (a as usize, b as usize),
+        mode: JointMode::Lattice,
+        plane: None,
+        fit_deviation_m: deviation * h,
+        vertices_on_plane: 0,
+        vertices_kept: 0,
+    }));
+    joints.sort_by_key(|j| j.modules);
     Ok(CutElement {
         voxels,
         labels,
@@ -199,30 +217,30 @@ pub fn first_cutters(
     clusters: usize,
     params: &CutParams,
 ) -> Result<Vec<Mesh>> {
-    let (refined, planes) = cut_labels(element, voxels, labels, distance, params)?;
-    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &planes, &voxels.frame)).meshes)
+    let (refined, surfaces) = cut_labels(element, voxels, labels, distance, params)?;
+    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &surfaces, &voxels.frame)).meshes)
 }
 
 /// Labelled cells, refined near interfaces and conformed to the element;
-/// for planar joints, relabelled by the joints' planes (and not refined:
-/// the planes, not the lattice, shape the joints), with those planes.
+/// for planar joints, relabelled by the joints' surfaces (and not refined:
+/// the surfaces, not the lattice, shape the joints), with those surfaces.
 fn cut_labels(
     element: &Mesh,
     voxels: &Voxelization,
     labels: &[i32],
     distance: &[f32],
     params: &CutParams,
-) -> Result<(RefinedLabels, JointPlanes)> {
+) -> Result<(RefinedLabels, JointSurfaces)> {
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
-    let mut planes = JointPlanes::default();
+    let mut surfaces = JointSurfaces::default();
     if params.interface == Interface::Planar {
         let estimate = joints::memory_estimate(&cells);
         let h = voxels.frame.voxel_size;
         let at_least_m = h * memory::excess(estimate).cbrt() * 1.01;
         memory::check("the planar joints", estimate, 0.0, MemoryHint::LargerVoxel { at_least_m })?;
-        planes = joints::fit_planes(&cells, voxels.coords.len());
-        joints::relabel_by_planes(&mut cells, &planes);
+        surfaces = joints::fit_surfaces(&cells, voxels.coords.len());
+        joints::relabel_by_surfaces(&mut cells, &surfaces, voxels.coords.len());
         repair_checkerboards(&mut cells)?;
     }
     let refine = match params.interface {
@@ -231,12 +249,12 @@ fn cut_labels(
     };
     let mut refined = RefinedLabels::refined(&cells, refine)?;
     surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame, CONFORM_PASSES)?;
-    Ok((refined, planes))
+    Ok((refined, surfaces))
 }
 
-fn joint_shape<'a>(params: &CutParams, planes: &'a JointPlanes, frame: &GridFrame) -> JointShape<'a> {
+fn joint_shape<'a>(params: &CutParams, surfaces: &'a JointSurfaces, frame: &GridFrame) -> JointShape<'a> {
     match params.interface {
-        Interface::Planar => JointShape::Planar(Placement { planes, gap: params.joint_gap_m / frame.voxel_size }),
+        Interface::Planar => JointShape::Planar(Placement { surfaces, gap: params.joint_gap_m / frame.voxel_size }),
         Interface::Smooth => JointShape::Smoothed(params.smoothing_steps),
         Interface::Voxel | Interface::Fine => JointShape::Lattice,
     }
