@@ -63,6 +63,29 @@ fn meshes(cut: &CutElement) -> Vec<Mesh> {
     cut.modules.solids.iter().map(|s| s.to_mesh().unwrap()).collect()
 }
 
+/// The modules of `wall` fill it exactly without overlapping, each one
+/// closed piece that passes MeshLab as OBJ and as STL (written under
+/// `scratch_name`).
+fn assert_partition(wall: &Mesh, cut: &CutElement, scratch_name: &str) {
+    let (modules, check) = measure("wall", wall, cut).unwrap();
+    let volume = wall.signed_volume();
+    assert!((check.modules_volume_sum_m3 - volume).abs() <= 1e-6 * volume, "{check:?}");
+    assert!(check.max_overlap_m3 <= 1e-9 * volume, "{check:?}");
+    assert!(modules.iter().all(|m| m.pieces == 1 && m.self_contacts == 0), "{modules:?}");
+    let dir = scratch(scratch_name);
+    let mut files = Vec::new();
+    for (i, m) in meshes(cut).iter().enumerate() {
+        let obj = dir.path(&format!("module_{i}.obj"));
+        let stl = dir.path(&format!("module_{i}.stl"));
+        write_obj(&obj, &[ObjGroup { name: "m", mesh: m, material: None }], None).unwrap();
+        write_stl(&stl, m).unwrap();
+        files.extend([obj, stl]);
+    }
+    for v in meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
+    }
+}
+
 fn assert_planar(name: &str, joints: &[JointMeasures]) {
     for j in joints {
         let rms = j.plane_rms_m.unwrap_or_else(|| panic!("{name}: joint {:?} has no plane", j.modules));
@@ -76,7 +99,7 @@ fn assert_planar(name: &str, joints: &[JointMeasures]) {
 #[test]
 fn an_oblique_joint_through_a_wall_is_one_plane_and_the_modules_partition_the_wall() {
     let (wall, cut, normal) = wall_in_two(0.0);
-    let (modules, check) = measure("wall", &wall, &cut).unwrap();
+    let (_, check) = measure("wall", &wall, &cut).unwrap();
     assert_eq!(check.joints.len(), 1, "{:?}", check.joints);
     let joint = &check.joints[0];
     assert_eq!(joint.mode, "planar");
@@ -88,22 +111,7 @@ fn an_oblique_joint_through_a_wall_is_one_plane_and_the_modules_partition_the_wa
     // The joint crosses the whole wall section: about 0.25 × 1 m over the
     // cosine of its tilt.
     assert!((0.25..0.45).contains(&joint.area_m2), "{}", joint.area_m2);
-    let volume = wall.signed_volume();
-    assert!((check.modules_volume_sum_m3 - volume).abs() <= 1e-6 * volume, "{check:?}");
-    assert!(check.max_overlap_m3 <= 1e-9 * volume, "{check:?}");
-    assert!(modules.iter().all(|m| m.pieces == 1 && m.self_contacts == 0), "{modules:?}");
-    let dir = scratch("planar_wall");
-    let mut files = Vec::new();
-    for (i, m) in meshes(&cut).iter().enumerate() {
-        let obj = dir.path(&format!("module_{i}.obj"));
-        let stl = dir.path(&format!("module_{i}.stl"));
-        write_obj(&obj, &[ObjGroup { name: "m", mesh: m, material: None }], None).unwrap();
-        write_stl(&stl, m).unwrap();
-        files.extend([obj, stl]);
-    }
-    for v in meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
-    }
+    assert_partition(&wall, &cut, "planar_wall");
 }
 
 #[test]
@@ -112,26 +120,14 @@ fn a_curved_joint_falls_back_to_a_smooth_surface_and_still_partitions_the_wall()
     assert_eq!(cut.joints.len(), 1);
     assert_eq!(cut.joints[0].mode, JointMode::Smooth, "{:?}", cut.joints[0]);
     assert!(cut.joints[0].plane.is_none() && cut.joints[0].fit_deviation_m < 0.06, "{:?}", cut.joints[0]);
-    let (modules, check) = measure("wall", &wall, &cut).unwrap();
+    let (_, check) = measure("wall", &wall, &cut).unwrap();
     let joint = &check.joints[0];
     assert_eq!(joint.mode, "smooth");
     assert!(joint.area_ratio <= 1.01 && joint.off_10_deg <= 0.01, "{joint:?}");
+    assert_partition(&wall, &cut, "smooth_wall");
     let volume = wall.signed_volume();
-    assert!((check.modules_volume_sum_m3 - volume).abs() <= 1e-6 * volume, "{check:?}");
-    assert!(check.max_overlap_m3 <= 1e-9 * volume, "{check:?}");
-    assert!(modules.iter().all(|m| m.pieces == 1 && m.self_contacts == 0), "{modules:?}");
-    let dir = scratch("smooth_wall");
-    let mut files = Vec::new();
-    for (i, m) in meshes(&cut).iter().enumerate() {
-        let stl = dir.path(&format!("module_{i}.stl"));
-        write_stl(&stl, m).unwrap();
-        files.push(stl);
-    }
-    for v in meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
-    }
     // With a 10 mm gap: the modules and the joint fill the wall, and the
-    // joint's faces lie 10 mm from the other module's.
+    // joint's volume is the gap times its area.
     let gap = 0.010;
     let (_, gapped) = wall_in_two_curved(gap);
     let (_, check) = measure("wall", &wall, &gapped).unwrap();

@@ -18,7 +18,7 @@ use crate::foundation::mesh::{split_sheets, Mesh};
 use glam::{DVec3, IVec3};
 use rayon::prelude::*;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 
 /// An axis-aligned rectangle of the fine lattice between two labels:
 /// `back` on its −axis side, `front` on its +axis side.
@@ -607,10 +607,9 @@ fn planar(
         pending.sort_unstable();
         pending.dedup();
     }
-    let fell_back: BTreeSet<[i32; 3]> = tries.keys().map(|p| p.to_array()).collect();
     let mut counts = JointVertices::new();
     for (p, (pairs, _)) in &on {
-        let stays = fell_back.contains(&p.to_array());
+        let stays = tries.contains_key(p);
         for pair in pairs {
             let c = counts.entry(*pair).or_default();
             if stays {

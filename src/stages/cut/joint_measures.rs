@@ -135,8 +135,8 @@ pub fn measure_joints(modules: &[Mesh], joints: &[Joint], mode: &str, gap: f64, 
             if faces.is_empty() {
                 return None;
             }
-            let mode = joint.map_or(mode.to_string(), |g| format!("{:?}", g.mode).to_lowercase());
-            let mut m = measure_joint(&modules[i], &faces, [i, j], plane, &mode, voxel);
+            let mode = joint.map_or(mode, |g| g.mode.name());
+            let mut m = measure_joint(&modules[i], &faces, [i, j], plane, mode, voxel);
             m.fit_deviation_m = joint.map(|g| g.fit_deviation_m);
             m.lattice_vertices = joint.map_or(0, |j| j.vertices_kept);
             m.gap_m = gap;

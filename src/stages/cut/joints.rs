@@ -28,7 +28,6 @@ use super::labels::{DenseLabels, LabelledCells, NONE};
 use crate::foundation::union_find::UnionFind;
 use glam::{DMat3, DVec3, IVec3};
 use rayon::prelude::*;
-use serde::Serialize;
 use std::collections::{BTreeMap, VecDeque};
 
 /// Tangent-plane steps toward the nearest point of a curved surface (its
@@ -49,8 +48,7 @@ pub const PLANAR_DEVIATION: f64 = 1.5;
 pub const SMOOTH_DEVIATION: f64 = 3.0;
 
 /// The shape a joint was given.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "snake_case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointMode {
     /// One plane.
     Planar,
@@ -58,6 +56,17 @@ pub enum JointMode {
     Smooth,
     /// Voxel faces (no surface came close enough).
     Lattice,
+}
+
+impl JointMode {
+    /// The mode's name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            JointMode::Planar => "planar",
+            JointMode::Smooth => "smooth",
+            JointMode::Lattice => "lattice",
+        }
+    }
 }
 
 /// A joint's surface in index space: the height `w = h(u, v)` over the
