@@ -10,7 +10,9 @@ use swarmcast::foundation::mesh::{HygieneParams, Mesh};
 use swarmcast::foundation::shapes::box_mesh;
 use swarmcast::stages::cut::joint_measures::JointMeasures;
 use swarmcast::stages::cut::report::measure;
-use swarmcast::stages::cut::{cut_element, CutElement, CutParams, Interface, JointMode};
+use swarmcast::stages::cut::{
+    add_shear_keys, cut_element, CutElement, CutParams, Interface, JointMode, ShearKeyParams,
+};
 use swarmcast::stages::voxel::{voxelize_element, VoxelParams};
 
 /// A 3 × 1 × 0.25 m wall, turned off the grid about two axes.
@@ -22,6 +24,11 @@ fn turned_wall() -> Mesh {
 /// The wall cut in two along an oblique plane through its middle: every
 /// voxel labelled by the side of the plane its centre lies on.
 fn wall_in_two(gap: f64) -> (Mesh, CutElement, DVec3) {
+    wall_in_two_with(&CutParams { interface: Interface::Planar, joint_gap_m: gap, ..Default::default() })
+}
+
+/// [`wall_in_two`] with any cut settings.
+fn wall_in_two_with(params: &CutParams) -> (Mesh, CutElement, DVec3) {
     let wall = turned_wall();
     let voxels = voxelize_element(&wall, &VoxelParams { voxel_size: 0.04, ..Default::default() }).unwrap();
     let turn = DQuat::from_rotation_z(0.3) * DQuat::from_rotation_x(0.2);
@@ -33,8 +40,7 @@ fn wall_in_two(gap: f64) -> (Mesh, CutElement, DVec3) {
         .map(|c| i32::from(normal.dot(voxels.frame.to_world(c.as_dvec3()) - middle) > 0.0))
         .collect();
     let distance = vec![0.0; labels.len()];
-    let params = CutParams { interface: Interface::Planar, joint_gap_m: gap, ..Default::default() };
-    let cut = cut_element(&wall, voxels, &labels, &distance, 2, &params, "wall").unwrap();
+    let cut = cut_element(&wall, voxels, &labels, &distance, 2, params, "wall").unwrap();
     (wall, cut, normal)
 }
 
@@ -206,4 +212,196 @@ fn a_joint_gap_without_planar_joints_is_refused() {
     let negative = check("[cut]\ninterface = \"planar\"\njoint_gap_m = -0.01\n").unwrap_err();
     assert!(negative.contains("cut.joint_gap_m must be"), "{negative}");
     assert!(check("[cut]\ninterface = \"planar\"\njoint_gap_m = 0.01\n").is_ok());
+}
+
+/// Keys of `keys`' size on the oblique wall joint, optionally a gap and a
+/// deflection field (per voxel) given.
+fn keyed_wall(keys: ShearKeyParams, gap: f64, deflection: Option<&dyn Fn(DVec3) -> f32>) -> (Mesh, CutElement) {
+    let params = CutParams { interface: Interface::Planar, joint_gap_m: gap, keys, ..Default::default() };
+    let (wall, mut cut, _) = wall_in_two_with(&params);
+    let field: Option<Vec<f32>> =
+        deflection.map(|f| cut.voxels.coords.iter().map(|c| f(cut.voxels.frame.to_world(c.as_dvec3()))).collect());
+    add_shear_keys(&mut cut, field.as_deref(), &keys).unwrap();
+    (wall, cut)
+}
+
+/// A square frustum's volume: base side `a`, top side `b`, height `h`.
+fn frustum(a: f64, b: f64, h: f64) -> f64 {
+    h / 3.0 * (a * a + b * b + a * b)
+}
+
+#[test]
+fn shear_keys_move_their_volume_exactly_from_one_module_to_the_other() {
+    let keys = ShearKeyParams { enabled: true, area_per_key_m2: 0.1, ..Default::default() };
+    let (wall, plain, _) = wall_in_two(0.0);
+    let (_, check) = measure("wall", &wall, &plain).unwrap();
+    let area = check.joints[0].area_m2;
+    let wanted = area / keys.area_per_key_m2;
+    assert!((wanted - wanted.round()).abs() < 0.3, "{area} m²: the expected count is a tie");
+    let (_, keyed) = keyed_wall(keys, 0.0, None);
+    let joint = &keyed.joints[0];
+    assert_eq!(joint.keys.keys.len(), wanted.round() as usize, "{:?}", joint.keys);
+    assert_eq!(joint.keys.dropped, 0);
+    // Each key: a 100 mm square frustum 25 mm high with 30° flanks.
+    let top = keys.width_m - 2.0 * keys.depth_m * keys.flank_deg.to_radians().tan();
+    let key = frustum(keys.width_m, top, keys.depth_m);
+    let n = joint.keys.keys.len() as f64;
+    let volumes = |cut: &CutElement| cut.modules.solids.iter().map(|s| s.volume()).collect::<Vec<_>>();
+    let (before, after) = (volumes(&plain), volumes(&keyed));
+    assert!((after[0] - before[0] - n * key).abs() < 1e-9, "gained {} for {n} keys of {key}", after[0] - before[0]);
+    assert!((before[1] - after[1] - n * key).abs() < 1e-9, "lost {} for {n} keys of {key}", before[1] - after[1]);
+    assert_partition(&wall, &keyed, "keyed_wall");
+    // The joint's plane is measured without the keys' faces.
+    let (_, check) = measure("wall", &wall, &keyed).unwrap();
+    assert_eq!(check.joints[0].shear_keys, joint.keys.keys.len());
+    assert!(check.joints[0].plane_rms_m.unwrap() <= 1e-4, "{:?}", check.joints[0]);
+}
+
+#[test]
+fn keyed_modules_a_gap_apart_stay_the_gap_apart() {
+    let gap = 0.010;
+    let keys = ShearKeyParams { enabled: true, area_per_key_m2: 0.1, ..Default::default() };
+    let (wall, cut) = keyed_wall(keys, gap, None);
+    assert!(!cut.joints[0].keys.keys.is_empty());
+    let (modules, check) = measure("wall", &wall, &cut).unwrap();
+    assert!(modules.iter().all(|m| m.pieces == 1), "{modules:?}");
+    let volume = wall.signed_volume();
+    let sum = check.modules_volume_sum_m3 + check.joint_volume_m3;
+    assert!((sum - volume).abs() <= 1e-6 * volume, "{sum} against {volume}");
+    // Closest approach of the two modules around the keys: vertex to
+    // face, both ways (parallel flanks and faces meet there).
+    let m = meshes(&cut);
+    let centres: Vec<DVec3> = cut.joints[0].keys.keys.iter().map(|k| DVec3::from_array(k.centre)).collect();
+    let near = |p: DVec3| centres.iter().any(|c| c.distance(p) < 0.15);
+    let closest = |from: &Mesh, to: &Mesh| {
+        from.positions
+            .iter()
+            .filter(|&&p| near(p))
+            .flat_map(|&p| (0..to.triangles.len()).map(move |t| point_triangle_distance(p, to.corners(t))))
+            .fold(f64::INFINITY, f64::min)
+    };
+    let apart = closest(&m[0], &m[1]).min(closest(&m[1], &m[0]));
+    assert!((apart - gap).abs() <= 1e-4, "keyed modules {apart:.5} m apart");
+    assert_partition_pieces(&cut, "keyed_gap_wall");
+}
+
+#[test]
+fn more_keys_gather_where_the_joint_deflects_more() {
+    let keys = ShearKeyParams { enabled: true, area_per_key_m2: 0.1, ..Default::default() };
+    let (_, plain) = keyed_wall(keys, 0.0, None);
+    // The upper half of the wall deflects most, the lower least.
+    let turn = DQuat::from_rotation_z(0.3) * DQuat::from_rotation_x(0.2);
+    let upper = |p: DVec3| (turn.inverse() * p).z > 0.5;
+    let (_, weighted) = keyed_wall(keys, 0.0, Some(&|p| if upper(p) { 1.0 } else { -1.0 }));
+    let (few, many) = (&plain.joints[0].keys.keys, &weighted.joints[0].keys.keys);
+    assert!(many.len() > few.len(), "{} keys with the deflection, {} without", many.len(), few.len());
+    let high = many.iter().filter(|k| upper(DVec3::from_array(k.centre))).count();
+    assert!(high > many.len() - high, "{high} of {} keys in the half that deflects more", many.len());
+}
+
+#[test]
+fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
+    use swarmcast::app::config::Config;
+    let check = |text: &str| Config::from_toml(text).unwrap().validate();
+    let fine = check("[cut]\ninterface = \"fine\"\n[cut.keys]\nenabled = true\n").unwrap_err();
+    assert!(fine.contains("cut.keys needs cut.interface = \"planar\""), "{fine}");
+    let pointed = check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\ndepth_m = 0.1\n").unwrap_err();
+    assert!(pointed.contains("has no top"), "{pointed}");
+    assert!(check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\n").is_ok());
+}
+
+/// Each module of `cut` is one closed piece that passes MeshLab as STL.
+fn assert_partition_pieces(cut: &CutElement, scratch_name: &str) {
+    let dir = scratch(scratch_name);
+    let files: Vec<_> = meshes(cut)
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            let stl = dir.path(&format!("module_{i}.stl"));
+            write_stl(&stl, m).unwrap();
+            stl
+        })
+        .collect();
+    for v in meshlab(&files) {
+        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
+    }
+}
+
+/// Distance from `p` to the triangle `t` (Ericson, Real-Time Collision
+/// Detection, 5.1.5).
+fn point_triangle_distance(p: DVec3, t: [DVec3; 3]) -> f64 {
+    let [a, b, c] = t;
+    let (ab, ac, ap) = (b - a, c - a, p - a);
+    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return p.distance(a);
+    }
+    let bp = p - b;
+    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
+    if d3 >= 0.0 && d4 <= d3 {
+        return p.distance(b);
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        return p.distance(a + ab * (d1 / (d1 - d3)));
+    }
+    let cp = p - c;
+    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
+    if d6 >= 0.0 && d5 <= d6 {
+        return p.distance(c);
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        return p.distance(a + ac * (d2 / (d2 - d6)));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
+        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
+}
+
+#[test]
+fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_joints() {
+    use rand::SeedableRng;
+    use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
+    // A seed no parameter was tuned on; the sweep in scripts/joint-sweep
+    // runs more seeds and families.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
+    let text = format!("{}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n", small_config(1, 1));
+    let config = swarmcast::app::config::Config::from_toml(&text).unwrap();
+    let dir = scratch("generated_planar");
+    for (class, family) in
+        [(ShapeClass::Custom, "shell"), (ShapeClass::Custom, "blob"), (ShapeClass::Combinatorial, "curved_soffit")]
+    {
+        let mesh = generate(class, family, &mut rng, ParamRange::Holdout).unwrap().mesh;
+        let e = modularize_element(&mesh, &config, &Ctx::default(), family).unwrap();
+        let row = PartitionRow::from(&e.partition);
+        assert!(row.exact(), "{family}: {row:?}");
+        assert!(e.kernel.iter().all(|m| m.pieces == 1), "{family}: a module in pieces");
+        // Planar (or smooth) joints, or every joint fine where the planar
+        // cut was not exact.
+        let fell_back = e.partition.interface_fallback.is_some();
+        assert!(
+            e.partition.joints.iter().all(|j| (j.mode == "fine") == fell_back),
+            "{family}: {:?}",
+            e.partition.joints.iter().map(|j| &j.mode).collect::<Vec<_>>()
+        );
+        let files: Vec<_> = e
+            .clustered
+            .modules
+            .solids
+            .iter()
+            .enumerate()
+            .map(|(i, s)| {
+                let stl = dir.path(&format!("{family}_{i}.stl"));
+                write_stl(&stl, &s.to_mesh().unwrap()).unwrap();
+                stl
+            })
+            .collect();
+        for v in meshlab(&files) {
+            assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
+        }
+    }
 }

@@ -29,7 +29,7 @@ use crate::foundation::output::OutputDir;
 use crate::stages::agents::{auto_modules, convergence_plot, snapshot_png, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, ElementClass};
 use crate::stages::cut::report::{add_deflection_means, measure, ModuleMeasures, PartitionCheck};
-use crate::stages::cut::{random_line_modules, BaselineParams, CutElement};
+use crate::stages::cut::{add_shear_keys, random_line_modules, BaselineParams, CutElement};
 use crate::stages::fem::{field, FemParams, VoxelField};
 use crate::stages::print::{print_module, PrintParams, PrintedModule};
 use crate::stages::voxel::{voxelize_element, Voxelization};
@@ -214,9 +214,10 @@ pub fn cluster_element(model: &Path, unit: Unit, element: &str, config: &Config,
         ModuleCount::Word(Auto::Auto) => module_count(config, &voxelize_element(element.mesh(), &config.voxel)?),
     };
     let params = BaselineParams { modules, seed: config.seed, voxel: config.voxel, cut: config.cut };
-    let clustered = random_line_modules(element.mesh(), name, &params)?;
-    let (mut kernel, partition) = measure(name, element.mesh(), &clustered)?;
+    let mut clustered = random_line_modules(element.mesh(), name, &params)?;
     let deflection = deflection_field(&clustered.voxels, &config.deflection, name)?;
+    add_shear_keys(&mut clustered, deflection.as_ref().map(|d| d.field.mapped.as_slice()), &config.cut.keys)?;
+    let (mut kernel, partition) = measure(name, element.mesh(), &clustered)?;
     if let Some(d) = &deflection {
         add_deflection_means(&mut kernel, &clustered, &d.field.mapped);
     }

@@ -340,6 +340,10 @@ impl Config {
                 "cut.joint_gap_m needs cut.interface = \"planar\" (a gap is set back from each joint's plane)".into()
             );
         }
+        self.cut.keys.validate()?;
+        if self.cut.keys.enabled && self.cut.interface != Interface::Planar {
+            return Err("cut.keys needs cut.interface = \"planar\" (keys stand on a joint's plane)".into());
+        }
         if self.agents.density_kg_m3.is_nan() || self.agents.density_kg_m3 <= 0.0 {
             return Err("agents.density_kg_m3 must be positive".into());
         }

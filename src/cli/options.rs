@@ -143,6 +143,10 @@ pub(crate) struct CutArgs {
     /// Gap between modules at each joint, metres (planar) [cut.joint_gap_m].
     #[arg(long, value_name = "METRES")]
     joint_gap: Option<f64>,
+    /// Shear keys on every planar joint above [cut.keys] min_joint_area_m2
+    /// [cut.keys.enabled].
+    #[arg(long)]
+    shear_keys: bool,
 }
 
 impl CutArgs {
@@ -156,7 +160,8 @@ impl CutArgs {
         set(options, "cut.interface", interface)?;
         set(options, "cut.refine", self.refine)?;
         set(options, "cut.smoothing_steps", self.smoothing)?;
-        set(options, "cut.joint_gap_m", self.joint_gap)
+        set(options, "cut.joint_gap_m", self.joint_gap)?;
+        set(options, "cut.keys.enabled", self.shear_keys.then_some(true))
     }
 }
 

@@ -1,4 +1,4 @@
-//! Exact crossing of a vertical ray with a triangle.
+//! Exact crossing of a vertical ray with a triangle, and of two triangles.
 //!
 //! The ray starts at `p` and goes up (+z). To make edges and vertices
 //! unambiguous, `p` is perturbed symbolically by (ε, ε²) in x and y
@@ -98,4 +98,46 @@ pub(crate) fn z_at(corners: [DVec3; 3], p: DVec3) -> f64 {
 pub(crate) fn orient_2d(a: DVec2, b: DVec2, c: DVec2) -> f64 {
     let c2 = |p: DVec2| Coord { x: p.x, y: p.y };
     orient2d(c2(a), c2(b), c2(c))
+}
+
+/// Whether two triangles cross properly: an edge of one passes through the
+/// inside of the other, both strictly (exact signs). Touching at a shared
+/// vertex or edge, or lying in one plane, is not crossing: a fold over a
+/// shared edge is the orientation's business.
+pub(crate) fn triangles_cross(a: [DVec3; 3], b: [DVec3; 3]) -> bool {
+    edge_through(a, b) || edge_through(b, a)
+}
+
+/// Whether an edge of `a` passes strictly through the inside of `b`.
+fn edge_through(a: [DVec3; 3], b: [DVec3; 3]) -> bool {
+    let [p, q, r] = b.map(c3);
+    let sides = a.map(|x| orient3d(p, q, r, c3(x)));
+    (0..3).any(|k| {
+        let (s, e) = (a[k], a[(k + 1) % 3]);
+        if sides[k] * sides[(k + 1) % 3] >= 0.0 {
+            return false;
+        }
+        let (s3, e3) = (c3(s), c3(e));
+        let turns = [orient3d(s3, e3, p, q), orient3d(s3, e3, q, r), orient3d(s3, e3, r, p)];
+        turns.iter().all(|&t| t > 0.0) || turns.iter().all(|&t| t < 0.0)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_triangles_are_told_from_touching_ones() {
+        let flat = [DVec3::ZERO, DVec3::X * 2.0, DVec3::Y * 2.0];
+        let through = [DVec3::new(0.5, 0.5, -1.0), DVec3::new(0.5, 0.5, 1.0), DVec3::new(3.0, 3.0, 0.5)];
+        assert!(triangles_cross(flat, through));
+        // Sharing a vertex, or an edge, folded or not: no crossing.
+        let fan = [DVec3::ZERO, DVec3::new(-1.0, 0.0, 1.0), DVec3::new(0.0, -1.0, 1.0)];
+        assert!(!triangles_cross(flat, fan));
+        let hinge = [DVec3::X * 2.0, DVec3::Y * 2.0, DVec3::new(0.0, 0.0, 1.0)];
+        assert!(!triangles_cross(flat, hinge));
+        let above = flat.map(|p| p + DVec3::Z);
+        assert!(!triangles_cross(flat, above));
+    }
 }

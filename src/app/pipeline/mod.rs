@@ -37,7 +37,7 @@ use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
 use crate::stages::agents::{auto_modules, run_variants, AgentParams, Run, VariantMetrics};
 use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ModuleMeasures, PartitionCheck};
-use crate::stages::cut::{cut_element, CutElement};
+use crate::stages::cut::{add_shear_keys, cut_element, CutElement};
 use crate::stages::print::{print_module, PrintedModule};
 use crate::stages::voxel::voxelize_element;
 use rayon::prelude::*;
@@ -175,7 +175,9 @@ pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -
     let run = runs.swap_remove(best);
     ctx.stage(name, "cutting");
     let clustered = timed(&mut times.cut, || {
-        cut_element(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)
+        let mut cut = cut_element(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)?;
+        add_shear_keys(&mut cut, mapped, &config.cut.keys)?;
+        Ok::<_, crate::Error>(cut)
     })?;
     let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
         let (mut kernel, partition) = measure(name, mesh, &clustered)?;

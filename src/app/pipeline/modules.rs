@@ -6,6 +6,7 @@ use crate::stages::agents::{Limits, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
+use crate::stages::cut::InterfaceFallback;
 use crate::stages::print::PrintedModule;
 use glam::DVec3;
 use serde::Serialize;
@@ -216,6 +217,10 @@ pub struct PartitionRow {
     pub joint_volume_m3: f64,
     /// Per joint its shape and roughness.
     pub joints: Vec<JointMeasures>,
+    /// Set when planar joints gave no exact partition and the element was
+    /// cut with fine interfaces instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interface_fallback: Option<InterfaceFallback>,
 }
 
 impl PartitionRow {
@@ -237,6 +242,7 @@ impl From<&PartitionCheck> for PartitionRow {
             max_overlap_m3: e.max_overlap_m3,
             joint_volume_m3: e.joint_volume_m3,
             joints: e.joints.clone(),
+            interface_fallback: e.interface_fallback,
         }
     }
 }

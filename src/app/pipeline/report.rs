@@ -176,6 +176,9 @@ fn element_section(s: &mut String, e: &ElementRow) {
         (None, None) => String::new(),
     };
     let _ = writeln!(s, "{how} Modules' volumes sum to {:.6} m³ of {:.6} m³ (relative difference {:.1e}); largest overlap {:.1e} m³. Files: `{}/`.\n", p.modules_volume_sum_m3, p.volume_m3, p.relative_difference, p.max_overlap_m3, e.folder);
+    if let Some(f) = &p.interface_fallback {
+        let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's): the element was cut with fine interfaces instead.\n", f.volume_error_m3);
+    }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
     let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | overhang m² | support m³ | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---|");
     for m in &e.modules {
@@ -228,18 +231,27 @@ fn element_section(s: &mut String, e: &ElementRow) {
     joint_table(s, &p.joints);
 }
 
+/// A joint's keys: how many, and how many found no place.
+fn keys_cell(j: &JointMeasures) -> String {
+    match (j.shear_keys, j.keys_dropped) {
+        (0, 0) => "–".into(),
+        (k, 0) => k.to_string(),
+        (k, d) => format!("{k} ({d} dropped)"),
+    }
+}
+
 /// The joints of an element: shape, plane, flatness and roughness.
 fn joint_table(s: &mut String, joints: &[JointMeasures]) {
     if joints.is_empty() {
         return;
     }
-    let _ = writeln!(s, "\n| joint | mode | area m² | plane normal | RMS off plane mm | area ratio | > 10° off | rim share | lattice vertices | gap mm |\n|---|---|---:|---|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "\n| joint | mode | area m² | plane normal | RMS off plane mm | area ratio | > 10° off | rim share | lattice vertices | gap mm | keys |\n|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|");
     for j in joints {
         let normal = j.plane_normal.map_or("–".into(), |n| format!("{:.3}, {:.3}, {:.3}", n[0], n[1], n[2]));
         let rim = if j.area_m2 > 0.0 { j.rim_area_m2 / j.area_m2 } else { 0.0 };
         let _ = writeln!(
             s,
-            "| {}–{} | {} | {:.3} | {normal} | {} | {:.4} | {:.1} % | {:.0} % | {} | {:.1} |",
+            "| {}–{} | {} | {:.3} | {normal} | {} | {:.4} | {:.1} % | {:.0} % | {} | {:.1} | {} |",
             j.modules[0],
             j.modules[1],
             j.mode,
@@ -249,7 +261,8 @@ fn joint_table(s: &mut String, joints: &[JointMeasures]) {
             100.0 * j.off_10_deg,
             100.0 * rim,
             j.lattice_vertices,
-            j.gap_m * 1e3
+            j.gap_m * 1e3,
+            keys_cell(j)
         );
     }
 }

@@ -61,6 +61,19 @@ impl Mesh {
         (merged.positions.len() < self.positions.len() && merged.is_closed_two_manifold()).then_some(merged)
     }
 
+    /// This closed mesh with its vertices at exactly the same position
+    /// merged and the zero-thickness fins that leaves dropped: where a
+    /// Boolean union leaves two sheets of the surface lying on each other
+    /// (a crack of no volume), which any file that merges vertices by
+    /// position would make non-manifold. `None` when no two vertices
+    /// coincide, or when the result would not be a closed 2-manifold
+    /// (the surface really touches itself there).
+    pub fn without_pinched_fins(&self) -> Option<Mesh> {
+        let mut merged = self.merged_by(|p| p.to_array().map(f64::to_bits), |p| p);
+        merged.drop_fins();
+        (merged.positions.len() < self.positions.len() && merged.is_closed_two_manifold()).then_some(merged)
+    }
+
     /// Removes every pair of triangles on the same three vertices with
     /// opposite windings: a fin of zero thickness (what a sliver between
     /// two merged vertices flattens into), which bounds no volume.

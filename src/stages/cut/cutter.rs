@@ -9,6 +9,7 @@
 //! has as a corner is inserted into the edges of the rectangles it lies
 //! on, so no rectangle has a T-junction and every cutter is watertight.
 
+use super::crossings::crossing_triangles;
 use super::joints::Placement;
 use super::labels::NONE;
 use super::lattice::{fine_index, COORD_BITS};
@@ -525,19 +526,22 @@ fn planar(
             placement.place(x, pairs, owner).filter(|_| f > 0.0).map(|y| x.lerp(y, f))
         }
     };
-    // The joint triangles of every cutter, as (cutter, rectangle,
-    // triangle), and per moving vertex those it is a corner of. A cutter's
-    // outer faces lie outside the element (beyond the band's first layer),
-    // so one folding there is taken to change no module (the partition
-    // check would show it); keeping its vertex would fold the joint
-    // instead.
+    // The joint triangles of every cutter (strict: all its triangles with
+    // a corner that moves), as (cutter, rectangle, triangle), and per
+    // moving vertex those it is a corner of. A cutter's outer faces lie
+    // outside the element (beyond the band's first layer), so one folding
+    // there is taken to change no module; next to a thin part it can, and
+    // the partition check then asks for the strict placement.
+    let (moving, strict, is_joint) = (&on, placement.strict, &is_joint);
     let checks: Vec<(u32, u32, u32)> = sides
         .iter()
         .enumerate()
         .flat_map(|(l, side)| {
-            side.iter()
-                .filter(|(i, _)| is_joint[*i])
-                .flat_map(move |&(i, _)| (0..triangles[i].len()).map(move |t| (l as u32, i as u32, t as u32)))
+            side.iter().filter(|(i, _)| strict || is_joint[*i]).flat_map(move |&(i, _)| {
+                (0..triangles[i].len())
+                    .filter(move |&t| triangles[i][t].iter().any(|p| moving.contains_key(p)))
+                    .map(move |t| (l as u32, i as u32, t as u32))
+            })
         })
         .collect();
     // The direction each joint face is seen from: its joint's normal there,
@@ -572,38 +576,59 @@ fn planar(
     // checks the triangles whose corners changed in the last (all, first).
     let mut tries: HashMap<IVec3, u32> = HashMap::default();
     let mut pending: Vec<u32> = (0..checks.len() as u32).collect();
-    while !pending.is_empty() {
-        let mut folds: Vec<[i32; 3]> = pending
-            .par_iter()
-            .flat_map_iter(|&k| {
-                let (l, i, t) = checks[k as usize];
-                let owner = gap.then_some(l as i32);
-                let at = |p: IVec3| -> (DVec3, bool) {
-                    match position(p, tries.get(&p).copied().unwrap_or(0), owner) {
-                        Some(x) => (x, true),
-                        None => (lattice(p), false),
+    // Folds first, then crossings: a vertex of a triangle that passes
+    // through another of its cutter falls back as for a fold, and the
+    // triangles around it are checked for folds again.
+    loop {
+        while !pending.is_empty() {
+            let mut folds: Vec<[i32; 3]> = pending
+                .par_iter()
+                .flat_map_iter(|&k| {
+                    let (l, i, t) = checks[k as usize];
+                    let owner = gap.then_some(l as i32);
+                    let at = |p: IVec3| -> (DVec3, bool) {
+                        match position(p, tries.get(&p).copied().unwrap_or(0), owner) {
+                            Some(x) => (x, true),
+                            None => (lattice(p), false),
+                        }
+                    };
+                    let t = triangles[i as usize][t as usize];
+                    let moved = t.map(at);
+                    let normal = view[i as usize];
+                    let n = (moved[1].0 - moved[0].0).cross(moved[2].0 - moved[0].0);
+                    let folded =
+                        moved.iter().any(|m| m.1) && !(n.dot(normal) > FOLD * n.length() && n.length() > 1e-12);
+                    let mut keep: Vec<[i32; 3]> = Vec::new();
+                    if folded {
+                        let movable: Vec<IVec3> = (0..3).filter(|&k| moved[k].1).map(|k| t[k]).collect();
+                        let edge: Vec<IVec3> =
+                            movable.iter().copied().filter(|p| on[p].0.len() > 1 || on[p].1).collect();
+                        keep = if edge.is_empty() { movable } else { edge }.iter().map(|p| p.to_array()).collect();
                     }
-                };
-                let t = triangles[i as usize][t as usize];
-                let moved = t.map(at);
-                let normal = view[i as usize];
-                let n = (moved[1].0 - moved[0].0).cross(moved[2].0 - moved[0].0);
-                let folded = moved.iter().any(|m| m.1) && !(n.dot(normal) > FOLD * n.length() && n.length() > 1e-12);
-                let mut keep: Vec<[i32; 3]> = Vec::new();
-                if folded {
-                    let movable: Vec<IVec3> = (0..3).filter(|&k| moved[k].1).map(|k| t[k]).collect();
-                    let edge: Vec<IVec3> = movable.iter().copied().filter(|p| on[p].0.len() > 1 || on[p].1).collect();
-                    keep = if edge.is_empty() { movable } else { edge }.iter().map(|p| p.to_array()).collect();
-                }
-                keep
-            })
-            .collect();
-        folds.sort_unstable();
-        folds.dedup();
-        for p in &folds {
-            *tries.entry(IVec3::from_array(*p)).or_default() += 1;
+                    keep
+                })
+                .collect();
+            folds.sort_unstable();
+            folds.dedup();
+            for p in &folds {
+                *tries.entry(IVec3::from_array(*p)).or_default() += 1;
+            }
+            pending = folds.iter().flat_map(|p| corner_of[&IVec3::from_array(*p)].iter().copied()).collect();
+            pending.sort_unstable();
+            pending.dedup();
         }
-        pending = folds.iter().flat_map(|p| corner_of[&IVec3::from_array(*p)].iter().copied()).collect();
+        if !placement.strict {
+            break;
+        }
+        let at = |p: IVec3, owner: Option<i32>| position(p, tries.get(&p).copied().unwrap_or(0), owner);
+        let crossed = crossing_vertices(sides, triangles, &at, lattice, gap);
+        if crossed.is_empty() {
+            break;
+        }
+        for p in &crossed {
+            *tries.entry(*p).or_default() += 1;
+        }
+        pending = crossed.iter().filter_map(|p| corner_of.get(p)).flatten().copied().collect();
         pending.sort_unstable();
         pending.dedup();
     }
@@ -628,6 +653,46 @@ fn planar(
         Placed::Shared(moves(None))
     };
     (placed, counts)
+}
+
+/// The moving vertices of every cutter triangle that crosses another
+/// triangle, at the positions `at` gives (`None`: the lattice), sorted.
+/// Without a gap the cutters share their positions, and a triangle of one
+/// may cross another's (two outer faces where a joint meets the band's
+/// rim), so all faces are checked together, each once; with one, each
+/// cutter on its own.
+fn crossing_vertices(
+    sides: &[Vec<(usize, bool)>],
+    triangles: &[Vec<[IVec3; 3]>],
+    at: &(dyn Fn(IVec3, Option<i32>) -> Option<DVec3> + Sync),
+    lattice: &(dyn Fn(IVec3) -> DVec3 + Sync),
+    gap: bool,
+) -> Vec<IVec3> {
+    let crossing = |corners: Vec<[IVec3; 3]>, owner: Option<i32>| -> Vec<IVec3> {
+        let moved: Vec<[Option<DVec3>; 3]> = corners.iter().map(|t| t.map(|p| at(p, owner))).collect();
+        let placed: Vec<[DVec3; 3]> =
+            corners.iter().zip(&moved).map(|(t, m)| [0, 1, 2].map(|k| m[k].unwrap_or_else(|| lattice(t[k])))).collect();
+        let any: Vec<bool> = moved.iter().map(|m| m.iter().any(Option::is_some)).collect();
+        crossing_triangles(&placed, &any)
+            .into_iter()
+            .flat_map(|t| (0..3).filter(|&k| moved[t][k].is_some()).map(|k| corners[t][k]).collect::<Vec<_>>())
+            .collect()
+    };
+    let mut out: Vec<IVec3> = if gap {
+        sides
+            .par_iter()
+            .enumerate()
+            .flat_map_iter(|(l, side)| {
+                let corners = side.iter().flat_map(|&(i, _)| triangles[i].iter().copied()).collect();
+                crossing(corners, Some(l as i32))
+            })
+            .collect()
+    } else {
+        crossing(triangles.iter().flatten().copied().collect(), None)
+    };
+    out.sort_unstable_by_key(|p| p.to_array());
+    out.dedup();
+    out
 }
 
 /// The share of its move a vertex makes after `halvings` folds: 1, ½, ¼,

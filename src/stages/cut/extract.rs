@@ -53,7 +53,27 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<CutModul
     let (solids, welded) = weld_single_precision(element, cut)?;
     let mut modules = reassign_fragments(solids)?;
     modules.welded_vertices = welded;
+    modules.solids = modules.solids.into_iter().map(close_fins).collect::<Result<_>>()?;
     Ok(modules)
+}
+
+/// A module whose surface lies on itself (a fragment joined along a crack
+/// of no volume) with the crack closed ([`Mesh::without_pinched_fins`]):
+/// same volume and vertices, one sheet fewer. As it was if that would not
+/// be one closed piece of the same volume.
+fn close_fins(solid: Solid) -> Result<Solid> {
+    if self_contacts(&solid)? == 0 {
+        return Ok(solid);
+    }
+    let mesh = solid.to_mesh()?;
+    let Some(closed) = mesh.without_pinched_fins() else { return Ok(solid) };
+    if closed.piece_count() != mesh.piece_count() {
+        return Ok(solid);
+    }
+    match Solid::from_mesh(&closed, "a module with a crack closed") {
+        Ok(s) if (s.volume() - solid.volume()).abs() <= 1e-12 * solid.volume().abs().max(1e-9) => Ok(s),
+        _ => Ok(solid),
+    }
 }
 
 /// Merges the vertices of every module that single precision cannot tell
@@ -126,6 +146,21 @@ fn weld_single_precision(element: &Mesh, solids: Vec<Solid>) -> Result<(Vec<Soli
         }
     }
     Ok((out, welded))
+}
+
+/// The largest volume two modules share, over every pair whose surfaces
+/// touch (in parallel, each pair on its own copies).
+pub(crate) fn largest_overlap(solids: &[Solid]) -> Result<f64> {
+    let meshes = solids.iter().map(Solid::to_mesh).collect::<Result<Vec<_>>>()?;
+    let slack = meshes.iter().filter_map(|m| m.bounds()).map(|b| b.diagonal()).fold(0.0, f64::max) * 1e-9;
+    let pairs = crate::foundation::mesh::touching_pairs(&meshes, slack);
+    let copies =
+        pairs.iter().map(|&(i, j)| Ok((solids[i].try_clone()?, solids[j].try_clone()?))).collect::<Result<Vec<_>>>()?;
+    let overlaps = copies
+        .into_par_iter()
+        .map(|(a, b)| Ok(a.intersection(&b, "two modules' overlap").map_or(0.0, |s| s.volume())))
+        .collect::<Result<Vec<f64>>>()?;
+    Ok(overlaps.into_iter().fold(0.0, f64::max))
 }
 
 /// Whether two vertices of different modules are one point computed twice:

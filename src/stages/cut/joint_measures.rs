@@ -73,6 +73,13 @@ pub struct JointMeasures {
     pub rim_pieces: usize,
     /// Area of those faces, m².
     pub rim_area_m2: f64,
+    /// Shear keys on the joint (their faces are not part of its area).
+    pub shear_keys: usize,
+    /// Keys the joint's area asked for that found no place or failed the
+    /// exact check.
+    pub keys_dropped: usize,
+    /// Volume the keys moved from the higher module to the lower, m³.
+    pub key_volume_m3: f64,
 }
 
 fn key(p: DVec3) -> [u32; 3] {
@@ -130,7 +137,13 @@ pub fn measure_joints(modules: &[Mesh], joints: &[Joint], mode: &str, gap: f64, 
                     let back = point - n * (gap / 2.0);
                     (faces_on_plane(&modules[i], back, n), Some((back, n)))
                 }
-                plane => (joint_faces(&modules[i], &modules[j], voxel, gap), plane),
+                plane => {
+                    let mut faces = joint_faces(&modules[i], &modules[j], voxel, gap);
+                    if let (Some(g), Some((point, n))) = (joint, plane) {
+                        faces.retain(|&t| !on_a_key(&modules[i], t, g, point, n));
+                    }
+                    (faces, plane)
+                }
             };
             if faces.is_empty() {
                 return None;
@@ -140,6 +153,11 @@ pub fn measure_joints(modules: &[Mesh], joints: &[Joint], mode: &str, gap: f64, 
             m.fit_deviation_m = joint.map(|g| g.fit_deviation_m);
             m.lattice_vertices = joint.map_or(0, |j| j.vertices_kept);
             m.gap_m = gap;
+            if let Some(g) = joint {
+                m.shear_keys = g.keys.keys.len();
+                m.keys_dropped = g.keys.dropped;
+                m.key_volume_m3 = g.keys.keys.iter().map(|k| k.key_volume_m3).sum();
+            }
             Some(m)
         })
         .collect()
@@ -235,7 +253,23 @@ fn measure_joint(
         off_20_deg: share(off20),
         rim_pieces,
         rim_area_m2: rim_area,
+        shear_keys: 0,
+        keys_dropped: 0,
+        key_volume_m3: 0.0,
     }
+}
+
+/// Whether triangle `t` of the lower module is a face of one of the
+/// joint's shear keys: off the plane and within a key's reach.
+fn on_a_key(mesh: &Mesh, t: usize, joint: &Joint, point: DVec3, n: DVec3) -> bool {
+    let centre = mesh.corners(t).iter().sum::<DVec3>() / 3.0;
+    let w = n.dot(centre - point);
+    w.abs() > ON_PLANE
+        && joint.keys.keys.iter().any(|k| {
+            let along = centre - DVec3::from_array(k.centre);
+            let w = n.dot(along);
+            (-ON_PLANE..=k.height_m + ON_PLANE).contains(&w) && (along - n * w).length() <= k.footprint_radius_m
+        })
 }
 
 /// A piece of a joint face.

@@ -448,6 +448,11 @@ pub struct Placement<'a> {
     /// Joint gap in index units: each cluster's cutter is set back by half
     /// of it from each of its joints' surfaces.
     pub gap: f64,
+    /// Whether a moved vertex also falls back where a cutter's outer face
+    /// would fold or a triangle would cross another cutter triangle
+    /// (slower, and more vertices fall back: for elements where the joint
+    /// faces' fold check alone left the cut inexact).
+    pub strict: bool,
 }
 
 /// Pull of a junction vertex toward its lattice position (index units⁻²):
@@ -521,7 +526,7 @@ mod tests {
     #[test]
     fn a_joint_vertex_lands_on_its_plane_and_a_gap_sets_each_side_back() {
         let planes = placement(&[((0, 1), DVec3::new(1.0, 1.0, 0.0), 0.3)]);
-        let p = Placement { surfaces: &planes, gap: 0.2 };
+        let p = Placement { surfaces: &planes, gap: 0.2, strict: false };
         let at = DVec3::new(0.5, -0.5, 2.5);
         let shared = p.place(at, &[(0, 1)], None).unwrap();
         assert!(planes.surfaces[&(0, 1)].distance(shared).abs() < 1e-12);
@@ -534,7 +539,7 @@ mod tests {
     #[test]
     fn a_junction_vertex_lands_where_its_planes_meet() {
         let planes = placement(&[((0, 1), DVec3::X, 0.2), ((0, 2), DVec3::Y, -0.1), ((1, 2), DVec3::Z, 0.3)]);
-        let p = Placement { surfaces: &planes, gap: 0.0 };
+        let p = Placement { surfaces: &planes, gap: 0.0, strict: false };
         let x = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2), (1, 2)], None).unwrap();
         // Within the anchor's pull (5 %) of where they meet.
         assert!(x.distance(DVec3::new(0.2, -0.1, 0.3)) < 0.05 * 0.7, "{x}");

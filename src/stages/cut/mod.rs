@@ -22,11 +22,13 @@
 //! every such configuration, at both resolutions.
 
 pub mod baseline;
+mod crossings;
 mod cutter;
 mod extract;
 mod fragments;
 pub mod joint_measures;
 pub mod joints;
+pub mod keys;
 mod labels;
 mod lattice;
 mod refine;
@@ -36,7 +38,7 @@ mod surface;
 pub use baseline::{random_line_modules, BaselineParams};
 pub use cutter::{cutters, Cutters, JointShape};
 pub use extract::{extract_modules, self_contacts, CutModules};
-use extract::{finish_modules, intersect_all};
+use extract::{finish_modules, intersect_all, largest_overlap};
 pub use labels::{extend_labels, repair_checkerboards, LabelledCells, NONE};
 pub use refine::RefinedLabels;
 
@@ -48,6 +50,7 @@ use crate::stages::voxel::Voxelization;
 use glam::DVec3;
 pub use joints::JointMode;
 use joints::{JointSurfaces, Placement};
+pub use keys::{add_shear_keys, JointKeys, ShearKey, ShearKeyParams};
 use serde::{Deserialize, Serialize};
 
 /// How module interfaces are shaped.
@@ -84,11 +87,20 @@ pub struct CutParams {
     /// Gap between modules at their joints, metres ([`Interface::Planar`]
     /// only): each module is set back by half of it from each joint.
     pub joint_gap_m: f64,
+    /// Shear keys on planar joints ([`add_shear_keys`]).
+    pub keys: ShearKeyParams,
 }
 
 impl Default for CutParams {
     fn default() -> Self {
-        CutParams { band: 2, interface: Interface::Fine, refine: 4, smoothing_steps: 10, joint_gap_m: 0.0 }
+        CutParams {
+            band: 2,
+            interface: Interface::Fine,
+            refine: 4,
+            smoothing_steps: 10,
+            joint_gap_m: 0.0,
+            keys: ShearKeyParams::default(),
+        }
     }
 }
 
@@ -110,6 +122,8 @@ pub struct Joint {
     /// Cutter vertices that fell back from the surface (part of the way,
     /// or on the lattice) because moving them would fold a cutter triangle.
     pub vertices_kept: usize,
+    /// Shear keys on it ([`add_shear_keys`]).
+    pub keys: JointKeys,
 }
 
 /// An element cut into modules: the cut stage's result.
@@ -131,11 +145,21 @@ pub struct CutElement {
     pub interface: Interface,
     /// The joint gap it was cut with, m.
     pub joint_gap_m: f64,
+    /// Set when the interface asked for gave no exact partition and the
+    /// element was cut with fine interfaces instead.
+    pub fallback: Option<InterfaceFallback>,
 }
 
 /// Cuts `element` into `clusters` modules along the voxel clusters
 /// `labels` (one per voxel of `voxels`, with `distance` to the cluster's
 /// source in voxels).
+///
+/// A planar cut whose modules do not sum to the element or overlap (a
+/// moved vertex the fold check missed made a cutter cross itself or a
+/// neighbour) is placed again strictly (outer faces' folds and crossings
+/// checked too); if that is not exact either, the element is cut with
+/// [`Interface::Fine`], and [`CutElement::fallback`] says so: the
+/// partition stays exact whatever the input.
 pub fn cut_element(
     element: &Mesh,
     voxels: Voxelization,
@@ -145,9 +169,63 @@ pub fn cut_element(
     params: &CutParams,
     name: &str,
 ) -> Result<CutElement> {
+    let once = |voxels: Voxelization, params: &CutParams, strict: bool| {
+        cut_once(element, voxels, labels, distance, clusters, params, strict, name)
+    };
+    if params.interface != Interface::Planar {
+        return once(voxels, params, false);
+    }
+    // Exact cuts sum to within 1e-12 of the element and overlap by less;
+    // a gap only takes volume away.
+    let volume = element.signed_volume();
+    let error = |cut: &CutElement| -> Result<f64> {
+        let sum = cut.modules.solids.iter().map(|s| s.volume()).sum::<f64>() - volume;
+        let off = if params.joint_gap_m > 0.0 { sum.max(0.0) } else { sum.abs() };
+        Ok(off.max(largest_overlap(&cut.modules.solids)?))
+    };
+    let planar = once(voxels.clone(), params, false)?;
+    if error(&planar)? <= EXACT * volume.abs() {
+        return Ok(planar);
+    }
+    let strict = once(voxels.clone(), params, true)?;
+    let off = error(&strict)?;
+    if off <= EXACT * volume.abs() {
+        return Ok(strict);
+    }
+    let fine = CutParams { interface: Interface::Fine, joint_gap_m: 0.0, ..*params };
+    let mut cut = once(voxels, &fine, false)?;
+    cut.fallback = Some(InterfaceFallback { from: Interface::Planar, volume_error_m3: off });
+    Ok(cut)
+}
+
+/// Relative volume error within which a cut counts as exact.
+const EXACT: f64 = 1e-9;
+
+/// Why an element was cut with other interfaces than asked.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct InterfaceFallback {
+    /// The interface asked for.
+    pub from: Interface,
+    /// How far its modules' volumes summed from the element's, or the
+    /// largest volume two of them shared, whichever is larger, m³.
+    pub volume_error_m3: f64,
+}
+
+/// One cut; `strict` planar placement checks crossings too.
+#[allow(clippy::too_many_arguments)]
+fn cut_once(
+    element: &Mesh,
+    voxels: Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+    strict: bool,
+    name: &str,
+) -> Result<CutElement> {
     let frame = &voxels.frame;
     let (mut refined, surfaces) = cut_labels(element, &voxels, labels, distance, params)?;
-    let shape = joint_shape(params, &surfaces, frame);
+    let shape = joint_shape(params, &surfaces, frame, strict);
     let mut set = cutters(&refined, clusters, frame, &shape);
     let mut solids = intersect_all(element, &set.meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
@@ -179,6 +257,7 @@ pub fn cut_element(
                 fit_deviation_m: surface.deviation * h,
                 vertices_on_plane: moved,
                 vertices_kept: kept,
+                keys: JointKeys::default(),
             }
         })
         .collect();
@@ -189,6 +268,7 @@ pub fn cut_element(
         fit_deviation_m: deviation * h,
         vertices_on_plane: 0,
         vertices_kept: 0,
+        keys: JointKeys::default(),
     }));
     joints.sort_by_key(|j| j.modules);
     Ok(CutElement {
@@ -200,6 +280,7 @@ pub fn cut_element(
         joints,
         interface: params.interface,
         joint_gap_m: if params.interface == Interface::Planar { params.joint_gap_m } else { 0.0 },
+        fallback: None,
     })
 }
 
@@ -218,7 +299,7 @@ pub fn first_cutters(
     params: &CutParams,
 ) -> Result<Vec<Mesh>> {
     let (refined, surfaces) = cut_labels(element, voxels, labels, distance, params)?;
-    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &surfaces, &voxels.frame)).meshes)
+    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &surfaces, &voxels.frame, false)).meshes)
 }
 
 /// Labelled cells, refined near interfaces and conformed to the element;
@@ -252,9 +333,11 @@ fn cut_labels(
     Ok((refined, surfaces))
 }
 
-fn joint_shape<'a>(params: &CutParams, surfaces: &'a JointSurfaces, frame: &GridFrame) -> JointShape<'a> {
+fn joint_shape<'a>(params: &CutParams, surfaces: &'a JointSurfaces, frame: &GridFrame, strict: bool) -> JointShape<'a> {
     match params.interface {
-        Interface::Planar => JointShape::Planar(Placement { surfaces, gap: params.joint_gap_m / frame.voxel_size }),
+        Interface::Planar => {
+            JointShape::Planar(Placement { surfaces, gap: params.joint_gap_m / frame.voxel_size, strict })
+        }
         Interface::Smooth => JointShape::Smoothed(params.smoothing_steps),
         Interface::Voxel | Interface::Fine => JointShape::Lattice,
     }

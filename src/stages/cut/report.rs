@@ -69,6 +69,10 @@ pub struct PartitionCheck {
     pub joint_volume_m3: f64,
     /// Per joint between two modules, its shape and roughness.
     pub joints: Vec<JointMeasures>,
+    /// Set when the interface asked for gave no exact partition and the
+    /// element was cut with fine interfaces instead.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interface_fallback: Option<super::InterfaceFallback>,
 }
 
 /// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
@@ -95,6 +99,7 @@ pub fn measure(name: &str, element: &Mesh, clustered: &CutElement) -> Result<(Ve
         check.joint_volume_m3 = Solid::from_mesh(element, name)?.difference(&union, "the joint gaps")?.volume();
     }
     let mode = serde_json::to_value(clustered.interface).ok().and_then(|v| v.as_str().map(String::from));
+    check.interface_fallback = clustered.fallback;
     check.joints = measure_joints(
         &meshes,
         &clustered.joints,
@@ -170,6 +175,7 @@ fn measure_meshes(
         welded_vertices,
         joint_volume_m3: 0.0,
         joints: Vec::new(),
+        interface_fallback: None,
     };
     Ok((reports, element))
 }
