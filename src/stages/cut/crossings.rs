@@ -20,10 +20,18 @@ pub(crate) fn crossing_triangles(triangles: &[[DVec3; 3]], moved: &[bool]) -> Ve
         (lo.x..=hi.x)
             .flat_map(move |x| (lo.y..=hi.y).flat_map(move |y| (lo.z..=hi.z).map(move |z| IVec3::new(x, y, z))))
     };
+    // Only the cells the tested triangles reach are hashed.
     let mut grid: HashMap<IVec3, Vec<u32>> = HashMap::default();
+    for (_, t) in triangles.iter().enumerate().filter(|(i, _)| moved[*i]) {
+        for c in cells(t) {
+            grid.entry(c).or_default();
+        }
+    }
     for (i, t) in triangles.iter().enumerate() {
         for c in cells(t) {
-            grid.entry(c).or_default().push(i as u32);
+            if let Some(list) = grid.get_mut(&c) {
+                list.push(i as u32);
+            }
         }
     }
     let mut out = Vec::new();

@@ -576,6 +576,7 @@ fn planar(
     // checks the triangles whose corners changed in the last (all, first).
     let mut tries: HashMap<IVec3, u32> = HashMap::default();
     let mut pending: Vec<u32> = (0..checks.len() as u32).collect();
+    let mut dirty: Option<HashSet<IVec3>> = None;
     // Folds first, then crossings: a vertex of a triangle that passes
     // through another of its cutter falls back as for a fold, and the
     // triangles around it are checked for folds again.
@@ -612,6 +613,9 @@ fn planar(
             folds.dedup();
             for p in &folds {
                 *tries.entry(IVec3::from_array(*p)).or_default() += 1;
+                if let Some(d) = dirty.as_mut() {
+                    d.insert(IVec3::from_array(*p));
+                }
             }
             pending = folds.iter().flat_map(|p| corner_of[&IVec3::from_array(*p)].iter().copied()).collect();
             pending.sort_unstable();
@@ -621,13 +625,17 @@ fn planar(
             break;
         }
         let at = |p: IVec3, owner: Option<i32>| position(p, tries.get(&p).copied().unwrap_or(0), owner);
-        let crossed = crossing_vertices(sides, triangles, &at, lattice, gap);
+        let crossed = crossing_vertices(sides, triangles, &at, lattice, dirty.as_ref(), gap);
         if crossed.is_empty() {
             break;
         }
+        // Later rounds test only triangles with a corner that moved since.
+        let mut changed = HashSet::default();
         for p in &crossed {
             *tries.entry(*p).or_default() += 1;
+            changed.insert(*p);
         }
+        dirty = Some(changed);
         pending = crossed.iter().filter_map(|p| corner_of.get(p)).flatten().copied().collect();
         pending.sort_unstable();
         pending.dedup();
@@ -656,7 +664,8 @@ fn planar(
 }
 
 /// The moving vertices of every cutter triangle that crosses another
-/// triangle, at the positions `at` gives (`None`: the lattice), sorted.
+/// triangle, at the positions `at` gives (`None`: the lattice), sorted;
+/// with `dirty`, only triangles with a corner in it are tested.
 /// Without a gap the cutters share their positions, and a triangle of one
 /// may cross another's (two outer faces where a joint meets the band's
 /// rim), so all faces are checked together, each once; with one, each
@@ -666,13 +675,22 @@ fn crossing_vertices(
     triangles: &[Vec<[IVec3; 3]>],
     at: &(dyn Fn(IVec3, Option<i32>) -> Option<DVec3> + Sync),
     lattice: &(dyn Fn(IVec3) -> DVec3 + Sync),
+    dirty: Option<&HashSet<IVec3>>,
     gap: bool,
 ) -> Vec<IVec3> {
     let crossing = |corners: Vec<[IVec3; 3]>, owner: Option<i32>| -> Vec<IVec3> {
-        let moved: Vec<[Option<DVec3>; 3]> = corners.iter().map(|t| t.map(|p| at(p, owner))).collect();
+        // Each vertex placed once, not once per triangle corner.
+        let mut placed_at: HashMap<IVec3, Option<DVec3>> = HashMap::default();
+        let moved: Vec<[Option<DVec3>; 3]> =
+            corners.iter().map(|t| t.map(|p| *placed_at.entry(p).or_insert_with(|| at(p, owner)))).collect();
         let placed: Vec<[DVec3; 3]> =
             corners.iter().zip(&moved).map(|(t, m)| [0, 1, 2].map(|k| m[k].unwrap_or_else(|| lattice(t[k])))).collect();
-        let any: Vec<bool> = moved.iter().map(|m| m.iter().any(Option::is_some)).collect();
+        // Tested: triangles that moved (since the last test, if `dirty`).
+        let any: Vec<bool> = moved
+            .iter()
+            .zip(&corners)
+            .map(|(m, t)| m.iter().any(Option::is_some) && dirty.is_none_or(|d| t.iter().any(|p| d.contains(p))))
+            .collect();
         crossing_triangles(&placed, &any)
             .into_iter()
             .flat_map(|t| (0..3).filter(|&k| moved[t][k].is_some()).map(|k| corners[t][k]).collect::<Vec<_>>())
