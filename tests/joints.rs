@@ -1,7 +1,7 @@
 //! Planar joints (`interface = "planar"`): one plane per joint, the exact
 //! partition kept, and a joint gap that sets each module back.
 
-use crate::common::{fixture, scratch, small_config};
+use crate::common::{fixture, point_triangle_distance, scratch, small_config};
 use crate::meshlab::meshlab;
 use glam::{DQuat, DVec3};
 use swarmcast::app::pipeline::{modularize_element, Ctx, PartitionRow};
@@ -78,14 +78,23 @@ fn assert_partition(wall: &Mesh, cut: &CutElement, scratch_name: &str) {
     assert!((check.modules_volume_sum_m3 - volume).abs() <= 1e-6 * volume, "{check:?}");
     assert!(check.max_overlap_m3 <= 1e-9 * volume, "{check:?}");
     assert!(modules.iter().all(|m| m.pieces == 1 && m.self_contacts == 0), "{modules:?}");
+    assert_pass_meshlab(&meshes(cut), scratch_name, true);
+}
+
+/// Each of `modules` is one closed piece that passes MeshLab as STL (and
+/// as OBJ with `obj`), written under `scratch_name`.
+fn assert_pass_meshlab(modules: &[Mesh], scratch_name: &str, obj: bool) {
     let dir = scratch(scratch_name);
     let mut files = Vec::new();
-    for (i, m) in meshes(cut).iter().enumerate() {
-        let obj = dir.path(&format!("module_{i}.obj"));
+    for (i, m) in modules.iter().enumerate() {
         let stl = dir.path(&format!("module_{i}.stl"));
-        write_obj(&obj, &[ObjGroup { name: "m", mesh: m, material: None }], None).unwrap();
         write_stl(&stl, m).unwrap();
-        files.extend([obj, stl]);
+        files.push(stl);
+        if obj {
+            let path = dir.path(&format!("module_{i}.obj"));
+            write_obj(&path, &[ObjGroup { name: "m", mesh: m, material: None }], None).unwrap();
+            files.push(path);
+        }
     }
     for v in meshlab(&files) {
         assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
@@ -282,7 +291,7 @@ fn keyed_modules_a_gap_apart_stay_the_gap_apart() {
     };
     let apart = closest(&m[0], &m[1]).min(closest(&m[1], &m[0]));
     assert!((apart - gap).abs() <= 1e-4, "keyed modules {apart:.5} m apart");
-    assert_partition_pieces(&cut, "keyed_gap_wall");
+    assert_pass_meshlab(&m, "keyed_gap_wall", false);
 }
 
 #[test]
@@ -310,58 +319,6 @@ fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
     assert!(check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\n").is_ok());
 }
 
-/// Each module of `cut` is one closed piece that passes MeshLab as STL.
-fn assert_partition_pieces(cut: &CutElement, scratch_name: &str) {
-    let dir = scratch(scratch_name);
-    let files: Vec<_> = meshes(cut)
-        .iter()
-        .enumerate()
-        .map(|(i, m)| {
-            let stl = dir.path(&format!("module_{i}.stl"));
-            write_stl(&stl, m).unwrap();
-            stl
-        })
-        .collect();
-    for v in meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
-    }
-}
-
-/// Distance from `p` to the triangle `t` (Ericson, Real-Time Collision
-/// Detection, 5.1.5).
-fn point_triangle_distance(p: DVec3, t: [DVec3; 3]) -> f64 {
-    let [a, b, c] = t;
-    let (ab, ac, ap) = (b - a, c - a, p - a);
-    let (d1, d2) = (ab.dot(ap), ac.dot(ap));
-    if d1 <= 0.0 && d2 <= 0.0 {
-        return p.distance(a);
-    }
-    let bp = p - b;
-    let (d3, d4) = (ab.dot(bp), ac.dot(bp));
-    if d3 >= 0.0 && d4 <= d3 {
-        return p.distance(b);
-    }
-    let vc = d1 * d4 - d3 * d2;
-    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
-        return p.distance(a + ab * (d1 / (d1 - d3)));
-    }
-    let cp = p - c;
-    let (d5, d6) = (ab.dot(cp), ac.dot(cp));
-    if d6 >= 0.0 && d5 <= d6 {
-        return p.distance(c);
-    }
-    let vb = d5 * d2 - d1 * d6;
-    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
-        return p.distance(a + ac * (d2 / (d2 - d6)));
-    }
-    let va = d3 * d6 - d5 * d4;
-    if va <= 0.0 && d4 - d3 >= 0.0 && d5 - d6 >= 0.0 {
-        return p.distance(b + (c - b) * ((d4 - d3) / ((d4 - d3) + (d5 - d6))));
-    }
-    let denom = 1.0 / (va + vb + vc);
-    p.distance(a + ab * (vb * denom) + ac * (vc * denom))
-}
-
 #[test]
 fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_joints() {
     use rand::SeedableRng;
@@ -371,7 +328,6 @@ fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_join
     let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
     let text = format!("{}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n", small_config(1, 1));
     let config = swarmcast::app::config::Config::from_toml(&text).unwrap();
-    let dir = scratch("generated_planar");
     for (class, family) in
         [(ShapeClass::Custom, "shell"), (ShapeClass::Custom, "blob"), (ShapeClass::Combinatorial, "curved_soffit")]
     {
@@ -388,20 +344,6 @@ fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_join
             "{family}: {:?}",
             e.partition.joints.iter().map(|j| &j.mode).collect::<Vec<_>>()
         );
-        let files: Vec<_> = e
-            .clustered
-            .modules
-            .solids
-            .iter()
-            .enumerate()
-            .map(|(i, s)| {
-                let stl = dir.path(&format!("{family}_{i}.stl"));
-                write_stl(&stl, &s.to_mesh().unwrap()).unwrap();
-                stl
-            })
-            .collect();
-        for v in meshlab(&files) {
-            assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
-        }
+        assert_pass_meshlab(&meshes(&e.clustered), &format!("generated_{family}"), false);
     }
 }

@@ -177,7 +177,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
     };
     let _ = writeln!(s, "{how} Modules' volumes sum to {:.6} m³ of {:.6} m³ (relative difference {:.1e}); largest overlap {:.1e} m³. Files: `{}/`.\n", p.modules_volume_sum_m3, p.volume_m3, p.relative_difference, p.max_overlap_m3, e.folder);
     if let Some(f) = &p.interface_fallback {
-        let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's): the element was cut with fine interfaces instead.\n", f.volume_error_m3);
+        let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's): the element was cut with fine interfaces instead, without a joint gap or shear keys.\n", f.volume_error_m3);
     }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
     let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | overhang m² | support m³ | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---|");

@@ -62,10 +62,10 @@ pub(crate) fn finish_modules(element: &Mesh, cut: Vec<Solid>) -> Result<CutModul
 /// same volume and vertices, one sheet fewer. As it was if that would not
 /// be one closed piece of the same volume.
 fn close_fins(solid: Solid) -> Result<Solid> {
-    if self_contacts(&solid)? == 0 {
+    let mesh = solid.to_mesh()?;
+    if mesh_self_contacts(&mesh) == 0 {
         return Ok(solid);
     }
-    let mesh = solid.to_mesh()?;
     let Some(closed) = mesh.without_pinched_fins() else { return Ok(solid) };
     if closed.piece_count() != mesh.piece_count() {
         return Ok(solid);
@@ -179,9 +179,13 @@ const ROUNDING: f64 = 1e-14;
 /// same position once rounded to single precision, as a single-precision
 /// file (STL) would merge them into a non-manifold vertex or edge.
 pub fn self_contacts(solid: &Solid) -> Result<usize> {
-    let mesh = solid.to_mesh()?;
+    Ok(mesh_self_contacts(&solid.to_mesh()?))
+}
+
+/// [`self_contacts`] of a solid's mesh.
+fn mesh_self_contacts(mesh: &Mesh) -> usize {
     let mut seen = HashSet::with_capacity(mesh.positions.len());
-    Ok(mesh.positions.iter().filter(|p| !seen.insert(p.as_vec3().to_array().map(f32::to_bits))).count())
+    mesh.positions.iter().filter(|p| !seen.insert(p.as_vec3().to_array().map(f32::to_bits))).count()
 }
 
 /// Vertex positions in single precision, where neighbouring modules'

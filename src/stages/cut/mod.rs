@@ -183,17 +183,19 @@ pub fn cut_element(
         let off = if params.joint_gap_m > 0.0 { sum.max(0.0) } else { sum.abs() };
         Ok(off.max(largest_overlap(&cut.modules.solids)?))
     };
-    let planar = once(voxels.clone(), params, false)?;
+    // A retry takes the voxels back from the cut it replaces.
+    let planar = once(voxels, params, false)?;
     if error(&planar)? <= EXACT * volume.abs() {
         return Ok(planar);
     }
-    let strict = once(voxels.clone(), params, true)?;
+    let strict = once(planar.voxels, params, true)?;
     let off = error(&strict)?;
     if off <= EXACT * volume.abs() {
         return Ok(strict);
     }
+    // Fine interfaces have no gap and no keys: the fallback says so.
     let fine = CutParams { interface: Interface::Fine, joint_gap_m: 0.0, ..*params };
-    let mut cut = once(voxels, &fine, false)?;
+    let mut cut = once(strict.voxels, &fine, false)?;
     cut.fallback = Some(InterfaceFallback { from: Interface::Planar, volume_error_m3: off });
     Ok(cut)
 }
