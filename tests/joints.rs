@@ -11,7 +11,7 @@ use swarmcast::foundation::shapes::box_mesh;
 use swarmcast::stages::cut::joint_measures::JointMeasures;
 use swarmcast::stages::cut::report::measure;
 use swarmcast::stages::cut::{
-    add_shear_keys, cut_element, CutElement, CutParams, Interface, JointMode, ShearKeyParams,
+    add_shear_keys, cut_element, CheckLevel, CutElement, CutParams, Interface, JointMode, ShearKeyParams,
 };
 use swarmcast::stages::voxel::{voxelize_element, VoxelParams};
 
@@ -97,7 +97,7 @@ fn assert_pass_meshlab(modules: &[Mesh], scratch_name: &str, obj: bool) {
         }
     }
     for v in meshlab(&files) {
-        assert!(v.two_manifold && v.boundary_edges == 0 && v.components == 1, "{} fails MeshLab", v.file);
+        assert!(v.is_closed_piece(), "{scratch_name}: {v}");
     }
 }
 
@@ -317,6 +317,38 @@ fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
     let pointed = check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\ndepth_m = 0.1\n").unwrap_err();
     assert!(pointed.contains("has no top"), "{pointed}");
     assert!(check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\n").is_ok());
+}
+
+/// The holdout shell of seed 4242 (as in the test below), whose first
+/// planar placement is not exact: its cut is placed again.
+fn retried_planar_shell() -> (Mesh, swarmcast::app::config::Config) {
+    use rand::SeedableRng;
+    use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
+    let text = format!("{}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n", small_config(1, 1));
+    let mesh = generate(ShapeClass::Custom, "shell", &mut rng, ParamRange::Holdout).unwrap().mesh;
+    (mesh, swarmcast::app::config::Config::from_toml(&text).unwrap())
+}
+
+#[test]
+fn a_planar_cut_placed_again_is_identical_at_any_thread_count() {
+    let (mesh, config) = retried_planar_shell();
+    let cut_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| modularize_element(&mesh, &config, &Ctx::default(), "shell").unwrap())
+    };
+    let (one, two) = (cut_with(1), cut_with(2));
+    // The retry is what this test is about: the first placement must have
+    // been inexact (if it no longer is, pick another element).
+    let level = one.partition.placement_checks;
+    assert!(matches!(level, Some(CheckLevel::NearElement | CheckLevel::Everywhere)), "{level:?}");
+    assert_eq!(level, two.partition.placement_checks);
+    let bits = |m: &Mesh| {
+        (m.positions.iter().map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>(), m.triangles.clone())
+    };
+    let (a, b) = (meshes(&one.clustered), meshes(&two.clustered));
+    assert_eq!(a.len(), b.len());
+    assert!(a.iter().zip(&b).all(|(a, b)| bits(a) == bits(b)), "a module differs between 1 and 2 threads");
 }
 
 #[test]

@@ -17,6 +17,23 @@ pub struct Verdict {
     pub volume: Option<f64>,
 }
 
+impl Verdict {
+    /// One closed two-manifold piece.
+    pub fn is_closed_piece(&self) -> bool {
+        self.two_manifold && self.boundary_edges == 0 && self.components == 1
+    }
+}
+
+impl std::fmt::Display for Verdict {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: MeshLab: two-manifold {}, {} boundary edges, {} components",
+            self.file, self.two_manifold, self.boundary_edges, self.components
+        )
+    }
+}
+
 pub fn meshlab(files: &[PathBuf]) -> Vec<Verdict> {
     let out = Command::new("python3")
         .arg(root().join("tests/meshlab_check.py"))
@@ -77,14 +94,7 @@ fn every_sample_element_passes_meshlab() {
     let verdicts = meshlab(&files);
     assert_eq!(verdicts.len(), 2 * model.elements.len());
     for (v, e) in verdicts.iter().zip(model.elements.iter().flat_map(|e| [e, e])) {
-        assert!(
-            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
-            "{}: manifold {}, {} boundary edges, {} components",
-            v.file,
-            v.two_manifold,
-            v.boundary_edges,
-            v.components
-        );
+        assert!(v.is_closed_piece(), "{v}");
         assert_close(v.volume.unwrap(), e.mesh().signed_volume(), 1e-5, &v.file);
     }
 }

@@ -158,14 +158,7 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     let verdicts = crate::meshlab::meshlab(&paths);
     assert_eq!(verdicts.len(), paths.len(), "MeshLab checked every module");
     for (v, (_, volume)) in verdicts.iter().zip(&modules) {
-        assert!(
-            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
-            "{}: MeshLab: two-manifold {}, {} boundary edges, {} components",
-            v.file,
-            v.two_manifold,
-            v.boundary_edges,
-            v.components
-        );
+        assert!(v.is_closed_piece(), "{v}");
         assert!(
             close(v.volume.unwrap(), *volume, 1e-5),
             "{}: MeshLab volume {:?} vs report {volume}",

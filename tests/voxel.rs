@@ -224,14 +224,7 @@ fn partition_is_exact(interface: swarmcast::stages::cut::Interface) {
             files.extend([obj, stl]);
         }
         for v in crate::meshlab::meshlab(&files) {
-            assert!(
-                v.two_manifold && v.boundary_edges == 0 && v.components == 1,
-                "{what}: {}: {} {} {}",
-                v.file,
-                v.two_manifold,
-                v.boundary_edges,
-                v.components
-            );
+            assert!(v.is_closed_piece(), "{what}: {v}");
         }
         // No voxel steps outside: every module vertex lies on the element's
         // surface (within single-precision welding) or on another module (an
@@ -349,14 +342,7 @@ fn cluster_command_writes_modules_meshlab_accepts_byte_identically() {
         }
     }
     for v in crate::meshlab::meshlab(&files) {
-        assert!(
-            v.two_manifold && v.boundary_edges == 0 && v.components == 1,
-            "{}: {} {} {}",
-            v.file,
-            v.two_manifold,
-            v.boundary_edges,
-            v.components
-        );
+        assert!(v.is_closed_piece(), "{v}");
         assert!(v.volume.unwrap() > 0.0);
     }
     // Same seed, one thread or two: byte-identical outputs.

@@ -6,7 +6,7 @@ use crate::stages::agents::{Limits, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
-use crate::stages::cut::InterfaceFallback;
+use crate::stages::cut::{CheckLevel, InterfaceFallback};
 use crate::stages::print::PrintedModule;
 use glam::DVec3;
 use serde::Serialize;
@@ -221,6 +221,9 @@ pub struct PartitionRow {
     /// cut with fine interfaces instead.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interface_fallback: Option<InterfaceFallback>,
+    /// For planar joints, the checks their exact placement needed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement_checks: Option<CheckLevel>,
 }
 
 impl PartitionRow {
@@ -243,6 +246,7 @@ impl From<&PartitionCheck> for PartitionRow {
             joint_volume_m3: e.joint_volume_m3,
             joints: e.joints.clone(),
             interface_fallback: e.interface_fallback,
+            placement_checks: e.placement_checks,
         }
     }
 }

@@ -6,6 +6,7 @@ use super::{ElementRow, Totals};
 use crate::app::config::Config;
 use crate::stages::classify::Class;
 use crate::stages::cut::joint_measures::JointMeasures;
+use crate::stages::cut::CheckLevel;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -177,7 +178,12 @@ fn element_section(s: &mut String, e: &ElementRow) {
     };
     let _ = writeln!(s, "{how} Modules' volumes sum to {:.6} m³ of {:.6} m³ (relative difference {:.1e}); largest overlap {:.1e} m³. Files: `{}/`.\n", p.modules_volume_sum_m3, p.volume_m3, p.relative_difference, p.max_overlap_m3, e.folder);
     if let Some(f) = &p.interface_fallback {
-        let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's): the element was cut with fine interfaces instead, without a joint gap or shear keys.\n", f.volume_error_m3);
+        let why = if f.module_defect { ", or a module fell apart or would not be manifold in an STL file" } else { "" };
+        let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's{why}): the element was cut with fine interfaces instead, without a joint gap or shear keys.\n", f.volume_error_m3);
+    }
+    if let Some(level @ (CheckLevel::NearElement | CheckLevel::Everywhere)) = p.placement_checks {
+        let kept: usize = p.joints.iter().map(|j| j.lattice_vertices).sum();
+        let _ = writeln!(s, "Planar joints: the first placement was not exact, so moves that folded or crossed a cutter triangle {} fell back too ({kept} joint vertices kept off their planes in all).\n", if level == CheckLevel::NearElement { "near the element" } else { "anywhere" });
     }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
     let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | overhang m² | support m³ | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---|");

@@ -12,8 +12,8 @@ use glam::{DVec3, IVec3};
 use rustc_hash::FxHashMap as HashMap;
 
 /// Indices of the triangles that cross another of `triangles` (at least
-/// one of the two `moved`), sorted.
-pub(crate) fn crossing_triangles(triangles: &[[DVec3; 3]], moved: &[bool]) -> Vec<usize> {
+/// one of the two `moved`, and one `counted`), sorted.
+pub(crate) fn crossing_triangles(triangles: &[[DVec3; 3]], moved: &[bool], counted: &[bool]) -> Vec<usize> {
     let cells = |t: &[DVec3; 3]| {
         let lo = t.iter().fold(DVec3::INFINITY, |m, p| m.min(*p)).floor().as_ivec3();
         let hi = t.iter().fold(DVec3::NEG_INFINITY, |m, p| m.max(*p)).floor().as_ivec3();
@@ -39,7 +39,11 @@ pub(crate) fn crossing_triangles(triangles: &[[DVec3; 3]], moved: &[bool]) -> Ve
         let mut near: Vec<u32> = cells(t).filter_map(|c| grid.get(&c)).flatten().copied().collect();
         near.sort_unstable();
         near.dedup();
-        for j in near.into_iter().map(|j| j as usize).filter(|&j| j != i && (j > i || !moved[j])) {
+        for j in near
+            .into_iter()
+            .map(|j| j as usize)
+            .filter(|&j| j != i && (j > i || !moved[j]) && (counted[i] || counted[j]))
+        {
             if triangles_cross(*t, triangles[j]) {
                 out.extend([i, j]);
             }

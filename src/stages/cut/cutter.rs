@@ -10,7 +10,7 @@
 //! on, so no rectangle has a T-junction and every cutter is watertight.
 
 use super::crossings::crossing_triangles;
-use super::joints::Placement;
+use super::joints::{Placement, PlacementChecks};
 use super::labels::NONE;
 use super::lattice::{fine_index, COORD_BITS};
 use super::refine::RefinedLabels;
@@ -532,14 +532,18 @@ fn planar(
     // outside the element (beyond the band's first layer), so one folding
     // there is taken to change no module; next to a thin part it can, and
     // the partition check then asks for the strict placement.
-    let (moving, strict, is_joint) = (&on, placement.strict, &is_joint);
+    let (moving, is_joint, reach) = (&on, &is_joint, &placement.checks);
     let checks: Vec<(u32, u32, u32)> = sides
         .iter()
         .enumerate()
         .flat_map(|(l, side)| {
-            side.iter().filter(|(i, _)| strict || is_joint[*i]).flat_map(move |&(i, _)| {
+            side.iter().filter(|(i, _)| reach.any() || is_joint[*i]).flat_map(move |&(i, _)| {
                 (0..triangles[i].len())
-                    .filter(move |&t| triangles[i][t].iter().any(|p| moving.contains_key(p)))
+                    .filter(move |&t| {
+                        let corners = triangles[i][t];
+                        corners.iter().any(|p| moving.contains_key(p))
+                            && (is_joint[i] || reach.reaches(&corners.map(lattice)))
+                    })
                     .map(move |t| (l as u32, i as u32, t as u32))
             })
         })
@@ -621,11 +625,11 @@ fn planar(
             pending.sort_unstable();
             pending.dedup();
         }
-        if !placement.strict {
+        if !placement.checks.any() {
             break;
         }
         let at = |p: IVec3, owner: Option<i32>| position(p, tries.get(&p).copied().unwrap_or(0), owner);
-        let crossed = crossing_vertices(sides, triangles, &at, lattice, dirty.as_ref(), gap);
+        let crossed = crossing_vertices(sides, triangles, &at, lattice, dirty.as_ref(), gap, &placement.checks);
         if crossed.is_empty() {
             break;
         }
@@ -665,7 +669,8 @@ fn planar(
 
 /// The moving vertices of every cutter triangle that crosses another
 /// triangle, at the positions `at` gives (`None`: the lattice), sorted;
-/// with `dirty`, only triangles with a corner in it are tested.
+/// with `dirty`, only triangles with a corner in it are tested, and only
+/// pairs one of which `checks` reaches.
 /// Without a gap the cutters share their positions, and a triangle of one
 /// may cross another's (two outer faces where a joint meets the band's
 /// rim), so all faces are checked together, each once; with one, each
@@ -677,6 +682,7 @@ fn crossing_vertices(
     lattice: &(dyn Fn(IVec3) -> DVec3 + Sync),
     dirty: Option<&HashSet<IVec3>>,
     gap: bool,
+    checks: &PlacementChecks,
 ) -> Vec<IVec3> {
     let crossing = |corners: Vec<[IVec3; 3]>, owner: Option<i32>| -> Vec<IVec3> {
         // Each vertex placed once, not once per triangle corner.
@@ -691,7 +697,8 @@ fn crossing_vertices(
             .zip(&corners)
             .map(|(m, t)| m.iter().any(Option::is_some) && dirty.is_none_or(|d| t.iter().any(|p| d.contains(p))))
             .collect();
-        crossing_triangles(&placed, &any)
+        let reaches: Vec<bool> = placed.iter().map(|t| checks.reaches(t)).collect();
+        crossing_triangles(&placed, &any, &reaches)
             .into_iter()
             .flat_map(|t| (0..3).filter(|&k| moved[t][k].is_some()).map(|k| corners[t][k]).collect::<Vec<_>>())
             .collect()

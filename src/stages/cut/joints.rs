@@ -28,6 +28,7 @@ use super::labels::{DenseLabels, LabelledCells, NONE};
 use crate::foundation::union_find::UnionFind;
 use glam::{DMat3, DVec3, IVec3};
 use rayon::prelude::*;
+use rustc_hash::FxHashSet as HashSet;
 use std::collections::{BTreeMap, VecDeque};
 
 /// Tangent-plane steps toward the nearest point of a curved surface (its
@@ -223,7 +224,7 @@ pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
         }
     }
     let fitted: Vec<((i32, i32), Result<JointSurface, f64>)> =
-        faces.into_par_iter().map(|(pair, (centres, area))| (pair, fit(&centres, area))).collect();
+        faces.par_iter().map(|(&pair, (centres, area))| (pair, fit(centres, *area))).collect();
     let mut out = JointSurfaces::default();
     for (pair, fit) in fitted {
         match fit {
@@ -235,7 +236,140 @@ pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
             }
         }
     }
+    let centres: BTreeMap<(i32, i32), &[DVec3]> = faces.iter().map(|(&p, (c, _))| (p, c.as_slice())).collect();
+    make_planes_meet(&mut out, &centres);
     out
+}
+
+/// Weight of a change of a planar joint's normal against its faces'
+/// displacements in [`make_planes_meet`] (per face, voxels²): it fixes the
+/// scale of each cluster's affine function.
+const NORMAL_PRIOR: f64 = 1.0;
+
+/// Replaces the planar joints' planes by the nearest ones that meet
+/// consistently: the planes where two of per-cluster affine functions
+/// `f_c(x) = a_c · x + b_c` are equal (a power diagram's), so that the
+/// joints of three clusters share a line and of four a point, and a
+/// junction vertex can lie on all its planes. Least squares over every
+/// planar joint of how far the new plane lies from its own at its faces,
+/// and of its normal's change ([`NORMAL_PRIOR`]), solved by conjugate
+/// gradients over the clusters' graph: a joint whose planes need not meet
+/// another's keeps its own. A joint whose faces then lie more than
+/// [`PLANAR_DEVIATION`] from its plane keeps its own too.
+fn make_planes_meet(surfaces: &mut JointSurfaces, centres: &BTreeMap<(i32, i32), &[DVec3]>) {
+    let planar: Vec<(i32, i32)> =
+        surfaces.surfaces.iter().filter(|(_, s)| s.mode == JointMode::Planar).map(|(&p, _)| p).collect();
+    if planar.is_empty() {
+        return;
+    }
+    let mut index: BTreeMap<i32, usize> = BTreeMap::new();
+    for &(a, b) in &planar {
+        for c in [a, b] {
+            let next = index.len();
+            index.entry(c).or_insert(next);
+        }
+    }
+    // Coordinates about the faces' mean keep the normal equations well
+    // conditioned.
+    let all = planar.iter().flat_map(|p| centres[p].iter());
+    let count = planar.iter().map(|p| centres[p].len()).sum::<usize>() as f64;
+    let centre = all.sum::<DVec3>() / count;
+    // Per joint: Q = W (α P + Σ [x;1][x;1]ᵀ / F) and c = W α [n; 0] with
+    // W = F faces, over z = (a, b)_high − (a, b)_low.
+    type M4 = [[f64; 4]; 4];
+    let edges: Vec<(usize, usize, M4, [f64; 4])> = planar
+        .iter()
+        .map(|p| {
+            let s = &surfaces.surfaces[p];
+            let mut q = [[0.0; 4]; 4];
+            for x in centres[p] {
+                let y = [x.x - centre.x, x.y - centre.y, x.z - centre.z, 1.0];
+                for (r, row) in q.iter_mut().enumerate() {
+                    for (c, v) in row.iter_mut().enumerate() {
+                        *v += y[r] * y[c];
+                    }
+                }
+            }
+            let f = centres[p].len() as f64;
+            for (k, row) in q.iter_mut().enumerate().take(3) {
+                row[k] += NORMAL_PRIOR * f;
+            }
+            // Its own plane, z₀ = (n, −n · (origin − centre)): c = Q z₀.
+            let own = [s.normal.x, s.normal.y, s.normal.z, -s.normal.dot(s.origin - centre)];
+            let c: [f64; 4] = std::array::from_fn(|r| (0..4).map(|k| q[r][k] * own[k]).sum());
+            (index[&p.0], index[&p.1], q, c)
+        })
+        .collect();
+    let unknowns = 4 * index.len();
+    // A x = Σ Dᵀ Q D x (+ a small ridge that fixes each component's
+    // constant), b = Σ Dᵀ c.
+    let apply = |x: &[f64], out: &mut [f64]| {
+        out.iter_mut().zip(x).for_each(|(o, v)| *o = RIDGE * v);
+        for (lo, hi, q, _) in &edges {
+            let z: [f64; 4] = std::array::from_fn(|k| x[4 * hi + k] - x[4 * lo + k]);
+            for r in 0..4 {
+                let qz = (0..4).map(|c| q[r][c] * z[c]).sum::<f64>();
+                out[4 * hi + r] += qz;
+                out[4 * lo + r] -= qz;
+            }
+        }
+    };
+    let mut rhs = vec![0.0; unknowns];
+    for (lo, hi, _, c) in &edges {
+        for k in 0..4 {
+            rhs[4 * hi + k] += c[k];
+            rhs[4 * lo + k] -= c[k];
+        }
+    }
+    let x = conjugate_gradients(&apply, &rhs, CG_ITERATIONS.max(4 * unknowns));
+    for (p, (lo, hi, _, _)) in planar.iter().zip(&edges) {
+        let g = DVec3::new(x[4 * hi] - x[4 * lo], x[4 * hi + 1] - x[4 * lo + 1], x[4 * hi + 2] - x[4 * lo + 2]);
+        let h = x[4 * hi + 3] - x[4 * lo + 3];
+        let s = surfaces.surfaces.get_mut(p).unwrap();
+        if !(g.length() > 1e-9 && g.dot(s.normal) > 0.0) {
+            continue;
+        }
+        // g · (x − centre) + h = 0.
+        let normal = g.normalize();
+        let offset = normal.dot(centre) - h / g.length();
+        let mut plane = JointSurface::plane(normal, offset, s.faces);
+        plane.origin = s.origin - normal * (normal.dot(s.origin) - offset);
+        plane.deviation = centres[p].iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));
+        if plane.deviation <= PLANAR_DEVIATION {
+            *s = plane;
+        }
+    }
+}
+
+/// Ridge of [`make_planes_meet`]'s normal equations: far below any joint's
+/// weight, it only fixes what the joints leave free.
+const RIDGE: f64 = 1e-9;
+
+/// Least iterations of its conjugate gradients (more for larger systems).
+const CG_ITERATIONS: usize = 200;
+
+/// `A x = b` for a symmetric positive definite `A` given as a product,
+/// from 0, until the residual is 1e-12 of `b` or after `iterations`.
+fn conjugate_gradients(apply: &dyn Fn(&[f64], &mut [f64]), b: &[f64], iterations: usize) -> Vec<f64> {
+    let dot = |u: &[f64], v: &[f64]| u.iter().zip(v).map(|(a, b)| a * b).sum::<f64>();
+    let mut x = vec![0.0; b.len()];
+    let mut r = b.to_vec();
+    let mut p = r.clone();
+    let mut ap = vec![0.0; b.len()];
+    let (mut rr, stop) = (dot(&r, &r), dot(b, b) * 1e-24);
+    for _ in 0..iterations {
+        if rr <= stop {
+            break;
+        }
+        apply(&p, &mut ap);
+        let alpha = rr / dot(&p, &ap);
+        x.iter_mut().zip(&p).for_each(|(x, p)| *x += alpha * p);
+        r.iter_mut().zip(&ap).for_each(|(r, ap)| *r -= alpha * ap);
+        let next = dot(&r, &r);
+        p.iter_mut().zip(&r).for_each(|(p, r)| *p = r + next / rr * *p);
+        rr = next;
+    }
+    x
 }
 
 /// A plane, else a quadric height field, through face centres with the
@@ -448,11 +582,60 @@ pub struct Placement<'a> {
     /// Joint gap in index units: each cluster's cutter is set back by half
     /// of it from each of its joints' surfaces.
     pub gap: f64,
-    /// Whether a moved vertex also falls back where a cutter's outer face
-    /// would fold or a triangle would cross another cutter triangle
-    /// (slower, and more vertices fall back: for elements where the joint
-    /// faces' fold check alone left the cut inexact).
-    pub strict: bool,
+    /// Which moves, beyond those folding a joint face, fall back.
+    pub checks: PlacementChecks<'a>,
+}
+
+/// How strictly a planar cut is placed ([`PlacementChecks`] without its
+/// cells).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CheckLevel {
+    /// [`PlacementChecks::Joints`].
+    Joints,
+    /// [`PlacementChecks::NearElement`], near the element's voxels.
+    NearElement,
+    /// [`PlacementChecks::Everywhere`].
+    Everywhere,
+}
+
+/// What the planar placement checks besides the joint faces' folds: each
+/// level is slower and keeps more vertices off their planes, for elements
+/// where the one before left the cut inexact.
+#[derive(Clone, Copy)]
+pub enum PlacementChecks<'a> {
+    /// Only the joint faces' folds.
+    Joints,
+    /// Also folds of outer faces and crossings between cutter triangles,
+    /// where a triangle reaches a cell of the set (index space: the cells
+    /// within one of a material voxel, which hold all of the element):
+    /// a cutter that crosses itself only outside the element still cuts it
+    /// as if it did not.
+    NearElement(&'a HashSet<IVec3>),
+    /// Folds of outer faces and crossings everywhere.
+    Everywhere,
+}
+
+impl PlacementChecks<'_> {
+    /// Whether a triangle (index space) is checked beyond its joint fold.
+    pub fn reaches(&self, t: &[DVec3; 3]) -> bool {
+        match self {
+            PlacementChecks::Joints => false,
+            PlacementChecks::Everywhere => true,
+            PlacementChecks::NearElement(near) => {
+                // Cell c spans c ± ½.
+                let lo = t.iter().fold(DVec3::INFINITY, |m, p| m.min(*p)) + 0.5;
+                let hi = t.iter().fold(DVec3::NEG_INFINITY, |m, p| m.max(*p)) + 0.5;
+                let (lo, hi) = (lo.floor().as_ivec3(), hi.floor().as_ivec3());
+                (lo.x..=hi.x).any(|x| (lo.y..=hi.y).any(|y| (lo.z..=hi.z).any(|z| near.contains(&IVec3::new(x, y, z)))))
+            }
+        }
+    }
+
+    /// Whether anything beyond the joint faces' folds is checked.
+    pub fn any(&self) -> bool {
+        !matches!(self, PlacementChecks::Joints)
+    }
 }
 
 /// Pull of a junction vertex toward its lattice position (index units⁻²):
@@ -488,26 +671,37 @@ impl Placement<'_> {
             [(s, shift)] => Some(s.project(at, *shift)),
             _ => {
                 // Least squares over the tangent planes, anchored to `at`,
-                // the curved ones linearised again where it lands.
-                let mut x = at;
+                // the curved ones linearised again where it lands: first
+                // with a pull too small to move it off surfaces that meet
+                // (the nearest point of their line, or their point), then,
+                // where they meet too far away (nearly parallel, or three
+                // that nearly share a line), with one that holds it near.
                 let iterations =
                     if surfaces.iter().all(|(s, _)| s.mode == JointMode::Planar) { 1 } else { JUNCTION_ITERATIONS };
-                for _ in 0..iterations {
-                    let mut m = DMat3::from_diagonal(DVec3::splat(ANCHOR));
-                    let mut rhs = at * ANCHOR;
-                    for (s, shift) in &surfaces {
-                        let (n, d) = s.tangent(x, *shift);
-                        m += DMat3::from_cols(n * n.x, n * n.y, n * n.z);
-                        rhs += n * d;
+                [MEET_ANCHOR, ANCHOR].into_iter().find_map(|anchor| {
+                    let mut x = at;
+                    for _ in 0..iterations {
+                        let mut m = DMat3::from_diagonal(DVec3::splat(anchor));
+                        let mut rhs = at * anchor;
+                        for (s, shift) in &surfaces {
+                            let (n, d) = s.tangent(x, *shift);
+                            m += DMat3::from_cols(n * n.x, n * n.y, n * n.z);
+                            rhs += n * d;
+                        }
+                        x = m.inverse() * rhs;
                     }
-                    x = m.inverse() * rhs;
-                }
-                // Nearly parallel surfaces meet far away: stay on the lattice.
-                (x.is_finite() && x.distance(at) <= MAX_JUNCTION_MOVE).then_some(x)
+                    // Nearly parallel surfaces meet far away: stay on the lattice.
+                    (x.is_finite() && x.distance(at) <= MAX_JUNCTION_MOVE).then_some(x)
+                })
             }
         }
     }
 }
+
+/// Pull of a junction vertex toward its lattice position where its
+/// surfaces meet within reach: small enough to leave it on them to within
+/// about 1e-6 of its move.
+const MEET_ANCHOR: f64 = 1e-6;
 
 /// Farthest a junction vertex moves, in voxels.
 const MAX_JUNCTION_MOVE: f64 = 1.5;
@@ -526,7 +720,7 @@ mod tests {
     #[test]
     fn a_joint_vertex_lands_on_its_plane_and_a_gap_sets_each_side_back() {
         let planes = placement(&[((0, 1), DVec3::new(1.0, 1.0, 0.0), 0.3)]);
-        let p = Placement { surfaces: &planes, gap: 0.2, strict: false };
+        let p = Placement { surfaces: &planes, gap: 0.2, checks: PlacementChecks::Joints };
         let at = DVec3::new(0.5, -0.5, 2.5);
         let shared = p.place(at, &[(0, 1)], None).unwrap();
         assert!(planes.surfaces[&(0, 1)].distance(shared).abs() < 1e-12);
@@ -539,13 +733,19 @@ mod tests {
     #[test]
     fn a_junction_vertex_lands_where_its_planes_meet() {
         let planes = placement(&[((0, 1), DVec3::X, 0.2), ((0, 2), DVec3::Y, -0.1), ((1, 2), DVec3::Z, 0.3)]);
-        let p = Placement { surfaces: &planes, gap: 0.0, strict: false };
+        let p = Placement { surfaces: &planes, gap: 0.0, checks: PlacementChecks::Joints };
         let x = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2), (1, 2)], None).unwrap();
-        // Within the anchor's pull (5 %) of where they meet.
-        assert!(x.distance(DVec3::new(0.2, -0.1, 0.3)) < 0.05 * 0.7, "{x}");
+        // On all three, to within the small pull's share of the move.
+        assert!(x.distance(DVec3::new(0.2, -0.1, 0.3)) < 1e-5, "{x}");
         // Two planes leave a line: the point on it nearest the vertex.
         let y = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2)], None).unwrap();
-        assert!(y.distance(DVec3::new(0.2, -0.1, 0.5)) < 0.05 * 0.7 && (y.z - 0.5).abs() < 1e-12, "{y}");
+        assert!(y.distance(DVec3::new(0.2, -0.1, 0.5)) < 1e-5 && (y.z - 0.5).abs() < 1e-12, "{y}");
+        // Three planes that nearly share a line meet far away: held near.
+        let pencil =
+            placement(&[((0, 1), DVec3::X, 0.2), ((0, 2), DVec3::Y, -0.1), ((1, 2), DVec3::new(1.0, 1.0, 0.01), 0.3)]);
+        let p = Placement { surfaces: &pencil, gap: 0.0, checks: PlacementChecks::Joints };
+        let z = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2), (1, 2)], None).unwrap();
+        assert!(z.distance(DVec3::new(0.5, 0.5, 0.5)) <= MAX_JUNCTION_MOVE, "{z}");
     }
 
     #[test]

@@ -47,10 +47,11 @@ use crate::foundation::grid::GridFrame;
 use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
 use crate::stages::voxel::Voxelization;
-use glam::DVec3;
-pub use joints::JointMode;
-use joints::{JointSurfaces, Placement};
+use glam::{DVec3, IVec3};
+pub use joints::{CheckLevel, JointMode};
+use joints::{JointSurfaces, Placement, PlacementChecks};
 pub use keys::{add_shear_keys, JointKeys, ShearKey, ShearKeyParams};
+use rustc_hash::FxHashSet as HashSet;
 use serde::{Deserialize, Serialize};
 
 /// How module interfaces are shaped.
@@ -148,18 +149,21 @@ pub struct CutElement {
     /// Set when the interface asked for gave no exact partition and the
     /// element was cut with fine interfaces instead.
     pub fallback: Option<InterfaceFallback>,
+    /// For planar joints, the checks the exact placement needed.
+    pub placement_checks: Option<CheckLevel>,
 }
 
 /// Cuts `element` into `clusters` modules along the voxel clusters
 /// `labels` (one per voxel of `voxels`, with `distance` to the cluster's
 /// source in voxels).
 ///
-/// A planar cut whose modules do not sum to the element or overlap (a
-/// moved vertex the fold check missed made a cutter cross itself or a
-/// neighbour) is placed again strictly (outer faces' folds and crossings
-/// checked too); if that is not exact either, the element is cut with
-/// [`Interface::Fine`], and [`CutElement::fallback`] says so: the
-/// partition stays exact whatever the input.
+/// A planar cut whose modules do not sum to the element, overlap or fall
+/// apart (a moved vertex the fold check missed made a cutter cross itself
+/// or a neighbour) is placed again more strictly (outer faces' folds and
+/// crossings checked too, first near the element, then everywhere); if
+/// that does not do either, the element is cut with [`Interface::Fine`],
+/// and [`CutElement::fallback`] says so: the partition stays exact
+/// whatever the input.
 pub fn cut_element(
     element: &Mesh,
     voxels: Voxelization,
@@ -169,35 +173,55 @@ pub fn cut_element(
     params: &CutParams,
     name: &str,
 ) -> Result<CutElement> {
-    let once = |voxels: Voxelization, params: &CutParams, strict: bool| {
-        cut_once(element, voxels, labels, distance, clusters, params, strict, name)
+    let once = |voxels: Voxelization, params: &CutParams, level: CheckLevel| {
+        cut_once(element, voxels, labels, distance, clusters, params, level, name)
     };
     if params.interface != Interface::Planar {
-        return once(voxels, params, false);
+        return once(voxels, params, CheckLevel::Joints);
     }
     // Exact cuts sum to within 1e-12 of the element and overlap by less;
-    // a gap only takes volume away.
+    // a gap only takes volume away. A module left in pieces, or one that a
+    // single-precision file (STL) would make non-manifold, fails too.
     let volume = element.signed_volume();
-    let error = |cut: &CutElement| -> Result<f64> {
+    let tolerance = EXACT * volume.abs();
+    let check = |cut: &CutElement| -> Result<(f64, bool)> {
         let sum = cut.modules.solids.iter().map(|s| s.volume()).sum::<f64>() - volume;
         let off = if params.joint_gap_m > 0.0 { sum.max(0.0) } else { sum.abs() };
-        Ok(off.max(largest_overlap(&cut.modules.solids)?))
+        let off = off.max(largest_overlap(&cut.modules.solids)?);
+        let mut defect = false;
+        for s in &cut.modules.solids {
+            defect = defect || s.component_count()? > 1 || !survives_single_precision(&s.to_mesh()?);
+        }
+        Ok((off, defect))
     };
-    // A retry takes the voxels back from the cut it replaces.
-    let planar = once(voxels, params, false)?;
-    if error(&planar)? <= EXACT * volume.abs() {
-        return Ok(planar);
+    // Each level keeps more vertices off their planes than the one before;
+    // a retry takes the voxels back from the cut it replaces.
+    let mut cut = once(voxels, params, CheckLevel::Joints)?;
+    let mut checked = check(&cut)?;
+    for level in [CheckLevel::NearElement, CheckLevel::Everywhere] {
+        if checked.0 <= tolerance && !checked.1 {
+            return Ok(cut);
+        }
+        cut = once(cut.voxels, params, level)?;
+        checked = check(&cut)?;
     }
-    let strict = once(planar.voxels, params, true)?;
-    let off = error(&strict)?;
-    if off <= EXACT * volume.abs() {
-        return Ok(strict);
+    if checked.0 <= tolerance && !checked.1 {
+        return Ok(cut);
     }
     // Fine interfaces have no gap and no keys: the fallback says so.
     let fine = CutParams { interface: Interface::Fine, joint_gap_m: 0.0, ..*params };
-    let mut cut = once(strict.voxels, &fine, false)?;
-    cut.fallback = Some(InterfaceFallback { from: Interface::Planar, volume_error_m3: off });
+    let mut cut = once(cut.voxels, &fine, CheckLevel::Joints)?;
+    let (volume_error_m3, module_defect) = checked;
+    cut.fallback = Some(InterfaceFallback { from: Interface::Planar, volume_error_m3, module_defect });
     Ok(cut)
+}
+
+/// Whether a module's mesh stays a closed 2-manifold with its vertices
+/// merged as an STL file in millimetres merges them.
+fn survives_single_precision(mesh: &Mesh) -> bool {
+    let key = |p: DVec3| (p * 1000.0).as_vec3().to_array().map(f32::to_bits);
+    let merged = mesh.merged_by(key, |p| p);
+    merged.positions.len() == mesh.positions.len() || merged.is_closed_two_manifold()
 }
 
 /// Relative volume error within which a cut counts as exact.
@@ -211,9 +235,12 @@ pub struct InterfaceFallback {
     /// How far its modules' volumes summed from the element's, or the
     /// largest volume two of them shared, whichever is larger, m³.
     pub volume_error_m3: f64,
+    /// Whether one of its modules was in more than one piece, or not a
+    /// closed 2-manifold once its vertices were merged to single precision.
+    pub module_defect: bool,
 }
 
-/// One cut; `strict` planar placement checks crossings too.
+/// One cut, planar joints placed with the checks of `level`.
 #[allow(clippy::too_many_arguments)]
 fn cut_once(
     element: &Mesh,
@@ -222,12 +249,21 @@ fn cut_once(
     distance: &[f32],
     clusters: usize,
     params: &CutParams,
-    strict: bool,
+    level: CheckLevel,
     name: &str,
 ) -> Result<CutElement> {
     let frame = &voxels.frame;
     let (mut refined, surfaces) = cut_labels(element, &voxels, labels, distance, params)?;
-    let shape = joint_shape(params, &surfaces, frame, strict);
+    let near = match level {
+        CheckLevel::NearElement => near_material(&voxels),
+        _ => HashSet::default(),
+    };
+    let checks = match level {
+        CheckLevel::Joints => PlacementChecks::Joints,
+        CheckLevel::NearElement => PlacementChecks::NearElement(&near),
+        CheckLevel::Everywhere => PlacementChecks::Everywhere,
+    };
+    let shape = joint_shape(params, &surfaces, frame, checks);
     let mut set = cutters(&refined, clusters, frame, &shape);
     let mut solids = intersect_all(element, &set.meshes, &(0..clusters).collect::<Vec<_>>(), name)?;
     // Pieces cut off their module go to a neighbour through the labels, and
@@ -283,6 +319,7 @@ fn cut_once(
         interface: params.interface,
         joint_gap_m: if params.interface == Interface::Planar { params.joint_gap_m } else { 0.0 },
         fallback: None,
+        placement_checks: (params.interface == Interface::Planar).then_some(level),
     })
 }
 
@@ -301,7 +338,8 @@ pub fn first_cutters(
     params: &CutParams,
 ) -> Result<Vec<Mesh>> {
     let (refined, surfaces) = cut_labels(element, voxels, labels, distance, params)?;
-    Ok(cutters(&refined, clusters, &voxels.frame, &joint_shape(params, &surfaces, &voxels.frame, false)).meshes)
+    let shape = joint_shape(params, &surfaces, &voxels.frame, PlacementChecks::Joints);
+    Ok(cutters(&refined, clusters, &voxels.frame, &shape).meshes)
 }
 
 /// Labelled cells, refined near interfaces and conformed to the element;
@@ -335,10 +373,26 @@ fn cut_labels(
     Ok((refined, surfaces))
 }
 
-fn joint_shape<'a>(params: &CutParams, surfaces: &'a JointSurfaces, frame: &GridFrame, strict: bool) -> JointShape<'a> {
+/// The cells within one of a material voxel: the element lies in them.
+fn near_material(voxels: &Voxelization) -> HashSet<IVec3> {
+    let mut near = HashSet::default();
+    for c in &voxels.coords {
+        for d in 0..27 {
+            near.insert(*c + IVec3::new(d % 3 - 1, d / 3 % 3 - 1, d / 9 - 1));
+        }
+    }
+    near
+}
+
+fn joint_shape<'a>(
+    params: &CutParams,
+    surfaces: &'a JointSurfaces,
+    frame: &GridFrame,
+    checks: PlacementChecks<'a>,
+) -> JointShape<'a> {
     match params.interface {
         Interface::Planar => {
-            JointShape::Planar(Placement { surfaces, gap: params.joint_gap_m / frame.voxel_size, strict })
+            JointShape::Planar(Placement { surfaces, gap: params.joint_gap_m / frame.voxel_size, checks })
         }
         Interface::Smooth => JointShape::Smoothed(params.smoothing_steps),
         Interface::Voxel | Interface::Fine => JointShape::Lattice,

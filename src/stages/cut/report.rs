@@ -73,6 +73,12 @@ pub struct PartitionCheck {
     /// element was cut with fine interfaces instead.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interface_fallback: Option<super::InterfaceFallback>,
+    /// For planar joints, the checks their exact placement needed (each
+    /// keeps more vertices off their planes): `joints` (their own folds),
+    /// `near_element` (also outer folds and crossings near the element),
+    /// `everywhere`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub placement_checks: Option<super::CheckLevel>,
 }
 
 /// Measures every module, their interfaces (area(a) + area(b) − area(a ∪ b)
@@ -100,6 +106,7 @@ pub fn measure(name: &str, element: &Mesh, clustered: &CutElement) -> Result<(Ve
     }
     let mode = serde_json::to_value(clustered.interface).ok().and_then(|v| v.as_str().map(String::from));
     check.interface_fallback = clustered.fallback;
+    check.placement_checks = clustered.placement_checks;
     check.joints = measure_joints(
         &meshes,
         &clustered.joints,
@@ -176,6 +183,7 @@ fn measure_meshes(
         joint_volume_m3: 0.0,
         joints: Vec::new(),
         interface_fallback: None,
+        placement_checks: None,
     };
     Ok((reports, element))
 }
