@@ -526,23 +526,25 @@ fn planar(
             placement.place(x, pairs, owner).filter(|_| f > 0.0).map(|y| x.lerp(y, f))
         }
     };
-    // The joint triangles of every cutter (strict: all its triangles with
-    // a corner that moves), as (cutter, rectangle, triangle), and per
-    // moving vertex those it is a corner of. A cutter's outer faces lie
-    // outside the element (beyond the band's first layer), so one folding
-    // there is taken to change no module; next to a thin part it can, and
-    // the partition check then asks for the strict placement.
-    let (moving, is_joint, reach) = (&on, &is_joint, &placement.checks);
+    // The joint triangles of every cutter (with checks beyond the joint
+    // folds: also its outer triangles with a corner that moves, those the
+    // checks reach at their lattice position), as (cutter, rectangle,
+    // triangle), and per moving vertex those it is a corner of. A cutter's
+    // outer faces lie outside the element (beyond the band's first layer),
+    // so one folding there is taken to change no module; next to a thin
+    // part it can, and the partition check then asks for more checks. (The
+    // crossing test below asks the checks at the moved positions.)
+    let (moving, is_joint, checked) = (&on, &is_joint, &placement.checks);
     let checks: Vec<(u32, u32, u32)> = sides
         .iter()
         .enumerate()
         .flat_map(|(l, side)| {
-            side.iter().filter(|(i, _)| reach.any() || is_joint[*i]).flat_map(move |&(i, _)| {
+            side.iter().filter(|(i, _)| checked.beyond_joint_folds() || is_joint[*i]).flat_map(move |&(i, _)| {
                 (0..triangles[i].len())
                     .filter(move |&t| {
                         let corners = triangles[i][t];
                         corners.iter().any(|p| moving.contains_key(p))
-                            && (is_joint[i] || reach.reaches(&corners.map(lattice)))
+                            && (is_joint[i] || checked.reaches(&corners.map(lattice)))
                     })
                     .map(move |t| (l as u32, i as u32, t as u32))
             })
@@ -625,7 +627,7 @@ fn planar(
             pending.sort_unstable();
             pending.dedup();
         }
-        if !placement.checks.any() {
+        if !placement.checks.beyond_joint_folds() {
             break;
         }
         let at = |p: IVec3, owner: Option<i32>| position(p, tries.get(&p).copied().unwrap_or(0), owner);

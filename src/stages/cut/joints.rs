@@ -7,7 +7,9 @@
 //! of clusters sharing faces inside the material, a plane fitted to those
 //! faces, or where no plane comes within [`PLANAR_DEVIATION`] of them a
 //! smooth height field over it, a quadric; where neither fits, the joint
-//! stays on the lattice) → the same cells, those on the wrong side of
+//! stays on the lattice; the planes of joints that meet at a junction then
+//! moved onto a power diagram's, so that they share its lines and points)
+//! → the same cells, those on the wrong side of
 //! their joint's surface relabelled, so that each joint's lattice faces
 //! form a staircase every face of which looks to the same side of the
 //! surface → in `cutter`, every vertex of a joint's faces moved along the
@@ -26,7 +28,7 @@
 
 use super::labels::{DenseLabels, LabelledCells, NONE};
 use crate::foundation::union_find::UnionFind;
-use glam::{DMat3, DVec3, IVec3};
+use glam::{DMat3, DMat4, DVec3, DVec4, IVec3};
 use rayon::prelude::*;
 use rustc_hash::FxHashSet as HashSet;
 use std::collections::{BTreeMap, VecDeque};
@@ -75,7 +77,8 @@ impl JointMode {
 /// below it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointSurface {
-    /// The mean of the faces it was fitted to.
+    /// The mean of the faces it was fitted to (projected onto the plane
+    /// where the planes were made to meet).
     pub origin: DVec3,
     /// Unit normal, from the lower cluster id toward the higher.
     pub normal: DVec3,
@@ -202,8 +205,9 @@ pub fn memory_estimate(cells: &LabelledCells) -> f64 {
 /// (the joint's area vector, which for a staircase is the area-weighted
 /// normal of the surface it steps along); where some face lies more than
 /// [`PLANAR_DEVIATION`] from it, the least-squares quadric height field
-/// over it, if that comes within [`SMOOTH_DEVIATION`] of every face.
-/// `material`: the first cells that are voxels.
+/// over it, if that comes within [`SMOOTH_DEVIATION`] of every face;
+/// then the planes of joints that meet made to meet consistently
+/// ([`make_planes_meet`]). `material`: the first cells that are voxels.
 pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
     let dense = DenseLabels::new(cells, 1);
     let mut faces: BTreeMap<(i32, i32), (Vec<DVec3>, DVec3)> = BTreeMap::new();
@@ -250,20 +254,75 @@ const NORMAL_PRIOR: f64 = 1.0;
 /// consistently: the planes where two of per-cluster affine functions
 /// `f_c(x) = a_c · x + b_c` are equal (a power diagram's), so that the
 /// joints of three clusters share a line and of four a point, and a
-/// junction vertex can lie on all its planes. Least squares over every
-/// planar joint of how far the new plane lies from its own at its faces,
-/// and of its normal's change ([`NORMAL_PRIOR`]), solved by conjugate
-/// gradients over the clusters' graph: a joint whose planes need not meet
-/// another's keeps its own. A joint whose faces then lie more than
-/// [`PLANAR_DEVIATION`] from its plane keeps its own too.
+/// junction vertex can lie on all its planes.
+///
+/// Only joints that meet need to: those of three clusters that are each
+/// other's neighbours (a junction), joined into groups through the
+/// junctions they share, each group with its own functions. A joint on no
+/// junction keeps its own plane, and a ring of clusters around a hole is
+/// not bent into one. Per group, least squares over its joints of how far
+/// the new plane lies from the joint's own at its faces, and of its
+/// normal's change ([`NORMAL_PRIOR`]); a joint whose faces then lie more
+/// than [`PLANAR_DEVIATION`] from its plane keeps its own, and the rest
+/// are solved again without it.
 fn make_planes_meet(surfaces: &mut JointSurfaces, centres: &BTreeMap<(i32, i32), &[DVec3]>) {
     let planar: Vec<(i32, i32)> =
         surfaces.surfaces.iter().filter(|(_, s)| s.mode == JointMode::Planar).map(|(&p, _)| p).collect();
-    if planar.is_empty() {
-        return;
-    }
-    let mut index: BTreeMap<i32, usize> = BTreeMap::new();
+    let index: BTreeMap<(i32, i32), u32> = planar.iter().enumerate().map(|(k, &p)| (p, k as u32)).collect();
+    let mut neighbours: BTreeMap<i32, Vec<i32>> = BTreeMap::new();
     for &(a, b) in &planar {
+        neighbours.entry(a).or_default().push(b);
+        neighbours.entry(b).or_default().push(a);
+    }
+    // Joints of one junction in one group; junctions are triangles of the
+    // planar joints' graph.
+    let mut groups = UnionFind::new(planar.len());
+    let mut on_junction = vec![false; planar.len()];
+    for &(a, b) in &planar {
+        for &c in neighbours[&b].iter().filter(|&&c| c > b) {
+            if let (Some(&ac), Some(&bc)) = (index.get(&(a, c)), index.get(&(b, c))) {
+                let ab = index[&(a, b)];
+                groups.union(ab, ac);
+                groups.union(ab, bc);
+                for k in [ab, ac, bc] {
+                    on_junction[k as usize] = true;
+                }
+            }
+        }
+    }
+    let mut members: BTreeMap<u32, Vec<(i32, i32)>> = BTreeMap::new();
+    for (k, &p) in planar.iter().enumerate().filter(|(k, _)| on_junction[*k]) {
+        members.entry(groups.find(k as u32)).or_default().push(p);
+    }
+    for mut joints in members.into_values() {
+        // Each pass drops the joints the planes took too far from their
+        // faces, which only removes cycles.
+        while !joints.is_empty() {
+            let planes = meeting_planes(surfaces, centres, &joints);
+            let before = joints.len();
+            joints.retain(|p| planes[p].deviation <= PLANAR_DEVIATION);
+            if joints.len() == before {
+                for (p, plane) in planes {
+                    *surfaces.surfaces.get_mut(&p).unwrap() = plane;
+                }
+                break;
+            }
+        }
+    }
+}
+
+/// The planes of `joints` (planar, pairs of `surfaces`) where per-cluster
+/// affine functions fitted to them by least squares are equal (see
+/// [`make_planes_meet`]), each with the deviation of its faces; a joint
+/// the solve leaves without a normal toward its higher cluster keeps its
+/// own plane.
+fn meeting_planes(
+    surfaces: &JointSurfaces,
+    centres: &BTreeMap<(i32, i32), &[DVec3]>,
+    joints: &[(i32, i32)],
+) -> BTreeMap<(i32, i32), JointSurface> {
+    let mut index: BTreeMap<i32, usize> = BTreeMap::new();
+    for &(a, b) in joints {
         for c in [a, b] {
             let next = index.len();
             index.entry(c).or_insert(next);
@@ -271,82 +330,80 @@ fn make_planes_meet(surfaces: &mut JointSurfaces, centres: &BTreeMap<(i32, i32),
     }
     // Coordinates about the faces' mean keep the normal equations well
     // conditioned.
-    let all = planar.iter().flat_map(|p| centres[p].iter());
-    let count = planar.iter().map(|p| centres[p].len()).sum::<usize>() as f64;
-    let centre = all.sum::<DVec3>() / count;
-    // Per joint: Q = W (α P + Σ [x;1][x;1]ᵀ / F) and c = W α [n; 0] with
-    // W = F faces, over z = (a, b)_high − (a, b)_low.
-    type M4 = [[f64; 4]; 4];
-    let edges: Vec<(usize, usize, M4, [f64; 4])> = planar
+    let count = joints.iter().map(|p| centres[p].len()).sum::<usize>() as f64;
+    let centre = joints.iter().flat_map(|p| centres[p].iter()).sum::<DVec3>() / count;
+    // Per joint, over z = (a, b)_high − (a, b)_low and its own plane z₀ =
+    // (n, −n · (origin − centre)): (z − z₀)ᵀ Q (z − z₀) with
+    // Q = α F P + Σ [y;1][y;1]ᵀ (F faces at y = x − centre, P the first
+    // three coordinates).
+    let edges: Vec<(usize, usize, DMat4, DVec4)> = joints
         .iter()
         .map(|p| {
             let s = &surfaces.surfaces[p];
-            let mut q = [[0.0; 4]; 4];
+            let mut q = DMat4::ZERO;
             for x in centres[p] {
-                let y = [x.x - centre.x, x.y - centre.y, x.z - centre.z, 1.0];
-                for (r, row) in q.iter_mut().enumerate() {
-                    for (c, v) in row.iter_mut().enumerate() {
-                        *v += y[r] * y[c];
-                    }
-                }
+                let y = (*x - centre).extend(1.0);
+                q += DMat4::from_cols(y * y.x, y * y.y, y * y.z, y * y.w);
             }
-            let f = centres[p].len() as f64;
-            for (k, row) in q.iter_mut().enumerate().take(3) {
-                row[k] += NORMAL_PRIOR * f;
-            }
-            // Its own plane, z₀ = (n, −n · (origin − centre)): c = Q z₀.
-            let own = [s.normal.x, s.normal.y, s.normal.z, -s.normal.dot(s.origin - centre)];
-            let c: [f64; 4] = std::array::from_fn(|r| (0..4).map(|k| q[r][k] * own[k]).sum());
-            (index[&p.0], index[&p.1], q, c)
+            let prior = NORMAL_PRIOR * centres[p].len() as f64;
+            q += DMat4::from_diagonal(DVec4::new(prior, prior, prior, 0.0));
+            (index[&p.0], index[&p.1], q, s.normal.extend(-s.normal.dot(s.origin - centre)))
         })
         .collect();
+    // A x = Σ Dᵀ Q D x (+ a small ridge that fixes each cluster's common
+    // constant), b = Σ Dᵀ Q z₀.
     let unknowns = 4 * index.len();
-    // A x = Σ Dᵀ Q D x (+ a small ridge that fixes each component's
-    // constant), b = Σ Dᵀ c.
+    let at = |x: &[f64], k: usize| DVec4::from_slice(&x[4 * k..4 * k + 4]);
     let apply = |x: &[f64], out: &mut [f64]| {
         out.iter_mut().zip(x).for_each(|(o, v)| *o = RIDGE * v);
         for (lo, hi, q, _) in &edges {
-            let z: [f64; 4] = std::array::from_fn(|k| x[4 * hi + k] - x[4 * lo + k]);
-            for r in 0..4 {
-                let qz = (0..4).map(|c| q[r][c] * z[c]).sum::<f64>();
-                out[4 * hi + r] += qz;
-                out[4 * lo + r] -= qz;
+            let qz = *q * (at(x, *hi) - at(x, *lo));
+            for k in 0..4 {
+                out[4 * hi + k] += qz[k];
+                out[4 * lo + k] -= qz[k];
             }
         }
     };
+    // Unit scales: the planes of a junction meet where three unit-scale
+    // differences allow (a T-junction, whose power diagram degenerates,
+    // gets a compromise, or keeps its own planes if that moves one too far).
     let mut rhs = vec![0.0; unknowns];
-    for (lo, hi, _, c) in &edges {
+    for (lo, hi, q, own) in &edges {
+        let c = *q * *own;
         for k in 0..4 {
             rhs[4 * hi + k] += c[k];
             rhs[4 * lo + k] -= c[k];
         }
     }
-    let x = conjugate_gradients(&apply, &rhs, CG_ITERATIONS.max(4 * unknowns));
-    for (p, (lo, hi, _, _)) in planar.iter().zip(&edges) {
-        let g = DVec3::new(x[4 * hi] - x[4 * lo], x[4 * hi + 1] - x[4 * lo + 1], x[4 * hi + 2] - x[4 * lo + 2]);
-        let h = x[4 * hi + 3] - x[4 * lo + 3];
-        let s = surfaces.surfaces.get_mut(p).unwrap();
-        if !(g.length() > 1e-9 && g.dot(s.normal) > 0.0) {
-            continue;
-        }
-        // g · (x − centre) + h = 0.
-        let normal = g.normalize();
-        let offset = normal.dot(centre) - h / g.length();
-        let mut plane = JointSurface::plane(normal, offset, s.faces);
-        plane.origin = s.origin - normal * (normal.dot(s.origin) - offset);
-        plane.deviation = centres[p].iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));
-        if plane.deviation <= PLANAR_DEVIATION {
-            *s = plane;
-        }
-    }
+    let x = conjugate_gradients(&apply, &rhs, MIN_CG_ITERATIONS.max(4 * unknowns));
+    joints
+        .iter()
+        .zip(&edges)
+        .map(|(p, (lo, hi, _, _))| {
+            let s = &surfaces.surfaces[p];
+            let z = at(&x, *hi) - at(&x, *lo);
+            let (g, h) = (z.truncate(), z.w);
+            if !(g.length() > 1e-9 && g.dot(s.normal) > 0.0) {
+                return (*p, *s);
+            }
+            // g · (x − centre) + h = 0.
+            let normal = g.normalize();
+            let offset = normal.dot(centre) - h / g.length();
+            let mut plane = JointSurface::plane(normal, offset, s.faces);
+            plane.origin = s.origin - normal * (normal.dot(s.origin) - offset);
+            plane.deviation = centres[p].iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));
+            (*p, plane)
+        })
+        .collect()
 }
 
 /// Ridge of [`make_planes_meet`]'s normal equations: far below any joint's
 /// weight, it only fixes what the joints leave free.
 const RIDGE: f64 = 1e-9;
 
-/// Least iterations of its conjugate gradients (more for larger systems).
-const CG_ITERATIONS: usize = 200;
+/// Iteration cap of its conjugate gradients for small systems (larger
+/// ones get four per unknown).
+const MIN_CG_ITERATIONS: usize = 200;
 
 /// `A x = b` for a symmetric positive definite `A` given as a product,
 /// from 0, until the residual is 1e-12 of `b` or after `iterations`.
@@ -633,7 +690,7 @@ impl PlacementChecks<'_> {
     }
 
     /// Whether anything beyond the joint faces' folds is checked.
-    pub fn any(&self) -> bool {
+    pub fn beyond_joint_folds(&self) -> bool {
         !matches!(self, PlacementChecks::Joints)
     }
 }
@@ -699,8 +756,9 @@ impl Placement<'_> {
 }
 
 /// Pull of a junction vertex toward its lattice position where its
-/// surfaces meet within reach: small enough to leave it on them to within
-/// about 1e-6 of its move.
+/// surfaces meet within reach: small enough to leave it on surfaces that
+/// meet at a wide angle to within about 1e-6 of its move (nearly parallel
+/// ones leave it farther off, or meet beyond reach).
 const MEET_ANCHOR: f64 = 1e-6;
 
 /// Farthest a junction vertex moves, in voxels.
@@ -746,6 +804,65 @@ mod tests {
         let p = Placement { surfaces: &pencil, gap: 0.0, checks: PlacementChecks::Joints };
         let z = p.place(DVec3::new(0.5, 0.5, 0.5), &[(0, 1), (0, 2), (1, 2)], None).unwrap();
         assert!(z.distance(DVec3::new(0.5, 0.5, 0.5)) <= MAX_JUNCTION_MOVE, "{z}");
+    }
+
+    /// Planes of `placement`'s kind with face centres on a 7 × 7 patch of
+    /// each around `at`.
+    fn meeting(planes: &[((i32, i32), DVec3, f64, DVec3)]) -> (JointSurfaces, BTreeMap<(i32, i32), Vec<DVec3>>) {
+        let mut surfaces = placement(&planes.iter().map(|&(p, n, d, _)| (p, n, d)).collect::<Vec<_>>());
+        let mut centres = BTreeMap::new();
+        for &(pair, _, _, at) in planes {
+            let s = surfaces.surfaces.get_mut(&pair).unwrap();
+            s.origin = at - s.normal * s.distance(at);
+            let patch = (-3..=3).flat_map(|a| (-3..=3).map(move |b| (a as f64, b as f64)));
+            centres.insert(pair, patch.map(|(a, b)| s.origin + s.u * a + s.v * b).collect());
+            s.faces = 49;
+        }
+        (surfaces, centres)
+    }
+
+    #[test]
+    fn the_planes_of_a_junction_are_made_to_share_a_line_and_a_ring_keeps_its_own() {
+        // Three sectors of about 120° around the z axis, the joints' planes
+        // tilted and shifted a little, so that they meet in a point, not
+        // along the junction's line.
+        let ray = |deg: f64| DVec3::new(deg.to_radians().cos(), deg.to_radians().sin(), 0.0);
+        let (mut surfaces, centres) = meeting(&[
+            ((0, 1), ray(0.0) + DVec3::Z * 0.05, 0.1, ray(90.0) * 4.0),
+            ((0, 2), ray(-60.0), -0.05, ray(210.0) * 4.0),
+            ((1, 2), ray(235.0) - DVec3::Z * 0.04, 0.08, ray(-30.0) * 4.0),
+        ]);
+        let own = surfaces.clone();
+        let borrowed = centres.iter().map(|(&p, c)| (p, c.as_slice())).collect();
+        make_planes_meet(&mut surfaces, &borrowed);
+        let n = |p: (i32, i32)| surfaces.surfaces[&p].normal;
+        // Moved, but little, and their normals now lie in one plane.
+        for (p, s) in &surfaces.surfaces {
+            assert!(s.normal.dot(own.surfaces[p].normal) > 0.99 && s.deviation < 0.5, "{p:?}: {s:?}");
+        }
+        let before = own.surfaces[&(0, 1)].normal.cross(own.surfaces[&(0, 2)].normal).dot(own.surfaces[&(1, 2)].normal);
+        let after = n((0, 1)).cross(n((0, 2))).dot(n((1, 2)));
+        assert!(before.abs() > 0.005 && after.abs() < 1e-9, "{before} {after}");
+        // A vertex on all three lands on all three, anywhere along their line.
+        let p = Placement { surfaces: &surfaces, gap: 0.0, checks: PlacementChecks::Joints };
+        let on = [(0, 1), (0, 2), (1, 2)];
+        let (a, b) = (DVec3::new(0.5, 0.0, 0.3), DVec3::new(0.0, -0.5, -0.4));
+        let (x, y) = (p.place(a, &on, None).unwrap(), p.place(b, &on, None).unwrap());
+        for pair in on {
+            let s = &surfaces.surfaces[&pair];
+            assert!(s.distance(x).abs() < 1e-5 && s.distance(y).abs() < 1e-5, "{pair:?}");
+        }
+        assert!(x.distance(y) > 0.3);
+        // Four clusters in a ring meet at no junction: nothing moves.
+        let (mut ring, centres) = meeting(&[
+            ((0, 1), DVec3::X, 1.0, DVec3::new(1.0, 0.0, 0.0)),
+            ((1, 2), DVec3::Y, 1.0, DVec3::new(0.0, 1.0, 0.0)),
+            ((2, 3), -DVec3::X, 1.0, DVec3::new(-1.0, 0.0, 0.0)),
+            ((0, 3), DVec3::new(0.1, -1.0, 0.0).normalize(), 1.0, DVec3::new(0.0, -1.0, 0.0)),
+        ]);
+        let before = ring.clone();
+        make_planes_meet(&mut ring, &centres.iter().map(|(&p, c)| (p, c.as_slice())).collect());
+        assert_eq!(ring.surfaces, before.surfaces);
     }
 
     #[test]

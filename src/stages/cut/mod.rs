@@ -46,6 +46,7 @@ use crate::foundation::error::{MemoryHint, Result};
 use crate::foundation::grid::GridFrame;
 use crate::foundation::memory;
 use crate::foundation::mesh::Mesh;
+use crate::stages::print::PRINT_FILE_SCALE;
 use crate::stages::voxel::Voxelization;
 use glam::{DVec3, IVec3};
 pub use joints::{CheckLevel, JointMode};
@@ -179,7 +180,8 @@ pub fn cut_element(
     if params.interface != Interface::Planar {
         return once(voxels, params, CheckLevel::Joints);
     }
-    // Exact cuts sum to within 1e-12 of the element and overlap by less;
+    // Exact cuts sum to within 1e-12 of the element and overlap by less
+    // (checked within 1e-9);
     // a gap only takes volume away. A module left in pieces, or one that a
     // single-precision file (STL) would make non-manifold, fails too.
     let volume = element.signed_volume();
@@ -216,12 +218,17 @@ pub fn cut_element(
     Ok(cut)
 }
 
-/// Whether a module's mesh stays a closed 2-manifold with its vertices
-/// merged as an STL file in millimetres merges them.
+/// Whether a module's files stay closed 2-manifolds: its STL in metres,
+/// written as it is (the cut has already merged what single precision
+/// merges, where that kept the mesh closed), and the print stage's STL in
+/// millimetres, which merges vertices and drops the fins that leaves.
 fn survives_single_precision(mesh: &Mesh) -> bool {
-    let key = |p: DVec3| (p * 1000.0).as_vec3().to_array().map(f32::to_bits);
-    let merged = mesh.merged_by(key, |p| p);
-    merged.positions.len() == mesh.positions.len() || merged.is_closed_two_manifold()
+    let merges = |scale: f64| {
+        let merged = mesh.merged_by(|p| (p * scale).as_vec3().to_array().map(f32::to_bits), |p| p);
+        (merged.positions.len() < mesh.positions.len()).then_some(merged)
+    };
+    merges(1.0).is_none_or(|m| m.is_closed_two_manifold())
+        && (merges(PRINT_FILE_SCALE).is_none() || mesh.welded_to_single_precision(PRINT_FILE_SCALE).is_some())
 }
 
 /// Relative volume error within which a cut counts as exact.
