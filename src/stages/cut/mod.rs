@@ -181,9 +181,9 @@ pub fn cut_element(
         return once(voxels, params, CheckLevel::Joints);
     }
     // Exact cuts sum to within 1e-12 of the element and overlap by less
-    // (checked within 1e-9);
-    // a gap only takes volume away. A module left in pieces, or one that a
-    // single-precision file (STL) would make non-manifold, fails too.
+    // (checked within 1e-9); a gap only takes volume away. A module left
+    // in pieces, or one that a single-precision file (STL) would make
+    // non-manifold, fails too.
     let volume = element.signed_volume();
     let tolerance = EXACT * volume.abs();
     let check = |cut: &CutElement| -> Result<(f64, bool)> {
