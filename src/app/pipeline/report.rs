@@ -181,6 +181,9 @@ fn element_section(s: &mut String, e: &ElementRow) {
         let why = if f.module_defect { ", or a module fell apart or would not be manifold in an STL file" } else { "" };
         let _ = writeln!(s, "Planar joints gave no exact partition here (the modules' volumes summed or overlapped {:.1e} m³ off the element's{why}): the element was cut with fine interfaces instead, without a joint gap or shear keys.\n", f.volume_error_m3);
     }
+    if p.placement_checks == Some(CheckLevel::Diagram) {
+        let _ = writeln!(s, "Planar joints: one power diagram kept the clustering, so every module is the element's intersection with one convex cell and every joint one plane.\n");
+    }
     if let Some(level @ (CheckLevel::NearElement | CheckLevel::Everywhere)) = p.placement_checks {
         let kept: usize = p.joints.iter().map(|j| j.lattice_vertices).sum();
         let _ = writeln!(s, "Planar joints: the first placement was not exact, so moves that folded or crossed a cutter triangle {} fell back too ({kept} joint vertices kept off their planes in all).\n", if level == CheckLevel::NearElement { "near the element" } else { "anywhere" });

@@ -200,15 +200,11 @@ pub fn memory_estimate(cells: &LabelledCells) -> f64 {
     25.0 * dense + 400.0 * cells.coords.len() as f64
 }
 
-/// The surface of every joint: the plane through the mean of its faces
-/// between two material voxels, normal to their summed oriented normals
-/// (the joint's area vector, which for a staircase is the area-weighted
-/// normal of the surface it steps along); where some face lies more than
-/// [`PLANAR_DEVIATION`] from it, the least-squares quadric height field
-/// over it, if that comes within [`SMOOTH_DEVIATION`] of every face;
-/// then the planes of joints that meet made to meet consistently
-/// ([`make_planes_meet`]). `material`: the first cells that are voxels.
-pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
+/// Per pair of clusters (lower id first) sharing faces between two
+/// material voxels, those faces' centres and their summed oriented normals
+/// (from the lower id toward the higher), index space. `material`: the
+/// first cells that are voxels.
+pub(super) fn joint_faces(cells: &LabelledCells, material: usize) -> BTreeMap<(i32, i32), (Vec<DVec3>, DVec3)> {
     let dense = DenseLabels::new(cells, 1);
     let mut faces: BTreeMap<(i32, i32), (Vec<DVec3>, DVec3)> = BTreeMap::new();
     for (c, &l) in cells.coords[..material].iter().zip(&cells.labels) {
@@ -227,6 +223,19 @@ pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
             f.1 += normal;
         }
     }
+    faces
+}
+
+/// The surface of every joint: the plane through the mean of its faces
+/// between two material voxels, normal to their summed oriented normals
+/// (the joint's area vector, which for a staircase is the area-weighted
+/// normal of the surface it steps along); where some face lies more than
+/// [`PLANAR_DEVIATION`] from it, the least-squares quadric height field
+/// over it, if that comes within [`SMOOTH_DEVIATION`] of every face;
+/// then the planes of joints that meet made to meet consistently
+/// ([`make_planes_meet`]). `material`: the first cells that are voxels.
+pub fn fit_surfaces(cells: &LabelledCells, material: usize) -> JointSurfaces {
+    let faces = joint_faces(cells, material);
     let fitted: Vec<((i32, i32), Result<JointSurface, f64>)> =
         faces.par_iter().map(|(&pair, (centres, area))| (pair, fit(centres, *area))).collect();
     let mut out = JointSurfaces::default();
@@ -321,6 +330,68 @@ fn meeting_planes(
     centres: &BTreeMap<(i32, i32), &[DVec3]>,
     joints: &[(i32, i32)],
 ) -> BTreeMap<(i32, i32), JointSurface> {
+    let functions = fit_affine(&surfaces.surfaces, centres, joints);
+    joints
+        .iter()
+        .map(|p| {
+            let own = &surfaces.surfaces[p];
+            (*p, functions.plane(*p, own, centres[p]).unwrap_or(*own))
+        })
+        .collect()
+}
+
+/// Per-cluster affine functions `f_c(x) = a_c · (x − centre) + b_c`
+/// (index space), the planes where two are equal being a power diagram's.
+#[derive(Debug, Clone)]
+pub(super) struct AffineFunctions {
+    /// Position of each cluster's coefficients.
+    pub index: BTreeMap<i32, usize>,
+    /// `(a_c, b_c)` per cluster, in `index` order.
+    pub coefficients: Vec<DVec4>,
+    /// The point the functions are taken about.
+    pub centre: DVec3,
+}
+
+impl AffineFunctions {
+    /// `f_c(x)` (`c` must be one of the clusters).
+    pub fn value(&self, c: i32, x: DVec3) -> f64 {
+        let k = self.coefficients[self.index[&c]];
+        k.truncate().dot(x - self.centre) + k.w
+    }
+
+    /// `(a, b)_high − (a, b)_low`: the joint of `pair` is where it is zero.
+    pub fn difference(&self, (lo, hi): (i32, i32)) -> DVec4 {
+        self.coefficients[self.index[&hi]] - self.coefficients[self.index[&lo]]
+    }
+
+    /// The plane of `pair`, its origin the nearest point to `own`'s, with
+    /// the deviation of `faces` from it; `None` when the functions leave
+    /// it without a normal toward the higher cluster of `own`.
+    pub fn plane(&self, pair: (i32, i32), own: &JointSurface, faces: &[DVec3]) -> Option<JointSurface> {
+        let z = self.difference(pair);
+        let (g, h) = (z.truncate(), z.w);
+        if !(g.length() > 1e-9 && g.dot(own.normal) > 0.0) {
+            return None;
+        }
+        // g · (x − centre) + h = 0.
+        let normal = g.normalize();
+        let offset = normal.dot(self.centre) - h / g.length();
+        let mut plane = JointSurface::plane(normal, offset, own.faces);
+        plane.origin = own.origin - normal * (normal.dot(own.origin) - offset);
+        plane.deviation = faces.iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));
+        Some(plane)
+    }
+}
+
+/// Per-cluster affine functions fitted to the planes of `joints` (pairs of
+/// `planes`, whose faces are `centres`): least squares of how far each
+/// joint's new plane lies from its own at its faces, and of its normal's
+/// change ([`NORMAL_PRIOR`]), at unit scale.
+pub(super) fn fit_affine(
+    planes: &BTreeMap<(i32, i32), JointSurface>,
+    centres: &BTreeMap<(i32, i32), &[DVec3]>,
+    joints: &[(i32, i32)],
+) -> AffineFunctions {
     let mut index: BTreeMap<i32, usize> = BTreeMap::new();
     for &(a, b) in joints {
         for c in [a, b] {
@@ -339,7 +410,7 @@ fn meeting_planes(
     let edges: Vec<(usize, usize, DMat4, DVec4)> = joints
         .iter()
         .map(|p| {
-            let s = &surfaces.surfaces[p];
+            let s = &planes[p];
             let mut q = DMat4::ZERO;
             for x in centres[p] {
                 let y = (*x - centre).extend(1.0);
@@ -376,25 +447,8 @@ fn meeting_planes(
         }
     }
     let x = conjugate_gradients(&apply, &rhs, MIN_CG_ITERATIONS.max(4 * unknowns));
-    joints
-        .iter()
-        .zip(&edges)
-        .map(|(p, (lo, hi, _, _))| {
-            let s = &surfaces.surfaces[p];
-            let z = at(&x, *hi) - at(&x, *lo);
-            let (g, h) = (z.truncate(), z.w);
-            if !(g.length() > 1e-9 && g.dot(s.normal) > 0.0) {
-                return (*p, *s);
-            }
-            // g · (x − centre) + h = 0.
-            let normal = g.normalize();
-            let offset = normal.dot(centre) - h / g.length();
-            let mut plane = JointSurface::plane(normal, offset, s.faces);
-            plane.origin = s.origin - normal * (normal.dot(s.origin) - offset);
-            plane.deviation = centres[p].iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));
-            (*p, plane)
-        })
-        .collect()
+    let coefficients = (0..index.len()).map(|k| at(&x, k)).collect();
+    AffineFunctions { index, coefficients, centre }
 }
 
 /// Ridge of [`make_planes_meet`]'s normal equations: far below any joint's
@@ -431,7 +485,7 @@ fn conjugate_gradients(apply: &dyn Fn(&[f64], &mut [f64]), b: &[f64], iterations
 
 /// A plane, else a quadric height field, through face centres with the
 /// area vector `area`; the deviation of the best when neither fits.
-fn fit(centres: &[DVec3], area: DVec3) -> Result<JointSurface, f64> {
+pub(super) fn fit(centres: &[DVec3], area: DVec3) -> Result<JointSurface, f64> {
     if area.length() == 0.0 {
         return Err(f64::INFINITY);
     }
@@ -648,6 +702,9 @@ pub struct Placement<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CheckLevel {
+    /// No vertex placed: the modules are the element's intersections with
+    /// the cells of one power diagram (see `power`).
+    Diagram,
     /// [`PlacementChecks::Joints`].
     Joints,
     /// [`PlacementChecks::NearElement`], near the element's voxels.

@@ -31,6 +31,7 @@ pub mod joints;
 pub mod keys;
 mod labels;
 mod lattice;
+mod power;
 mod refine;
 pub mod report;
 mod surface;
@@ -59,13 +60,14 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum Interface {
-    /// One plane per joint, fitted to the two clusters' interface (see
-    /// [`joints`]).
+    /// One plane per joint, fitted to the two clusters' interface: the
+    /// cells of one power diagram where that keeps the clustering (see
+    /// [`power`]), else each joint's plane (see [`joints`]).
+    #[default]
     Planar,
     /// Voxel faces at the clustering resolution.
     Voxel,
     /// Voxel faces, re-derived `refine` times finer next to interfaces.
-    #[default]
     Fine,
     /// [`Interface::Fine`] interfaces smoothed: every vertex inside an
     /// interface between two clusters moves toward its neighbours, the same
@@ -97,7 +99,7 @@ impl Default for CutParams {
     fn default() -> Self {
         CutParams {
             band: 2,
-            interface: Interface::Fine,
+            interface: Interface::Planar,
             refine: 4,
             smoothing_steps: 10,
             joint_gap_m: 0.0,
@@ -196,8 +198,14 @@ pub fn cut_element(
         }
         Ok((off, defect))
     };
-    // Each level keeps more vertices off their planes than the one before;
-    // a retry takes the voxels back from the cut it replaces.
+    // One power diagram where it keeps the clustering; otherwise vertices
+    // placed, each level keeping more of them off their planes than the
+    // one before. A retry takes the voxels back from the cut it replaces.
+    let voxels = match cut_by_diagram(element, voxels, labels, distance, clusters, params, name)? {
+        Ok(cut) if matches!(check(&cut)?, (off, false) if off <= tolerance) => return Ok(cut),
+        Ok(cut) => cut.voxels,
+        Err(voxels) => voxels,
+    };
     let mut cut = once(voxels, params, CheckLevel::Joints)?;
     let mut checked = check(&cut)?;
     for level in [CheckLevel::NearElement, CheckLevel::Everywhere] {
@@ -247,6 +255,79 @@ pub struct InterfaceFallback {
     pub module_defect: bool,
 }
 
+/// A planar cut along one power diagram's cells ([`power`]), or the voxels
+/// back where no diagram keeps the clustering or a cell's module is not
+/// one piece.
+#[allow(clippy::too_many_arguments)]
+fn cut_by_diagram(
+    element: &Mesh,
+    voxels: Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+    name: &str,
+) -> Result<std::result::Result<CutElement, Voxelization>> {
+    let Some((diagram, cells)) = diagram_cells(&voxels, labels, distance, clusters, params)? else {
+        return Ok(Err(voxels));
+    };
+    let frame = voxels.frame;
+    let solids = intersect_all(element, &cells, &(0..clusters).collect::<Vec<_>>(), name)?;
+    for s in &solids {
+        if s.is_empty() || s.component_count()? != 1 {
+            return Ok(Err(voxels));
+        }
+    }
+    let modules = finish_modules(element, solids)?;
+    let joints = diagram
+        .joints
+        .iter()
+        .map(|(&(a, b), s)| Joint {
+            modules: (a as usize, b as usize),
+            mode: JointMode::Planar,
+            plane: Some((frame.to_world(s.origin), frame.rotation * s.normal)),
+            fit_deviation_m: s.deviation * frame.voxel_size,
+            vertices_on_plane: 0,
+            vertices_kept: 0,
+            keys: JointKeys::default(),
+        })
+        .collect();
+    Ok(Ok(CutElement {
+        voxels,
+        labels: diagram.labels,
+        modules,
+        cutter_triangles: cells.iter().map(|m| m.triangles.len()).sum(),
+        refined_cells: 0,
+        joints,
+        interface: Interface::Planar,
+        joint_gap_m: params.joint_gap_m,
+        fallback: None,
+        placement_checks: Some(CheckLevel::Diagram),
+    }))
+}
+
+/// The power diagram of the clustering and its cells as meshes (world),
+/// set back by half the joint gap; `None` where no diagram keeps the
+/// clustering.
+fn diagram_cells(
+    voxels: &Voxelization,
+    labels: &[i32],
+    distance: &[f32],
+    clusters: usize,
+    params: &CutParams,
+) -> Result<Option<(power::Diagram, Vec<Mesh>)>> {
+    let mut cells = extend_labels(voxels, labels, distance, params.band);
+    repair_checkerboards(&mut cells)?;
+    check_planar_memory(&cells, voxels)?;
+    let Some(diagram) = power::fit_diagram(&cells, voxels.coords.len(), clusters) else { return Ok(None) };
+    // The element lies within the band's cells.
+    let lo = cells.coords.iter().fold(IVec3::MAX, |a, &c| a.min(c)).as_dvec3() - 1.0;
+    let hi = cells.coords.iter().fold(IVec3::MIN, |a, &c| a.max(c)).as_dvec3() + 1.0;
+    let gap = params.joint_gap_m / voxels.frame.voxel_size;
+    let meshes = power::cells_as_meshes(&diagram, clusters, (lo, hi), gap, &voxels.frame)?;
+    Ok(meshes.map(|m| (diagram, m)))
+}
+
 /// One cut, planar joints placed with the checks of `level`.
 #[allow(clippy::too_many_arguments)]
 fn cut_once(
@@ -266,7 +347,7 @@ fn cut_once(
         _ => HashSet::default(),
     };
     let checks = match level {
-        CheckLevel::Joints => PlacementChecks::Joints,
+        CheckLevel::Diagram | CheckLevel::Joints => PlacementChecks::Joints,
         CheckLevel::NearElement => PlacementChecks::NearElement(&near),
         CheckLevel::Everywhere => PlacementChecks::Everywhere,
     };
@@ -335,7 +416,8 @@ fn cut_once(
 const CONFORM_PASSES: usize = 2;
 
 /// The cutters [`cut_element`] intersects the element with first, before
-/// any fragment pass (the benchmark's reference intersects these).
+/// any fragment pass (the benchmark's reference intersects these): for a
+/// planar cut, a power diagram's cells where one keeps the clustering.
 pub fn first_cutters(
     element: &Mesh,
     voxels: &Voxelization,
@@ -344,6 +426,11 @@ pub fn first_cutters(
     clusters: usize,
     params: &CutParams,
 ) -> Result<Vec<Mesh>> {
+    if params.interface == Interface::Planar {
+        if let Some((_, cells)) = diagram_cells(voxels, labels, distance, clusters, params)? {
+            return Ok(cells);
+        }
+    }
     let (refined, surfaces) = cut_labels(element, voxels, labels, distance, params)?;
     let shape = joint_shape(params, &surfaces, &voxels.frame, PlacementChecks::Joints);
     Ok(cutters(&refined, clusters, &voxels.frame, &shape).meshes)
@@ -363,10 +450,7 @@ fn cut_labels(
     repair_checkerboards(&mut cells)?;
     let mut surfaces = JointSurfaces::default();
     if params.interface == Interface::Planar {
-        let estimate = joints::memory_estimate(&cells);
-        let h = voxels.frame.voxel_size;
-        let at_least_m = h * memory::excess(estimate).cbrt() * 1.01;
-        memory::check("the planar joints", estimate, 0.0, MemoryHint::LargerVoxel { at_least_m })?;
+        check_planar_memory(&cells, voxels)?;
         surfaces = joints::fit_surfaces(&cells, voxels.coords.len());
         joints::relabel_by_surfaces(&mut cells, &surfaces, voxels.coords.len());
         repair_checkerboards(&mut cells)?;
@@ -378,6 +462,14 @@ fn cut_labels(
     let mut refined = RefinedLabels::refined(&cells, refine)?;
     surface::conform_to_surface(&mut refined, &cells, element, &voxels.frame, CONFORM_PASSES)?;
     Ok((refined, surfaces))
+}
+
+/// Refuses a planar cut of `cells` that would not fit in memory, with a
+/// voxel size that would.
+fn check_planar_memory(cells: &LabelledCells, voxels: &Voxelization) -> Result<()> {
+    let estimate = joints::memory_estimate(cells);
+    let at_least_m = voxels.frame.voxel_size * memory::excess(estimate).cbrt() * 1.01;
+    memory::check("the planar joints", estimate, 0.0, MemoryHint::LargerVoxel { at_least_m })
 }
 
 /// The cells within one of a material voxel: the element lies in them.
