@@ -111,6 +111,41 @@ fn benches(c: &mut Criterion) {
             })
         });
     }
+    // The demo's curved wall, cut planar along the clusters the agents
+    // negotiate for it at the default configuration.
+    let wall = model.elements.iter().find(|e| e.name() == "combinatorial_wall_curved_01").unwrap();
+    let config = swarmcast::app::config::Config::default();
+    let e = swarmcast::app::pipeline::modularize_element(wall.mesh(), &config, &Default::default(), "wall").unwrap();
+    let (v, labels, distance, modules) = (e.clustered.voxels, e.run.labels, e.run.distance, e.agents.modules);
+    let params = CutParams { interface: Interface::Planar, ..Default::default() };
+    let meshes = first_cutters(wall.mesh(), &v, &labels, &distance, modules, &params).unwrap();
+    let cut = cut_element(wall.mesh(), v.clone(), &labels, &distance, modules, &params, "wall").unwrap();
+    println!(
+        "extract bench (planar, curved wall, the agents' {} modules): {} cutter triangles, placement {:?}",
+        modules,
+        meshes.iter().map(|m| m.triangles.len()).sum::<usize>(),
+        cut.placement_checks
+    );
+    g.bench_function("planar_wall_agents_modules", |b| {
+        b.iter_batched(
+            || v.clone(),
+            |v| cut_element(wall.mesh(), v, &labels, &distance, modules, &params, "wall").unwrap(),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("planar_wall_agents_intersections", |b| {
+        b.iter(|| {
+            meshes
+                .par_iter()
+                .map(|m| {
+                    Solid::from_mesh(wall.mesh(), "wall")
+                        .unwrap()
+                        .intersection(&Solid::from_mesh(m, "cutter").unwrap(), "module")
+                        .unwrap()
+                })
+                .collect::<Vec<_>>()
+        })
+    });
     g.finish();
 }
 

@@ -379,3 +379,70 @@ fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_join
         assert_pass_meshlab(&meshes(&e.clustered), &format!("generated_{family}"), false);
     }
 }
+
+/// Closest approach of two modules: vertex to face, both ways (their joint
+/// faces are parallel, so the closest points include a vertex).
+fn closest_approach(a: &Mesh, b: &Mesh) -> f64 {
+    let one_way = |from: &Mesh, to: &Mesh| {
+        from.positions
+            .iter()
+            .flat_map(|&p| (0..to.triangles.len()).map(move |t| point_triangle_distance(p, to.corners(t))))
+            .fold(f64::INFINITY, f64::min)
+    };
+    one_way(a, b).min(one_way(b, a))
+}
+
+#[test]
+fn generated_elements_cut_by_one_power_diagram_have_exactly_planar_joints_and_the_gap() {
+    use rand::SeedableRng;
+    use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
+    // A seed no parameter was tuned on, chosen before this test first ran.
+    let mut rng = rand::rngs::StdRng::seed_from_u64(5151);
+    let config_with = |gap: f64| {
+        let text = format!(
+            "{}[cut]\ninterface = \"planar\"\njoint_gap_m = {gap}\n[deflection]\nsource = \"none\"\n",
+            small_config(1, 1)
+        );
+        swarmcast::app::config::Config::from_toml(&text).unwrap()
+    };
+    let mut by_diagram = 0;
+    for (class, family) in [
+        (ShapeClass::Combinatorial, "sculpted_sides"),
+        (ShapeClass::Combinatorial, "curved_soffit"),
+        (ShapeClass::Custom, "tapered"),
+        (ShapeClass::Custom, "twisted"),
+    ] {
+        let mesh = generate(class, family, &mut rng, ParamRange::Holdout).unwrap().mesh;
+        let e = modularize_element(&mesh, &config_with(0.0), &Ctx::default(), family).unwrap();
+        let row = PartitionRow::from(&e.partition);
+        assert!(row.exact(), "{family}: {row:?}");
+        if e.partition.placement_checks != Some(CheckLevel::Diagram) {
+            continue;
+        }
+        by_diagram += 1;
+        // Every joint one plane to rounding, rim and all (at 0.08 m voxels
+        // most of a small element's joint area lies within a voxel of a
+        // junction or the surface), and smooth by the figures.
+        for j in &e.partition.joints {
+            let off = j.plane_rms_with_rim_m.unwrap_or_else(|| panic!("{family}: joint {:?} has no plane", j.modules));
+            assert!(off <= 1e-7, "{family}: joint {:?} {off} m RMS off its plane", j.modules);
+            assert!(j.area_ratio <= 1.01 && j.off_10_deg <= 0.01, "{family}: {j:?}");
+        }
+        assert_pass_meshlab(&meshes(&e.clustered), &format!("diagram_{family}"), true);
+        // With a 10 mm gap: the same diagram, every pair of neighbouring
+        // modules 10 mm apart, and the element = modules + joints.
+        let gap = 0.010;
+        let g = modularize_element(&mesh, &config_with(gap), &Ctx::default(), family).unwrap();
+        assert_eq!(g.partition.placement_checks, Some(CheckLevel::Diagram), "{family}");
+        let sum = g.partition.modules_volume_sum_m3 + g.partition.joint_volume_m3;
+        let volume = g.partition.volume_m3;
+        assert!((sum - volume).abs() <= 1e-6 * volume, "{family}: {sum} against {volume}");
+        let m = meshes(&g.clustered);
+        for j in &e.partition.joints {
+            let apart = closest_approach(&m[j.modules[0]], &m[j.modules[1]]);
+            assert!((apart - gap).abs() <= 1e-4, "{family}: modules {:?} {apart:.5} m apart", j.modules);
+        }
+        assert_pass_meshlab(&m, &format!("diagram_gap_{family}"), false);
+    }
+    assert!(by_diagram >= 2, "only {by_diagram} of 4 elements cut by one diagram");
+}

@@ -364,6 +364,14 @@ impl AffineFunctions {
         self.coefficients[self.index[&hi]] - self.coefficients[self.index[&lo]]
     }
 
+    /// A point of the plane of `pair` and its unit normal (toward the
+    /// higher cluster); `None` where the two functions have one slope.
+    pub fn plane_of(&self, pair: (i32, i32)) -> Option<(DVec3, DVec3)> {
+        let z = self.difference(pair);
+        let g = z.truncate();
+        (g.length() > 1e-12).then(|| (self.centre - g * (z.w / g.length_squared()), g.normalize()))
+    }
+
     /// The plane of `pair`, its origin the nearest point to `own`'s, with
     /// the deviation of `faces` from it; `None` when the functions leave
     /// it without a normal toward the higher cluster of `own`.

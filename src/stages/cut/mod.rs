@@ -46,7 +46,7 @@ pub use refine::RefinedLabels;
 use crate::foundation::error::{MemoryHint, Result};
 use crate::foundation::grid::GridFrame;
 use crate::foundation::memory;
-use crate::foundation::mesh::Mesh;
+use crate::foundation::mesh::{touching_pairs, Mesh};
 use crate::stages::print::PRINT_FILE_SCALE;
 use crate::stages::voxel::Voxelization;
 use glam::{DVec3, IVec3};
@@ -279,19 +279,7 @@ fn cut_by_diagram(
         }
     }
     let modules = finish_modules(element, solids)?;
-    let joints = diagram
-        .joints
-        .iter()
-        .map(|(&(a, b), s)| Joint {
-            modules: (a as usize, b as usize),
-            mode: JointMode::Planar,
-            plane: Some((frame.to_world(s.origin), frame.rotation * s.normal)),
-            fit_deviation_m: s.deviation * frame.voxel_size,
-            vertices_on_plane: 0,
-            vertices_kept: 0,
-            keys: JointKeys::default(),
-        })
-        .collect();
+    let joints = diagram_joints(&diagram, &modules, &frame, params.joint_gap_m)?;
     Ok(Ok(CutElement {
         voxels,
         labels: diagram.labels,
@@ -306,6 +294,41 @@ fn cut_by_diagram(
     }))
 }
 
+/// The joints of a diagram's modules: every pair of them with faces on
+/// their plane (set back by half the `gap`), the clusters' joints and any
+/// the diagram made at a junction of four.
+fn diagram_joints(diagram: &power::Diagram, modules: &CutModules, frame: &GridFrame, gap: f64) -> Result<Vec<Joint>> {
+    let meshes = modules.solids.iter().map(|s| s.to_mesh()).collect::<Result<Vec<_>>>()?;
+    let h = frame.voxel_size;
+    let mut joints = Vec::new();
+    for (a, b) in touching_pairs(&meshes, gap + h * 1e-6) {
+        let pair = (a as i32, b as i32);
+        let Some((point, normal)) = diagram.functions.plane_of(pair) else { continue };
+        let own = diagram.joints.get(&pair);
+        let (point, normal) = (frame.to_world(own.map_or(point, |s| s.origin)), frame.rotation * normal);
+        // Module a's faces on its set-back plane (rounding far below 1e-8 m).
+        let back = point - normal * (gap / 2.0);
+        let on = |p: DVec3| (p - back).dot(normal).abs() <= 1e-8;
+        let faces = (0..meshes[a].triangles.len()).any(|t| {
+            let c = meshes[a].corners(t);
+            c.iter().all(|&p| on(p)) && meshes[a].triangle_normal(t).length() > 0.0
+        });
+        if !faces {
+            continue;
+        }
+        joints.push(Joint {
+            modules: (a, b),
+            mode: JointMode::Planar,
+            plane: Some((point, normal)),
+            fit_deviation_m: own.map_or(0.0, |s| s.deviation) * h,
+            vertices_on_plane: 0,
+            vertices_kept: 0,
+            keys: JointKeys::default(),
+        });
+    }
+    Ok(joints)
+}
+
 /// The power diagram of the clustering and its cells as meshes (world),
 /// set back by half the joint gap; `None` where no diagram keeps the
 /// clustering.
@@ -316,6 +339,8 @@ fn diagram_cells(
     clusters: usize,
     params: &CutParams,
 ) -> Result<Option<(power::Diagram, Vec<Mesh>)>> {
+    // The cells with their band, as the placement would label them: its
+    // memory is checked before any planar work.
     let mut cells = extend_labels(voxels, labels, distance, params.band);
     repair_checkerboards(&mut cells)?;
     check_planar_memory(&cells, voxels)?;

@@ -9,7 +9,8 @@
 //! keeps the clustering: every joint planar on its own, its voxel faces
 //! within [`DIAGRAM_DEVIATION`] of its plane in the diagram, every voxel
 //! centre in its own cluster's cell or a neighbouring cluster's (so no
-//! plane cuts a third module), no cluster left without one
+//! plane cuts a third module), no cluster left without one (two that were
+//! not neighbours may come to touch at a junction of four)
 //! → per cluster the cell clipped from a box around the cells, set back
 //! by half the joint gap from every plane ([`cell_points`]), as Manifold's
 //! hull → modules = element ∩ cell.
@@ -27,9 +28,8 @@ use crate::foundation::error::Result;
 use crate::foundation::grid::GridFrame;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
-use glam::{DVec3, IVec3};
+use glam::DVec3;
 use rayon::prelude::*;
-use rustc_hash::FxHashMap as HashMap;
 use std::collections::BTreeMap;
 
 /// Largest distance of a joint's voxel faces from its plane in the
@@ -72,9 +72,10 @@ pub(super) fn fit_diagram(cells: &LabelledCells, material: usize, clusters: usiz
         let plane = functions.plane(*p, &own[p], centres[p]).filter(|s| s.deviation <= DIAGRAM_DEVIATION)?;
         joints.insert(*p, plane);
     }
-    // Each voxel in the cell of its own cluster or of a neighbour, no
-    // cluster without a voxel, no two clusters that were not neighbours
-    // side by side.
+    // Each voxel in the cell of its own cluster or of a neighbour (no
+    // plane cuts into a third module), and no cluster without a voxel.
+    // Two clusters that were not neighbours may come to touch where the
+    // diagram resolves a junction of four.
     let ids: Vec<i32> = (0..clusters as i32).collect();
     let labels: Vec<i32> = cells.coords[..material]
         .par_iter()
@@ -85,17 +86,10 @@ pub(super) fn fit_diagram(cells: &LabelledCells, material: usize, clusters: usiz
         })
         .collect();
     let mut present = vec![false; clusters];
-    let at: HashMap<IVec3, i32> = cells.coords[..material].iter().copied().zip(labels.iter().copied()).collect();
-    for ((c, &l), &was) in cells.coords[..material].iter().zip(&labels).zip(&cells.labels) {
+    for (&l, &was) in labels.iter().zip(&cells.labels) {
         present[l as usize] = true;
-        let neighbours = |a: i32, b: i32| a == b || joints.contains_key(&(a.min(b), a.max(b)));
-        if !neighbours(l, was) {
+        if l != was && !joints.contains_key(&(l.min(was), l.max(was))) {
             return None;
-        }
-        for e in [IVec3::X, IVec3::Y, IVec3::Z] {
-            if at.get(&(*c + e)).is_some_and(|&m| !neighbours(l, m)) {
-                return None;
-            }
         }
     }
     present.iter().all(|&p| p).then_some(Diagram { functions, joints, labels })
