@@ -111,7 +111,8 @@ fn connects(pairs: &[(i32, i32)], clusters: usize) -> bool {
 /// The cell of every cluster as a closed convex mesh in world coordinates:
 /// the box `lo..hi` (index space) where the cluster's function is the
 /// largest by at least half of `gap` (index units) times the difference's
-/// slope, i.e. set back by half the gap from every plane.
+/// slope, i.e. set back by half the gap from every plane; `None` if a cell
+/// has no volume.
 pub(super) fn cells_as_meshes(
     diagram: &Diagram,
     clusters: usize,
@@ -127,7 +128,11 @@ pub(super) fn cells_as_meshes(
             return Ok(None);
         }
         let world: Vec<DVec3> = p.iter().map(|&x| frame.to_world(x)).collect();
-        meshes.push(Solid::hull_of_points(&world)?.to_mesh()?);
+        // A cell the gap left flat has no hull: the placement takes over.
+        match Solid::hull_of_points(&world) {
+            Ok(hull) if !hull.is_empty() => meshes.push(hull.to_mesh()?),
+            _ => return Ok(None),
+        }
     }
     Ok(Some(meshes))
 }
