@@ -6,7 +6,7 @@
 //!   [`StandardElement`];
 //! - combinatorial or custom: [`modularize_element`]: voxelize (own
 //!   frame) → deflection ([`deflection_field`]: imported, built in or none)
-//!   → agent variants → the best cut exactly (fine interfaces by default) →
+//!   → agent variants → the best cut exactly (planar joints by default) →
 //!   per module its exact figures ([`ModularizedElement`], what
 //!   `swarmcast modularize` writes); then [`printed_element`]: the print
 //!   model of every module (orientation, supports, opened formwork, print
