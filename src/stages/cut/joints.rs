@@ -367,23 +367,18 @@ impl AffineFunctions {
     /// A point of the plane of `pair` and its unit normal (toward the
     /// higher cluster); `None` where the two functions have one slope.
     pub fn plane_of(&self, pair: (i32, i32)) -> Option<(DVec3, DVec3)> {
+        // g · (x − centre) + h = 0.
         let z = self.difference(pair);
         let g = z.truncate();
-        (g.length() > 1e-12).then(|| (self.centre - g * (z.w / g.length_squared()), g.normalize()))
+        (g.length() > 1e-9).then(|| (self.centre - g * (z.w / g.length_squared()), g.normalize()))
     }
 
     /// The plane of `pair`, its origin the nearest point to `own`'s, with
     /// the deviation of `faces` from it; `None` when the functions leave
     /// it without a normal toward the higher cluster of `own`.
     pub fn plane(&self, pair: (i32, i32), own: &JointSurface, faces: &[DVec3]) -> Option<JointSurface> {
-        let z = self.difference(pair);
-        let (g, h) = (z.truncate(), z.w);
-        if !(g.length() > 1e-9 && g.dot(own.normal) > 0.0) {
-            return None;
-        }
-        // g · (x − centre) + h = 0.
-        let normal = g.normalize();
-        let offset = normal.dot(self.centre) - h / g.length();
+        let (point, normal) = self.plane_of(pair).filter(|(_, n)| n.dot(own.normal) > 0.0)?;
+        let offset = normal.dot(point);
         let mut plane = JointSurface::plane(normal, offset, own.faces);
         plane.origin = own.origin - normal * (normal.dot(own.origin) - offset);
         plane.deviation = faces.iter().fold(0.0f64, |m, &c| m.max(plane.distance(c).abs()));

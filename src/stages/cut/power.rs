@@ -28,6 +28,7 @@ use crate::foundation::error::Result;
 use crate::foundation::grid::GridFrame;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
+use crate::foundation::union_find::UnionFind;
 use glam::DVec3;
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -98,7 +99,7 @@ pub(super) fn fit_diagram(cells: &LabelledCells, material: usize, clusters: usiz
 /// Whether the joints `pairs` connect all `clusters` (otherwise the
 /// functions of separate groups would not be comparable).
 fn connects(pairs: &[(i32, i32)], clusters: usize) -> bool {
-    let mut groups = crate::foundation::union_find::UnionFind::new(clusters);
+    let mut groups = UnionFind::new(clusters);
     for &(a, b) in pairs {
         if a as usize >= clusters || b as usize >= clusters {
             return false;
@@ -146,16 +147,11 @@ fn cell_points(diagram: &Diagram, c: i32, clusters: usize, (lo, hi): (DVec3, DVe
     let is_neighbour = |d: i32| diagram.joints.contains_key(&(c.min(d), c.max(d)));
     let mut others: Vec<i32> = (0..clusters as i32).filter(|&d| d != c).collect();
     others.sort_by_key(|&d| (!is_neighbour(d), d));
-    let f = &diagram.functions;
     for d in others {
-        // Keep f_c − f_d ≥ |g| gap / 2, i.e. −g · x ≤ h − g · centre − |g| gap / 2.
-        let z = f.difference((d, c));
-        let (g, h) = (z.truncate(), z.w);
-        if g.length() <= 1e-12 {
-            continue;
-        }
-        let (n, offset) = (-g / g.length(), (h - g.dot(f.centre)) / g.length() - gap / 2.0);
-        faces = clip(faces, n, offset, 1e-12 * scale);
+        // Keep the side of the plane toward c, set back by half the gap:
+        // n · (x − point) ≥ gap / 2.
+        let Some((point, n)) = diagram.functions.plane_of((d, c)) else { continue };
+        faces = clip(faces, -n, -n.dot(point) - gap / 2.0, 1e-12 * scale);
         if faces.is_empty() {
             return Vec::new();
         }
