@@ -6,17 +6,18 @@
 //!   with overhangs on every side.
 //! - `print/support_50k_triangles`: one fine support estimate (0.01 m
 //!   sampling) of it, the step the search repeats per finalist.
-//! - `print/print_module_0.2m`: the whole print model (orientation, 3 mm
-//!   formwork by OpenVDB offset and Manifold, opening, supports, slicing at
-//!   0.6 mm) of the body scaled to 0.2 m.
-//! - `print/fast_estimate_<n>_voxels`: the voxel-only estimate the agent
-//!   loop calls per module per step, on the body voxelized at 0.01 m.
+//! - `print/print_module_0.2m`: the whole print model (cast candidates,
+//!   3 mm formwork by OpenVDB offset and Manifold for the best four, each
+//!   opened, supported and sliced at 0.6 mm) of the body scaled to 0.2 m.
+//! - `print/fast_estimate_<n>_voxels`: the cast's voxel-only estimate, on
+//!   the body voxelized at 0.01 m; `print/lattice_estimate_<n>_voxels`: the
+//!   one the agent loop calls per module per step, on the same voxels.
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use glam::DVec3;
 use swarmcast::foundation::shapes::star_body;
-use swarmcast::stages::print::{fast_estimate, orient, print_module, PrintParams, SupportModel};
+use swarmcast::stages::print::{fast_estimate, lattice_estimate, orient, print_module, PrintParams, SupportModel};
 use swarmcast::stages::voxel::{voxelize, VoxelParams};
 
 fn benches(c: &mut Criterion) {
@@ -46,10 +47,13 @@ fn benches(c: &mut Criterion) {
     println!(
         "print bench: fast estimate on {} voxels: {:?}",
         v.coords.len(),
-        fast_estimate(&v.coords, &v.frame, &params.printer)
+        fast_estimate(&v.coords, &v.frame, &params, &|_| false)
     );
     g.bench_function(format!("fast_estimate_{}_voxels", v.coords.len()), |b| {
-        b.iter(|| fast_estimate(&v.coords, &v.frame, &params.printer))
+        b.iter(|| fast_estimate(&v.coords, &v.frame, &params, &|_| false))
+    });
+    g.bench_function(format!("lattice_estimate_{}_voxels", v.coords.len()), |b| {
+        b.iter(|| lattice_estimate(&v.coords, &v.frame, &params.printer))
     });
     g.finish();
 }

@@ -325,7 +325,10 @@ fn retried_planar_shell() -> (Mesh, swarmcast::app::config::Config) {
     use rand::SeedableRng;
     use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
     let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
-    let text = format!("{}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n", small_config(1, 1));
+    // With the default printer: the agents steer by `[print.printer]`, and
+    // this clustering is the one whose first placement is inexact.
+    let small = small_config(1, 1).replace("extrusion_width_m = 0.006\nlayer_height_m = 0.004\n", "");
+    let text = format!("{small}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n");
     let mesh = generate(ShapeClass::Custom, "shell", &mut rng, ParamRange::Holdout).unwrap().mesh;
     (mesh, swarmcast::app::config::Config::from_toml(&text).unwrap())
 }

@@ -258,6 +258,7 @@ impl Config {
             detail: detail.trim_end().into(),
         })?;
         config.agents.seed = config.seed;
+        config.agents.print = config.print;
         let dir = file.and_then(Path::parent).unwrap_or(Path::new(""));
         if let Some(c) = &mut config.classify.classifier {
             *c = absolute(&dir.join(&*c));
@@ -362,6 +363,18 @@ impl Config {
         }
         if p.printer.walls == 0 {
             return Err("print.printer.walls must be at least 1".into());
+        }
+        if !(0.0..45.0).contains(&p.cast.max_pour_tilt_deg) {
+            return Err("print.cast.max_pour_tilt_deg must be between 0 and 45 degrees".into());
+        }
+        for (v, key) in [
+            (p.cast.min_pour_face_m2, "print.cast.min_pour_face_m2"),
+            (p.cast.layer_change_s, "print.cast.layer_change_s"),
+            (p.cast.travel_per_contour_s, "print.cast.travel_per_contour_s"),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("{key} must be zero or positive"));
+            }
         }
         if let MemoryLimit::Gigabytes(gb) = self.limits.memory_gb {
             if !(gb > 0.0 && gb.is_finite()) {

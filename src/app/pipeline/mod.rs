@@ -163,7 +163,7 @@ pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -
     let voxels = timed(&mut times.voxelize, || voxelize_element(mesh, &config.voxel))?;
     ctx.stage(name, "deflection");
     let deflection = timed(&mut times.deflection, || deflection_field(&voxels, &config.deflection, name))?;
-    let mut agents = AgentParams { seed: config.seed, ..config.agents };
+    let mut agents = AgentParams { seed: config.seed, print: config.print, ..config.agents };
     agents.modules = match config.modularize.modules {
         ModuleCount::Count(k) => k,
         ModuleCount::Word(Auto::Auto) => auto_modules(&voxels, &agents.limits, agents.density_kg_m3),

@@ -7,7 +7,7 @@ use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
 use crate::stages::cut::{CheckLevel, InterfaceFallback};
-use crate::stages::print::PrintedModule;
+use crate::stages::print::{fast_estimate, CastFigures, PourFace, PrintedModule};
 use glam::DVec3;
 use serde::Serialize;
 
@@ -64,6 +64,17 @@ pub struct PrintRow {
     pub print_time_h: f64,
     /// Filament, kg.
     pub material_kg: f64,
+    /// Where the module is poured (cast orientation: up).
+    pub pour_face: PourFace,
+    /// Support printed inside the cavity (included in `support_volume_m3`), m³.
+    pub cavity_support_m3: f64,
+    /// Why this orientation was chosen, with the runner-up's figures.
+    pub orientation_reason: String,
+    /// The runner-up orientation's figures.
+    pub runner_up: Option<CastFigures>,
+    /// The agents' fast estimate of the print path for the same module
+    /// (its voxels), m.
+    pub fast_print_path_m: f64,
 }
 
 impl From<&PrintedModule> for PrintRow {
@@ -83,6 +94,11 @@ impl From<&PrintedModule> for PrintRow {
             print_path_m: path.print_path_m,
             print_time_h: path.print_time_h,
             material_kg: path.material_kg,
+            pour_face: p.figures.pour_face,
+            cavity_support_m3: p.cavity_support.support_volume_m3,
+            orientation_reason: p.orientation_reason.clone(),
+            runner_up: p.runner_up,
+            fast_print_path_m: 0.0,
         }
     }
 }
@@ -137,6 +153,16 @@ impl ModuleRow {
         e: &ModularizedElement,
         printed: Option<&[std::result::Result<PrintedModule, String>]>,
     ) -> Vec<ModuleRow> {
+        let c = &e.clustered;
+        let mut voxels: Vec<Vec<glam::IVec3>> = vec![Vec::new(); e.kernel.len()];
+        let graph = printed.map(|_| crate::stages::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims));
+        if printed.is_some() {
+            for (&v, &l) in c.voxels.coords.iter().zip(&c.labels) {
+                if let Some(module) = usize::try_from(l).ok().and_then(|l| voxels.get_mut(l)) {
+                    module.push(v);
+                }
+            }
+        }
         e.kernel
             .iter()
             .zip(&e.figures)
@@ -144,7 +170,15 @@ impl ModuleRow {
             .map(|(id, (k, &f))| {
                 let mut row = ModuleRow::new(k, f);
                 match printed.map(|p| &p[id]) {
-                    Some(Ok(p)) => row.print = Some(p.into()),
+                    Some(Ok(p)) => {
+                        let mut print = PrintRow::from(p);
+                        let fast = fast_estimate(&voxels[id], &c.voxels.frame, &e.agents.print, &|v| {
+                            graph.as_ref().is_some_and(|g| g.id(v).is_some())
+                        });
+
+                        print.fast_print_path_m = fast.map_or(0.0, |f| f.print_path_m);
+                        row.print = Some(print);
+                    }
                     Some(Err(error)) => row.print_error = Some(error.clone()),
                     None => {}
                 }
@@ -171,6 +205,10 @@ pub struct Totals {
     pub overhang_area_m2: f64,
     /// Σ support volume, m³.
     pub support_volume_m3: f64,
+    /// Σ support path, m.
+    pub support_path_m: f64,
+    /// Σ support inside the cavities, m³.
+    pub cavity_support_m3: f64,
     /// Σ print path, m.
     pub print_path_m: f64,
     /// Σ print time, h.
@@ -192,6 +230,8 @@ impl Totals {
             if let Some(p) = &r.print {
                 t.overhang_area_m2 += p.overhang_area_m2;
                 t.support_volume_m3 += p.support_volume_m3;
+                t.support_path_m += p.support_path_m;
+                t.cavity_support_m3 += p.cavity_support_m3;
                 t.print_path_m += p.print_path_m;
                 t.print_time_h += p.print_time_h;
                 t.material_kg += p.material_kg;

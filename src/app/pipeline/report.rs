@@ -7,6 +7,7 @@ use crate::app::config::Config;
 use crate::stages::classify::Class;
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::CheckLevel;
+use crate::stages::print::PourKind;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -189,27 +190,35 @@ fn element_section(s: &mut String, e: &ElementRow) {
         let _ = writeln!(s, "Planar joints: the first placement was not exact, so moves that folded or crossed a cutter triangle {} fell back too ({kept} joint vertices kept off their planes in all).\n", if level == CheckLevel::NearElement { "near the element" } else { "anywhere" });
     }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
-    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | overhang m² | support m³ | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---:|---:|---:|---:|---|");
+    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | pour face | overhang m² | support m³ | support share | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---|---:|---:|---:|---:|---:|---|");
     for m in &e.modules {
         let f = &m.figures;
         let d = f.dimensions_m;
-        let (orientation, overhang, support, path, time) = match &m.print {
+        let (orientation, pour, overhang, support, share, path, time) = match &m.print {
             Some(p) => {
                 let a = p.euler_xyz_deg;
+                let f = &p.pour_face;
                 (
                     format!("{:.0} / {:.0} / {:.0}", a[0], a[1], a[2]),
+                    match f.kind {
+                        PourKind::ModuleFace => format!("face {:.3} m², {:.1}°", f.area_m2, f.tilt_deg),
+                        PourKind::Cut => format!("cut {:.3} m², cap {:.5} m³", f.area_m2, f.cap_volume_m3),
+                    },
                     format!("{:.3}", p.overhang_area_m2),
                     format!("{:.4}", p.support_volume_m3),
+                    format!("{:.0} %", 100.0 * p.support_path_m / p.print_path_m.max(1e-12)),
                     format!("{:.0}", p.print_path_m),
                     format!("{:.1}", p.print_time_h),
                 )
             }
-            None if m.print_error.is_some() => ("failed".into(), "–".into(), "–".into(), "–".into(), "–".into()),
-            None => ("–".into(), "–".into(), "–".into(), "–".into(), "–".into()),
+            None => {
+                let what = if m.print_error.is_some() { "failed" } else { "–" };
+                (what.into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into())
+            }
         };
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {orientation} | {overhang} | {support} | {path} | {time} | {} |",
+            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {orientation} | {pour} | {overhang} | {support} | {share} | {path} | {time} | {} |",
             m.id,
             f.volume_m3,
             f.mass_kg,
@@ -225,15 +234,25 @@ fn element_section(s: &mut String, e: &ElementRow) {
     let dash = |v: String| if printed { v } else { "–".into() };
     let _ = writeln!(
         s,
-        "| **total** | {:.4} | {:.0} | | | | {} | {} | {} | {} | {} outside |",
+        "| **total** | {:.4} | {:.0} | | | | | {} | {} | {} | {} | {} | {} outside |",
         t.volume_m3,
         t.mass_kg,
         dash(format!("{:.3}", t.overhang_area_m2)),
         dash(format!("{:.4}", t.support_volume_m3)),
+        dash(format!("{:.0} %", 100.0 * t.support_path_m / t.print_path_m.max(1e-12))),
         dash(format!("{:.0}", t.print_path_m)),
         dash(format!("{:.1}", t.print_time_h)),
         t.outside_limits
     );
+    for m in &e.modules {
+        if let Some(p) = m.print.as_ref().filter(|p| p.cavity_support_m3 > 0.0) {
+            let _ = writeln!(
+                s,
+                "\nModule {}: {:.5} m³ of support inside the cavity; every orientation placed left a ceiling over it. Chosen for {}.",
+                m.id, p.cavity_support_m3, p.orientation_reason
+            );
+        }
+    }
     for m in e.modules.iter().filter(|m| m.print_error.is_some()) {
         let _ = writeln!(s, "\nModule {}: {}", m.id, m.print_error.as_deref().unwrap_or_default());
     }

@@ -7,13 +7,13 @@
 //! minimum bounding box of the cut module). Deflection:
 //! the mean mapped deflection (−1 … 1) of the module's voxels and of those
 //! on an interface (a face neighbour in another module). Print path: the
-//! print model's fast voxel estimate ([`fast_estimate`]).
+//! print model's steering estimate ([`lattice_estimate`]).
 
 use super::Limits;
 use crate::foundation::grid::GridFrame;
 use crate::foundation::mbb::{convex_hull_2d, principal_axes_box};
 use crate::stages::cluster::VoxelGraph;
-use crate::stages::print::{fast_estimate, PrinterParams};
+use crate::stages::print::{lattice_estimate, PrintParams};
 use glam::{DVec2, DVec3, IVec3};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -129,7 +129,7 @@ pub fn evaluate(
     clusters: usize,
     field: Option<&[f32]>,
     density: f64,
-    printer: &PrinterParams,
+    print: &PrintParams,
 ) -> Vec<ModuleState> {
     let mut members: Vec<Vec<IVec3>> = vec![Vec::new(); clusters];
     let mut sums = vec![[0.0f64; 4]; clusters];
@@ -163,7 +163,7 @@ pub fn evaluate(
                 dimension_m: dimension,
                 deflection_mean: field.and_then(|_| mean(s[0], s[1])),
                 interface_deflection_mean: field.and_then(|_| mean(s[2], s[3])),
-                print_path_m: fast_estimate(voxels, frame, printer).map_or(0.0, |f| f.print_path_m),
+                print_path_m: lattice_estimate(voxels, frame, &print.printer).map_or(0.0, |f| f.print_path_m),
                 centroid: voxels.iter().map(|c| c.as_dvec3()).sum::<DVec3>() / voxels.len() as f64,
             }
         })

@@ -38,7 +38,7 @@ pub use variants::{run_variants, VariantMetrics};
 
 use crate::foundation::error::{ClusteringProblem, Error, Result};
 use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
-use crate::stages::print::PrinterParams;
+use crate::stages::print::PrintParams;
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
@@ -102,8 +102,11 @@ pub struct AgentParams {
     pub rest_speed_voxels: f64,
     /// Steps in a row at rest, all constraints met, to stop.
     pub rest_steps: usize,
-    /// The printer of the fast print estimate.
-    pub printer: PrinterParams,
+    /// The print model of the fast print estimate: the pipeline sets the
+    /// configuration's `[print]`, so the agents steer by the formwork that
+    /// is printed.
+    #[serde(skip)]
+    pub print: PrintParams,
     /// Keep the clusters of every this many steps, the start and the end
     /// in [`Run::snapshots`] (0: none).
     pub snapshot_every: usize,
@@ -121,7 +124,7 @@ impl Default for AgentParams {
             max_steps: 300,
             rest_speed_voxels: 0.05,
             rest_steps: 5,
-            printer: PrinterParams::default(),
+            print: PrintParams::default(),
             snapshot_every: 0,
         }
     }
@@ -249,7 +252,7 @@ fn snapshot(
             },
         });
     }
-    let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
+    let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.print);
     Ok(Snapshot { labels, distance: clustering.distance, states })
 }
 
@@ -409,7 +412,7 @@ fn run(
     let mut labels = snap.labels;
     let mut states = snap.states;
     if make_face_connected(graph, &mut labels) > 0 {
-        states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.printer);
+        states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.print);
     }
     if params.snapshot_every > 0 && snapshots.last().is_none_or(|s| s.0 != steps.len()) {
         snapshots.push((steps.len(), labels.clone()));

@@ -17,14 +17,18 @@
 //! [`fast_estimate`] gives the same figures from a module's voxels alone,
 //! cheaply enough for every step of the agent loop.
 
+mod cast;
 mod fast;
+mod lattice;
 mod orient;
 mod path;
 mod shell;
 mod support;
 
+pub use cast::{CastFigures, CastParams, PourFace, PourKind};
 pub use fast::{fast_estimate, FastPrint};
-pub use orient::{box_face_directions, finalists, orient, Orientation};
+pub use lattice::{lattice_estimate, LatticePrint};
+pub use orient::{box_face_directions, candidate_directions, finalists, orient, Orientation};
 pub use path::{print_path, PrintPath, PrinterParams};
 pub use shell::{closed_shell, opened, ShellParams};
 pub use support::{SupportEstimate, SupportModel};
@@ -67,6 +71,8 @@ pub struct PrintParams {
     pub shell: ShellParams,
     /// The printer.
     pub printer: PrinterParams,
+    /// The cast: pour face and print-time allowances.
+    pub cast: CastParams,
 }
 
 impl Default for PrintParams {
@@ -83,6 +89,7 @@ impl Default for PrintParams {
             refine_end_deg: 0.5,
             shell: ShellParams::default(),
             printer: PrinterParams::default(),
+            cast: CastParams::default(),
         }
     }
 }
@@ -104,20 +111,33 @@ impl PrintParams {
 /// single precision (STL), as slicers expect.
 pub const PRINT_FILE_SCALE: f64 = 1e3;
 
-/// A module with its formwork, ready to print.
+/// How far beyond a formwork face a point is tested for lying in the
+/// module, to tell the cavity's faces from the outside's, m.
+pub const CAVITY_PROBE_M: f64 = 1e-5;
+
+/// A module with its formwork, ready to cast and print.
 pub struct PrintedModule {
-    /// How the module and its formwork lie on the plate.
+    /// How the module and its formwork lie on the plate (cast orientation,
+    /// pour face up).
     pub orientation: Orientation,
     /// The module in print coordinates.
     pub module: Mesh,
-    /// The opened formwork in print coordinates.
+    /// The formwork, opened over the pour face, in print coordinates.
     pub shell: Mesh,
     /// Its volume, m³.
     pub shell_volume_m3: f64,
-    /// Supports of the opened formwork.
+    /// Supports of the formwork, inside the cavity and outside together.
     pub support: SupportEstimate,
+    /// The part of them inside the cavity.
+    pub cavity_support: SupportEstimate,
+    /// Pour face, supports, path and time of the cast orientation.
+    pub figures: CastFigures,
     /// Its print path, time and material.
     pub path: PrintPath,
+    /// Why this orientation won, with the runner-up's figures.
+    pub orientation_reason: String,
+    /// The best of the other orientations placed.
+    pub runner_up: Option<CastFigures>,
 }
 
 /// Peak bytes of the print model of `module`: the formwork offset's
@@ -143,14 +163,12 @@ pub fn memory_estimate(module: &Mesh, params: &PrintParams) -> f64 {
         + 1000.0 * parallel * shell_triangles
 }
 
-/// Shell, orientation, opening, supports and print path of `module`.
+/// Cast orientation, shell, opening, supports and print path of `module`.
 ///
-/// The orientation is searched on the module (the formwork's outside
-/// follows the module's overhangs; searched on the closed formwork, the cap
-/// over the module's top, which the opening removes, would count as a
-/// ceiling to support); the best few of the search's finalists are then
-/// scored on the opened formwork itself, cavity ceilings included, and the
-/// best of those is printed.
+/// The candidates are scored from the module alone ([`cast`]); the best few
+/// are then placed with the formwork itself (offset, opened over the pour
+/// face, its supports inside and outside, sliced), and the best of those by
+/// the same order is printed. The report keeps the runner-up.
 pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
     let shell = &params.shell;
     let estimate = memory_estimate(module, params);
@@ -159,59 +177,64 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     memory::check("the formwork offset", estimate, extent, MemoryHint::CoarserOffset { voxel_fraction_at_least })?;
     // As a mesh: each thread builds its own Manifold solid from it.
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
-    let mut finalists = orient::finalists(module, params)?;
-    // Sorted, a direction found twice (refined onto a box face) is adjacent to itself.
-    finalists.sort_by(|(_, a), (_, b)| {
-        a.support_volume_m3
-            .total_cmp(&b.support_volume_m3)
-            .then(a.overhang_area_m2.total_cmp(&b.overhang_area_m2))
-            .then(a.height_m.total_cmp(&b.height_m))
-    });
-    finalists.dedup_by(|a, b| a.0.distance(b.0) < 1e-9);
-    finalists.truncate(params.formwork_candidates.max(1));
-    let placed: Vec<Result<(Orientation, Mesh, SupportEstimate)>> = finalists
-        .into_par_iter()
-        .map(|(down, support)| place_formwork(module, &closed, Orientation::new(module, down, support), params))
-        .collect();
-    let mut best: Option<(Orientation, Mesh, SupportEstimate)> = None;
-    for p in placed {
-        let p = p?;
-        if best.as_ref().is_none_or(|b| orient::better(&p.2, &b.2, 1e-3)) {
-            best = Some(p);
+    let mut candidates = cast::candidates(module, params)?;
+    candidates.truncate(params.formwork_candidates.max(1));
+    let placed: Vec<Result<PrintedModule>> =
+        candidates.into_par_iter().map(|c| cast_in(module, &closed, c.up, params)).collect();
+    let mut placed = placed.into_iter().collect::<Result<Vec<_>>>()?;
+    // The best by the tolerant order, first found among equals.
+    let mut best = 0;
+    for i in 1..placed.len() {
+        if placed[i].figures.beats(&placed[best].figures, 1e-3).is_some() {
+            best = i;
         }
     }
-    let (orientation, shell, support) = best.expect("the search has finalists");
-    let solid = Solid::from_mesh(&shell, "formwork shell")?;
-    let path = print_path(&solid, support.support_volume_m3, &params.printer)?;
-    Ok(PrintedModule {
-        orientation,
-        module: orientation.apply(module),
-        shell_volume_m3: solid.volume(),
-        shell,
-        support,
-        path,
-    })
+    let mut chosen = placed.swap_remove(best);
+    // The runner-up: the best of the rest.
+    let runner_up = placed.iter().map(|p| p.figures).reduce(|a, b| if b.beats(&a, 1e-3).is_some() { b } else { a });
+    chosen.orientation_reason = match runner_up {
+        None => "the only candidate".into(),
+        Some(r) => {
+            let why = chosen.figures.beats(&r, 1e-3).unwrap_or("a tie, the first candidate");
+            format!(
+                "{why}: {:.2} h, {:.0} m of walls, {:.0} m of support ({:.4} m³ in the cavity), {:.3} m high, against the runner-up's {:.2} h, {:.0} m, {:.0} m ({:.4} m³), {:.3} m",
+                chosen.figures.print_time_h,
+                chosen.figures.wall_path_m,
+                chosen.figures.support_path_m,
+                chosen.figures.cavity_support_m3,
+                chosen.figures.height_m,
+                r.print_time_h,
+                r.wall_path_m,
+                r.support_path_m,
+                r.cavity_support_m3,
+                r.height_m
+            )
+        }
+    };
+    chosen.runner_up = runner_up;
+    Ok(chosen)
 }
 
-/// The formwork `closed` of `module` placed in `orientation` with its floor
-/// on the plate, opened, and its supports.
-fn place_formwork(
-    module: &Mesh,
-    closed: &Mesh,
-    orientation: Orientation,
-    params: &PrintParams,
-) -> Result<(Orientation, Mesh, SupportEstimate)> {
+/// `module` cast with `up` up, its formwork `closed` placed with its floor
+/// on the plate and opened over the pour face, with its supports and path.
+pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) -> Result<PrintedModule> {
+    let (_, face) = cast::pour_triangles(module, up, params);
+    let orientation = Orientation::new(module, -up, SupportEstimate::default());
     let placed = orientation.apply(module);
     let b = placed.bounds().expect("non-empty module");
     // On the plate under the formwork's floor.
     let lift = DVec3::new(0.0, 0.0, params.shell.wall_thickness_m) - DVec3::new(0.0, 0.0, b.min.z);
     let map = DAffine3 { matrix3: orientation.rotation, translation: orientation.translation + lift };
-    let shell = opened(
-        &Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?,
-        b.max.z + lift.z,
-        &params.shell,
-    )?
-    .to_mesh()?;
+    let top = b.max.z + lift.z;
+    // A face is opened just under its plane (the cap left is a film); a
+    // cut at the opening depth.
+    let (cut, slack) = match face {
+        Some(_) => (top - 2.0 * cast::ON_PLANE, cast::ON_PLANE),
+        None => (top - params.shell.opening_depth(), 0.05 * params.shell.opening_depth()),
+    };
+    let shell =
+        opened(&Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?, cut, slack)?
+            .to_mesh()?;
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
     let floor = shell.bounds().map_or(0.0, |s| s.min.z);
     let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
@@ -219,7 +242,62 @@ fn place_formwork(
     // are merged here, so the file is as closed and manifold as the mesh.
     let shell = shell.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or(shell);
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
-    let support =
-        params.support_model(&shell).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
-    Ok((orientation, shell, support))
+    let module_placed = orientation.apply(module);
+    // The shell's faces on the cavity: just inside them (along their outward normal) is the module.
+    let inside = crate::foundation::bvh::TriangleBvh::new(&module_placed);
+    // The cavity's faces are the module's own (the difference keeps them), so a probe 10 µm off is enough.
+    let probe = CAVITY_PROBE_M;
+    let probes: Vec<DVec3> = (0..shell.triangles.len())
+        .map(|t| {
+            let [a, b, c] = shell.corners(t);
+            (a + b + c) / 3.0 + shell.triangle_normal(t).normalize_or_zero() * probe
+        })
+        .collect();
+    let cavity_face: Vec<bool> =
+        inside.contains_all(&probes).into_iter().map(|c| c == crate::foundation::bvh::Containment::Inside).collect();
+    let model = params.support_model(&shell);
+    let (angle, spacing) = (params.overhang_angle_deg, params.support_spacing_m);
+    let outside = model.estimate_where(DVec3::NEG_Z, angle, spacing, |t| !cavity_face[t]);
+    let cavity = model.estimate_where(DVec3::NEG_Z, angle, spacing, |t| cavity_face[t]);
+    let support = SupportEstimate {
+        overhang_area_m2: outside.overhang_area_m2 + cavity.overhang_area_m2,
+        support_volume_m3: outside.support_volume_m3 + cavity.support_volume_m3,
+        support_contact_area_m2: outside.support_contact_area_m2 + cavity.support_contact_area_m2,
+        height_m: outside.height_m,
+        ridge_length_m: outside.ridge_length_m + cavity.ridge_length_m,
+    };
+    let solid = Solid::from_mesh(&shell, "formwork shell")?;
+    let path = print_path(&solid, support.support_volume_m3, &params.printer, &params.cast)?;
+    let pour_z = shell.bounds().map_or(0.0, |s| s.max.z);
+    let (area, cap) = cast::section_and_cap(&Solid::from_mesh(&module_placed, "module")?, pour_z)?;
+    let tilt = face.map_or(0.0, |(_, n)| n.dot(up).clamp(-1.0, 1.0).acos().to_degrees());
+    let figures = CastFigures {
+        up: up.to_array(),
+        pour_face: PourFace {
+            kind: if face.is_some() { PourKind::ModuleFace } else { PourKind::Cut },
+            area_m2: area,
+            tilt_deg: tilt,
+            height_m: pour_z,
+            cap_volume_m3: cap,
+        },
+        cavity_support_m3: cavity.support_volume_m3,
+        outside_support_m3: outside.support_volume_m3,
+        wall_path_m: path.wall_path_m,
+        support_path_m: path.support_path_m,
+        print_time_h: path.print_time_h,
+        material_kg: path.material_kg,
+        height_m: support.height_m,
+    };
+    Ok(PrintedModule {
+        orientation: Orientation { support, ..orientation },
+        module: module_placed,
+        shell_volume_m3: solid.volume(),
+        shell,
+        support,
+        cavity_support: cavity,
+        figures,
+        path,
+        orientation_reason: String::new(),
+        runner_up: None,
+    })
 }

@@ -95,6 +95,22 @@ pub fn box_face_directions(mesh: &Mesh) -> Result<Vec<DVec3>> {
     Ok((0..3).flat_map(|i| [mbb.axes.col(i), -mbb.axes.col(i)]).collect())
 }
 
+/// The directions a search starts from: the six faces of the minimum
+/// bounding box, the outward normals of the largest faces of the convex
+/// hull (a part often prints best on one of them, or is cast through one),
+/// and a Fibonacci sampling of the sphere, in that order.
+pub fn candidate_directions(mesh: &Mesh, params: &PrintParams) -> Result<Vec<DVec3>> {
+    let mut candidates = box_face_directions(mesh)?;
+    let hull = Solid::from_mesh(mesh, "module")?.hull()?.to_mesh()?;
+    let mut faces: Vec<(f64, DVec3)> = (0..hull.triangles.len())
+        .map(|t| (hull.triangle_area(t), hull.triangle_normal(t).normalize_or_zero()))
+        .collect();
+    faces.sort_by(|a, b| b.0.total_cmp(&a.0));
+    candidates.extend(faces.iter().filter(|f| f.1 != DVec3::ZERO).take(params.hull_candidates).map(|f| f.1));
+    candidates.extend(fibonacci_sphere(params.sphere_candidates));
+    Ok(candidates)
+}
+
 /// Chooses the print orientation of `mesh` (closed, outward).
 pub fn orient(mesh: &Mesh, params: &PrintParams) -> Result<Orientation> {
     let tol = 1e-3;
@@ -125,15 +141,7 @@ pub fn finalists(mesh: &Mesh, params: &PrintParams) -> Result<Vec<(DVec3, Suppor
     // slicer's layer-by-layer test then supports.
     let coarse = |d: DVec3| model.estimate(d, (angle - params.search_margin_deg).max(0.0), 0.0);
     let boxes = box_face_directions(mesh)?;
-    let mut candidates = boxes.clone();
-    // Largest hull faces first: a part often prints best on one of them.
-    let hull = Solid::from_mesh(mesh, "module")?.hull()?.to_mesh()?;
-    let mut faces: Vec<(f64, DVec3)> = (0..hull.triangles.len())
-        .map(|t| (hull.triangle_area(t), hull.triangle_normal(t).normalize_or_zero()))
-        .collect();
-    faces.sort_by(|a, b| b.0.total_cmp(&a.0));
-    candidates.extend(faces.iter().filter(|f| f.1 != DVec3::ZERO).take(params.hull_candidates).map(|f| f.1));
-    candidates.extend(fibonacci_sphere(params.sphere_candidates));
+    let candidates = candidate_directions(mesh, params)?;
     let scored: Vec<(DVec3, SupportEstimate)> = candidates.par_iter().map(|&d| (d, coarse(d))).collect();
     let tol = 1e-3;
     // The best few, each refined by tilting toward a ring of neighbours.

@@ -23,9 +23,10 @@ pub struct ShellParams {
     pub wall_thickness_m: f64,
     /// Voxel of the offset level set, as a fraction of the wall thickness.
     pub voxel_fraction: f64,
-    /// The formwork is cut open this far below the module's top (in print
-    /// orientation), metres; `None`: one wall thickness. (Cut at the top
-    /// itself, a module whose top is a point or an edge would stay closed.)
+    /// A module without a planar face to pour through is cut open this far
+    /// below its top (in cast orientation), metres; `None`: one wall
+    /// thickness. (Cut at the top itself, a module whose top is a point or
+    /// an edge would stay closed.)
     pub opening_depth_m: Option<f64>,
     /// OpenVDB's mesher adaptivity for the outer surface, 0…1: 0 keeps
     /// every voxel's polygon; more merges polygons where the surface is
@@ -61,15 +62,22 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     outer.difference(&Solid::from_mesh(module, "module")?, "formwork minus module")
 }
 
-/// `shell` (already in print coordinates) with everything above
-/// `top − opening_depth` removed, `top` being the module's highest point.
-pub fn opened(shell: &Solid, module_top_z: f64, params: &ShellParams) -> Result<Solid> {
-    let depth = params.opening_depth_m.unwrap_or(params.wall_thickness_m);
+impl ShellParams {
+    /// How far below a module's top a cut pour face lies, m.
+    pub fn opening_depth(&self) -> f64 {
+        self.opening_depth_m.unwrap_or(self.wall_thickness_m)
+    }
+}
+
+/// `shell` (already in print coordinates) with everything above `cut_z`
+/// removed.
+///
+/// A plane passing nanometres from a vertex leaves edges that short; a
+/// file in single precision then merges their ends. The cut moves down by
+/// at most `slack` to the height farthest from every vertex.
+pub fn opened(shell: &Solid, cut_z: f64, slack: f64) -> Result<Solid> {
     let mesh = shell.to_mesh()?;
-    // A plane passing nanometres from a vertex leaves edges that short; a
-    // file in single precision then merges their ends. The cut moves down
-    // by at most 5 % of the depth to the height farthest from every vertex.
-    let cut = clear_height(mesh.positions.iter().map(|p| p.z), module_top_z - depth, 0.05 * depth);
+    let cut = clear_height(mesh.positions.iter().map(|p| p.z), cut_z, slack);
     let b = mesh.bounds().ok_or_else(|| Error::EmptyResult { context: "formwork shell is empty".into() })?;
     if cut >= b.max.z {
         return shell.try_clone();

@@ -112,6 +112,20 @@ impl<'a> SupportModel<'a> {
     /// overhang angle `overhang_deg` from vertical, and overhanging faces
     /// sampled at `spacing` metres (0: one sample per face, at its centroid).
     pub fn estimate(&self, down: DVec3, overhang_deg: f64, spacing: f64) -> SupportEstimate {
+        self.estimate_where(down, overhang_deg, spacing, |_| true)
+    }
+
+    /// [`estimate`](Self::estimate) for the faces `counts(t)` admits only
+    /// (and the ridges and outlines between two of them); every face still
+    /// stops the columns. The formwork's outside and its cavity are told
+    /// apart this way.
+    pub fn estimate_where(
+        &self,
+        down: DVec3,
+        overhang_deg: f64,
+        spacing: f64,
+        counts: impl Fn(usize) -> bool + Sync,
+    ) -> SupportEstimate {
         let down = down.normalize();
         let depth = |p: DVec3| p.dot(down);
         let (lo, hi) = self
@@ -129,7 +143,7 @@ impl<'a> SupportModel<'a> {
             .filter_map(|t| {
                 let n = self.normals[t];
                 let tilt = n.dot(down);
-                if tilt <= threshold {
+                if tilt <= threshold || !counts(t) {
                     return None;
                 }
                 let [a, b, c] = self.mesh.corners(t);
@@ -174,6 +188,9 @@ impl<'a> SupportModel<'a> {
             self.ridges
                 .par_iter()
                 .filter_map(|&[a, b, t1, t2]| {
+                    if !counts(t1 as usize) || !counts(t2 as usize) {
+                        return None;
+                    }
                     let (n1, n2) = (self.normals[t1 as usize], self.normals[t2 as usize]);
                     let (d1, d2) = (n1.dot(down), n2.dot(down));
                     let (pa, pb) = (self.mesh.positions[a as usize], self.mesh.positions[b as usize]);
