@@ -25,7 +25,19 @@ const DOWN: DVec3 = DVec3::NEG_Z;
 /// The fixture model's element `name` cut into 4 modules (random lines,
 /// voxel interfaces).
 fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::CutElement {
-    use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams, Interface};
+    use swarmcast::stages::cut::{CutParams, Interface};
+    random_line_cut(name, seed, voxel, CutParams { interface: Interface::Voxel, ..Default::default() })
+}
+
+/// The fixture model's element `name` cut into 4 modules along random
+/// lines with `cut`.
+fn random_line_cut(
+    name: &str,
+    seed: u64,
+    voxel: f64,
+    cut: swarmcast::stages::cut::CutParams,
+) -> swarmcast::stages::cut::CutElement {
+    use swarmcast::stages::cut::{random_line_modules, BaselineParams};
     let model = swarmcast::foundation::mesh::io::load_model(
         &fixture("sample_model.obj"),
         swarmcast::foundation::mesh::io::Unit::M,
@@ -37,7 +49,7 @@ fn fixture_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut:
         modules: 4,
         seed,
         voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: voxel, ..Default::default() },
-        cut: CutParams { interface: Interface::Voxel, ..Default::default() },
+        cut,
     };
     random_line_modules(element.mesh(), element.name(), &baseline).unwrap()
 }
@@ -485,26 +497,6 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
     }
 }
 
-/// The fixture model's element `name` cut into 4 modules along random
-/// lines, with the default (planar) joints.
-fn planar_modules(name: &str, seed: u64, voxel: f64) -> swarmcast::stages::cut::CutElement {
-    use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams};
-    let model = swarmcast::foundation::mesh::io::load_model(
-        &fixture("sample_model.obj"),
-        swarmcast::foundation::mesh::io::Unit::M,
-        &Default::default(),
-    )
-    .unwrap();
-    let element = model.elements.iter().find(|e| e.name() == name).unwrap();
-    let baseline = BaselineParams {
-        modules: 4,
-        seed,
-        voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: voxel, ..Default::default() },
-        cut: CutParams::default(),
-    };
-    random_line_modules(element.mesh(), element.name(), &baseline).unwrap()
-}
-
 /// The cast formwork of modules cut along random lines (planar joints
 /// where the cut keeps them; the curved wall, the branching node, the
 /// shell; 150 mm parts): each shell is one closed
@@ -523,7 +515,7 @@ fn cast_formwork_opens_over_a_level_pour_face_and_the_fast_estimate_follows_it()
     let (mut files, mut faces, mut modules) = (Vec::new(), 0, 0);
     let (mut cavity, mut support) = (0.0, 0.0);
     for name in ["combinatorial_wall_curved_01", "custom_node_branching_01", "custom_shell_01"] {
-        let c = planar_modules(name, 3, 0.05);
+        let c = random_line_cut(name, 3, 0.05, Default::default());
         let material: std::collections::HashSet<glam::IVec3> = c.voxels.coords.iter().copied().collect();
         let (mut fast_sum, mut exact_sum) = (0.0, 0.0);
         for (i, solid) in c.modules.solids.iter().enumerate() {

@@ -47,15 +47,17 @@ pub struct FastPrint {
 }
 
 /// Occupancy of a box of voxels, dense, with one empty voxel of padding on
-/// every side: a voxel's neighbours are always in the box.
-struct Dense {
-    lo: IVec3,
-    dims: IVec3,
-    filled: Vec<bool>,
+/// every side: a voxel's face, edge and corner neighbours are always in the
+/// box, so they can be looked up by a fixed index offset without bounds
+/// checks (the lattice estimate does).
+pub(super) struct Dense {
+    pub(super) lo: IVec3,
+    pub(super) dims: IVec3,
+    pub(super) filled: Vec<bool>,
 }
 
 impl Dense {
-    fn new(coords: &[IVec3]) -> Dense {
+    pub(super) fn new(coords: &[IVec3]) -> Dense {
         let lo = coords.iter().fold(IVec3::MAX, |a, &c| a.min(c)) - 1;
         let hi = coords.iter().fold(IVec3::MIN, |a, &c| a.max(c)) + 1;
         let dims = hi - lo + 1;
@@ -66,12 +68,21 @@ impl Dense {
         }
         d
     }
-    fn index(&self, c: IVec3) -> usize {
+    pub(super) fn index(&self, c: IVec3) -> usize {
         let r = c - self.lo;
         ((r.x * self.dims.y + r.y) * self.dims.z + r.z) as usize
     }
+    /// The index step of `d`.
+    pub(super) fn offset(&self, d: IVec3) -> isize {
+        ((d.x * self.dims.y + d.y) * self.dims.z + d.z) as isize
+    }
+    /// Whether the cell `offset` away from cell `i` is filled (a neighbour
+    /// of a filled cell: in the box).
+    pub(super) fn filled_at(&self, i: usize, offset: isize) -> bool {
+        self.filled[i.wrapping_add_signed(offset)]
+    }
     /// Whether `c` is filled (outside the box: empty).
-    fn at(&self, c: IVec3) -> bool {
+    pub(super) fn at(&self, c: IVec3) -> bool {
         let r = c - self.lo;
         r.cmpge(IVec3::ZERO).all() && r.cmplt(self.dims).all() && self.filled[self.index(c)]
     }
@@ -115,7 +126,7 @@ fn boundary(coords: &[IVec3], grid: &Dense, h: f64, material: &(dyn Fn(IVec3) ->
         .into_iter()
         .map(|c| {
             let a = raw[grid.index(c)];
-            let (mut sum, mut n) = (DVec3::ZERO, 0usize);
+            let mut sum = DVec3::ZERO;
             for dx in -1..=1 {
                 for dy in -1..=1 {
                     for dz in -1..=1 {
@@ -123,7 +134,6 @@ fn boundary(coords: &[IVec3], grid: &Dense, h: f64, material: &(dyn Fn(IVec3) ->
                         let b = raw[grid.index(c + IVec3::new(dx, dy, dz))];
                         if b.dot(a) > 0.0 {
                             sum += b;
-                            n += 1;
                         }
                     }
                 }
@@ -134,7 +144,6 @@ fn boundary(coords: &[IVec3], grid: &Dense, h: f64, material: &(dyn Fn(IVec3) ->
             let exposed = || AXES.iter().filter(|&&d| !grid.at(c + d));
             let faces = exposed().map(|d| normal.dot(d.as_dvec3()).max(0.0)).sum::<f64>();
             let joint = 2 * exposed().filter(|&&d| material(c + d)).count() > exposed().count();
-            let _ = n;
             Element { centre: c.as_dvec3(), area: normal * faces * h * h, joint }
         })
         .collect()

@@ -16,6 +16,7 @@
 //! 45° rule on the lattice); the support column runs down to material or
 //! the plate.
 
+use super::fast::Dense;
 use super::path::PrinterParams;
 use crate::foundation::grid::GridFrame;
 use glam::IVec3;
@@ -34,40 +35,6 @@ pub struct LatticePrint {
     pub print_path_m: f64,
     /// Height in that orientation, m.
     pub height_m: f64,
-}
-
-/// Occupancy of a box of voxels, dense, with one empty voxel of padding on
-/// every side: a voxel's face, edge and corner neighbours are always in the
-/// box, so they are looked up by a fixed offset without bounds checks.
-struct Dense {
-    lo: IVec3,
-    dims: IVec3,
-    filled: Vec<bool>,
-}
-
-impl Dense {
-    fn new(coords: &[IVec3]) -> Dense {
-        let lo = coords.iter().fold(IVec3::MAX, |a, &c| a.min(c)) - 1;
-        let hi = coords.iter().fold(IVec3::MIN, |a, &c| a.max(c)) + 1;
-        let dims = hi - lo + 1;
-        let mut d = Dense { lo, dims, filled: vec![false; (dims.x * dims.y * dims.z) as usize] };
-        for &c in coords {
-            let i = d.index(c);
-            d.filled[i] = true;
-        }
-        d
-    }
-    fn index(&self, c: IVec3) -> usize {
-        let r = c - self.lo;
-        ((r.x * self.dims.y + r.y) * self.dims.z + r.z) as usize
-    }
-    /// The index step of `d`.
-    fn offset(&self, d: IVec3) -> isize {
-        ((d.x * self.dims.y + d.y) * self.dims.z + d.z) as isize
-    }
-    fn at(&self, i: usize, offset: isize) -> bool {
-        self.filled[i.wrapping_add_signed(offset)]
-    }
 }
 
 /// The estimate for the voxels `coords` (one module) of a grid `frame`.
@@ -95,11 +62,11 @@ pub fn lattice_estimate(coords: &[IVec3], frame: &GridFrame, printer: &PrinterPa
             let plate = if side < 0 { lowest } else { highest };
             let mut support_cells = 0usize;
             for (&c, &i) in coords.iter().zip(&cells) {
-                if c[axis] == plate || grid.at(i, down) {
+                if c[axis] == plate || grid.filled_at(i, down) {
                     continue;
                 }
                 let below = i.wrapping_add_signed(down);
-                if sides.iter().any(|&d| grid.at(below, d)) {
+                if sides.iter().any(|&d| grid.filled_at(below, d)) {
                     continue;
                 }
                 // Column down to the next material, or the plate.
@@ -138,7 +105,7 @@ fn contour_counts(grid: &Dense) -> ([usize; 3], [usize; 3]) {
     // Turns per 2 × 2 pattern (bit k: block cell k filled).
     const TURNS: [u8; 16] = [0, 1, 1, 0, 1, 0, 2, 1, 1, 2, 0, 1, 0, 1, 1, 0];
     let e = [grid.offset(unit(0)), grid.offset(unit(1)), grid.offset(unit(2))];
-    let f = |i: usize, o: isize| grid.at(i, o) as usize;
+    let f = |i: usize, o: isize| grid.filled_at(i, o) as usize;
     let (mut edges, mut turns) = ([0usize; 3], [0usize; 3]);
     // Every cell but the last of its row along each axis: the cell and its
     // +x, +y, +z, +xy, +yz, +zx neighbours are in the box.
