@@ -1,21 +1,22 @@
-//! Printing a module's formwork: the shell, its orientation against
-//! overhangs, the support material and the print path.
+//! Casting and printing a module's formwork: the cast orientation and
+//! pour face, the shell, the support material and the print path.
 //!
 //! **Input → output:** a module mesh (closed, outward) and [`PrintParams`]
-//! → [`orient`]: the side that goes down, the transform that puts it on
-//! the plate, its [`SupportEstimate`] (overhang area, support volume by
-//! downward rays through the BVH, contact area, height) → [`closed_shell`]
-//! (offset by the wall thickness, minus the module), placed so the
-//! formwork's floor is on the plate (min z = 0) → [`opened`] at the top →
-//! supports of the formwork itself → [`print_path`]: sliced contours ×
-//! walls plus support, time and material. [`print_module`] does it all.
+//! → cast candidates scored from the module alone (the pour face up: a
+//! planar face of the module or a cut; support inside the cavity and
+//! outside, walls, time) → [`closed_shell`] (offset by the wall thickness,
+//! minus the module) placed for the best few ([`cast_in`]: floor on the
+//! plate, [`opened`] over the pour face, supports of the formwork itself,
+//! cavity and outside apart) → [`print_path`]: sliced contours × walls plus
+//! support, time with allowances, material. [`print_module`] does it all
+//! and keeps the best by the cast order.
 //!
-//! Invariants: the orientation found is at least as good as the best of the
-//! six faces of the minimum bounding box (they are among the finalists);
-//! the shell is a closed 2-manifold whose inner surface is the module's;
-//! estimates are sums in a fixed order, identical at any thread count.
-//! [`fast_estimate`] gives the same figures from a module's voxels alone,
-//! cheaply enough for every step of the agent loop.
+//! Invariants: the shell is a closed 2-manifold whose inner surface is the
+//! module's; estimates are sums in a fixed order, identical at any thread
+//! count. [`orient`] is the support-first search of the formwork model
+//! before the cast (kept as a reference). [`fast_estimate`] models the
+//! cast from a module's voxels alone; [`lattice_estimate`], the former
+//! voxel estimate, is what the agent loop steers by.
 
 mod cast;
 mod fast;
