@@ -194,11 +194,19 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
                 .map(|s| piece_figures(s, params.density_kg_m3, &params.limits).unwrap())
                 .collect();
             let graph = swarmcast::stages::cluster::VoxelGraph::new(&c.voxels.coords, c.voxels.dims);
-            let path: f64 =
-                evaluate(&graph, &c.voxels.frame, &c.labels, params.modules, None, params.density_kg_m3, &params.print)
-                    .iter()
-                    .map(|m| m.print_path_m)
-                    .sum();
+            let path: f64 = evaluate(
+                &graph,
+                &c.voxels.frame,
+                &c.labels,
+                params.modules,
+                None,
+                params.density_kg_m3,
+                &params.print,
+                None,
+            )
+            .iter()
+            .map(|m| m.print_path_m)
+            .sum();
             (exact.iter().filter(|e| !e.within_limits).count(), path, exact)
         };
         let (av, ap, exact) = figures(&done.clustered);

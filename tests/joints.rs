@@ -324,7 +324,9 @@ fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
 fn retried_planar_shell() -> (Mesh, swarmcast::app::config::Config) {
     use rand::SeedableRng;
     use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
-    let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
+    // (Seed 4252: the first, from 4242 on, whose planar placement is inexact
+    // since the module count adapts.)
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4252);
     // With the default printer: the agents steer by `[print.printer]`, and
     // this clustering is the one whose first placement is inexact.
     let small = small_config(1, 1).replace("extrusion_width_m = 0.006\nlayer_height_m = 0.004\n", "");
@@ -360,7 +362,9 @@ fn generated_elements_no_parameter_was_tuned_on_are_cut_exactly_with_planar_join
     use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
     // A seed no parameter was tuned on; the sweep in scripts/joint-sweep
     // runs more seeds and families.
-    let mut rng = rand::rngs::StdRng::seed_from_u64(4242);
+    // (Seed 4252: the first, from 4242 on, whose planar placement is inexact
+    // since the module count adapts.)
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4252);
     let text = format!("{}[cut]\ninterface = \"planar\"\n[deflection]\nsource = \"none\"\n", small_config(1, 1));
     let config = swarmcast::app::config::Config::from_toml(&text).unwrap();
     for (class, family) in
@@ -403,7 +407,9 @@ fn generated_elements_cut_by_one_power_diagram_have_exactly_planar_joints_and_th
     let mut rng = rand::rngs::StdRng::seed_from_u64(5151);
     let config_with = |gap: f64| {
         let text = format!(
-            "{}[cut]\ninterface = \"planar\"\njoint_gap_m = {gap}\n[deflection]\nsource = \"none\"\n",
+            // The sculpted block is 1.56 m thick: cut through, as the joints
+            // are what is tested here.
+            "{}[cut]\ninterface = \"planar\"\njoint_gap_m = {gap}\n[deflection]\nsource = \"none\"\n[agents]\ncut_through_thickness = true\n",
             small_config(1, 1)
         );
         swarmcast::app::config::Config::from_toml(&text).unwrap()

@@ -18,6 +18,7 @@ mod layers;
 mod limits;
 mod mesh_io;
 mod meshlab;
+mod negotiation;
 mod pipeline;
 mod print;
 mod readers_fuzz;

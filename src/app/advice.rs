@@ -37,6 +37,10 @@ pub fn advice(hint: Hint) -> String {
         Hint::CheckUnit => "check the model's length unit (--unit)".into(),
         Hint::LargerVoxelOrCoarserRefine => "raise [voxel] voxel_size or lower [cut] refine".into(),
         Hint::CheckMassUnit => "check [agents.limits] max_mass_kg (kilograms)".into(),
+        Hint::CutThroughThickness => {
+            "set [agents] cut_through_thickness = true, or raise [agents.limits] max_dimension_m".into()
+        }
+        Hint::LowerMinimumMass => "lower [agents.limits] min_mass_kg".into(),
         Hint::UsableShellSettings => {
             "set [print.shell] wall_thickness_m and [print.shell] voxel_fraction to positive values".into()
         }

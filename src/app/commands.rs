@@ -337,7 +337,11 @@ fn write_snapshots(out: &OutputDir, clustered: &CutElement, e: &ModularizedEleme
     for (step, labels) in &e.run.snapshots {
         let title = format!("{name}: step {step}");
         let path = dir.join(format!("step_{step:04}.png"));
-        snapshot_png(&path, &clustered.voxels, labels, &e.run.trajectory[*step], &e.run.pairs, &title)?;
+        // The agents of that step (an adaptive count changes them): pair p
+        // is agents 2p and 2p + 1.
+        let positions = &e.run.trajectory[*step];
+        let pairs: Vec<[usize; 2]> = (0..positions.len() / 2).map(|p| [2 * p, 2 * p + 1]).collect();
+        snapshot_png(&path, &clustered.voxels, labels, positions, &pairs, &title)?;
     }
     Ok(())
 }

@@ -348,6 +348,13 @@ impl Config {
         if self.agents.density_kg_m3.is_nan() || self.agents.density_kg_m3 <= 0.0 {
             return Err("agents.density_kg_m3 must be positive".into());
         }
+        let a = &self.agents;
+        if a.stall_steps == 0 || a.max_rounds == 0 {
+            return Err("agents.stall_steps and agents.max_rounds must be at least 1".into());
+        }
+        if !(a.merge_headroom > 0.0 && a.merge_headroom <= 1.0) {
+            return Err("agents.merge_headroom must be above 0 and at most 1".into());
+        }
         let p = &self.print;
         if !(0.0..90.0).contains(&p.overhang_angle_deg) {
             return Err("print.overhang_angle_deg must be between 0 and 90 degrees".into());

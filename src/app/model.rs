@@ -64,7 +64,8 @@ pub enum RunStatus {
     /// its limits, every print model done, every agents' run at rest.
     Complete,
     /// Written, but something is flagged (a module outside its limits, a
-    /// print model failed, a partition not exact, a run not at rest).
+    /// print model failed, a partition not exact, a run not at rest, an
+    /// element that cannot be split within the limits).
     Flagged,
     /// Written, but an element failed.
     ElementFailed,
@@ -86,9 +87,9 @@ pub struct ModelRun {
 impl ModelRun {
     /// How the run ended.
     pub fn status(&self) -> RunStatus {
-        if !self.report.failed.is_empty() {
+        if self.report.failed.iter().any(|f| !f.infeasible) {
             RunStatus::ElementFailed
-        } else if self.report.elements.iter().all(ElementRow::all_good) {
+        } else if self.report.failed.is_empty() && self.report.elements.iter().all(ElementRow::all_good) {
             RunStatus::Complete
         } else {
             RunStatus::Flagged
@@ -123,6 +124,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
                 name: d.element.clone(),
                 stage: "reading".into(),
                 error: format!("{}: {d}", source.display()),
+                infeasible: false,
             }),
         }
     }
@@ -139,6 +141,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
                 name: e.name().into(),
                 stage: "classifying".into(),
                 error: format!("{}: {err}", source.display()),
+                infeasible: false,
             }),
         }
     }
@@ -160,6 +163,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
                 Err(ElementFailure {
                     name: element.name().into(),
                     stage: "internal error".into(),
+                    infeasible: false,
                     error: format!(
                         "{}: {}: internal error (please report): {}",
                         source.display(),
@@ -309,6 +313,7 @@ fn element_run(
     })();
     result.map_err(|e| ElementFailure {
         name: name.into(),
+        infeasible: e.is_infeasible(),
         stage: stage.lock().expect("not poisoned").clone(),
         error: format!("{}: {name}: {}", source.display(), crate::app::advice::with_advice(&e)),
     })

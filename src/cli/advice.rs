@@ -32,6 +32,11 @@ pub(crate) fn advice(hint: Hint) -> String {
         Hint::CheckUnit => "check --unit (the length unit of the file: --unit mm for millimetres)".into(),
         Hint::LargerVoxelOrCoarserRefine => "use a larger --voxel or a smaller --refine".into(),
         Hint::CheckMassUnit => "check the mass limit (--max-mass, in kilograms)".into(),
+        Hint::CutThroughThickness => {
+            "let modules cut through the thickness ([agents] cut_through_thickness = true), or raise --max-dimension"
+                .into()
+        }
+        Hint::LowerMinimumMass => "lower the minimum module mass ([agents.limits] min_mass_kg)".into(),
         Hint::UsableShellSettings => "give --wall a positive thickness in millimetres".into(),
         Hint::LessMemory(m) => {
             let change = match m {

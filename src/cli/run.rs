@@ -4,7 +4,8 @@
 //!
 //! Exit codes: 0 everything finished, exactly partitioned, within its
 //! limits; 3 written, but a module is outside its limits, a print model
-//! failed, a partition is not exact or an agents' run did not come to rest;
+//! failed, a partition is not exact, an agents' run did not come to rest
+//! or an element cannot be split within the limits (its row says why);
 //! 4 written, but an element failed (it is in the report with its error);
 //! 1 bad input or configuration, nothing written.
 

@@ -101,6 +101,15 @@ pub enum Error {
         /// What is wrong.
         problem: ClusteringProblem,
     },
+    /// An element no split into modules can bring within the limits
+    /// (checked before the agents run).
+    #[error("{element}: cannot be split within the limits: {problem}")]
+    Infeasible {
+        /// The element.
+        element: String,
+        /// What cannot fit, with the measured figure and the limit.
+        problem: Infeasibility,
+    },
     /// A voxelization would need more voxels than allowed.
     #[error("voxel size {voxel_size_m} m needs about {needed} voxels, over the limit of {limit}; a voxel size of {suggested_m:.4} m or larger fits")]
     VoxelLimit {
@@ -252,6 +261,12 @@ pub enum Error {
 }
 
 impl Error {
+    /// Whether the error says the element cannot be split within its
+    /// limits (`run` flags it with exit code 3, not as a failure).
+    pub fn is_infeasible(&self) -> bool {
+        matches!(self, Error::Infeasible { .. })
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Error::Io { path: path.into(), source }
     }
@@ -301,6 +316,12 @@ impl Error {
             Error::LatticeTooLarge { .. } => Some(Hint::LargerVoxelOrCoarserRefine),
             Error::ShellSettings { .. } => Some(Hint::UsableShellSettings),
             Error::TooHeavy { .. } => Some(Hint::CheckMassUnit),
+            Error::Infeasible { problem, .. } => Some(match problem {
+                Infeasibility::ThickerThanLimit { .. } => Hint::CutThroughThickness,
+                Infeasibility::LighterThanMinimum { .. } | Infeasibility::MinimumMassTooHigh { .. } => {
+                    Hint::LowerMinimumMass
+                }
+            }),
             Error::Classifier { .. } => Some(Hint::RetrainClassifier),
             Error::MemoryLimit { extent_m, .. } if *extent_m > IMPLAUSIBLE_EXTENT_M => Some(Hint::CheckUnit),
             Error::MemoryLimit { hint, .. } => Some(Hint::LessMemory(*hint)),
@@ -346,12 +367,55 @@ pub enum Hint {
     LargerVoxelOrCoarserRefine,
     /// Check the module mass limit (kilograms).
     CheckMassUnit,
+    /// Let modules cut through the element's thickness, or a larger
+    /// dimension limit.
+    CutThroughThickness,
+    /// A lower minimum module mass.
+    LowerMinimumMass,
     /// A positive formwork wall thickness and offset voxel fraction.
     UsableShellSettings,
     /// A classifier written by `swarmcast train`, or the shipped one.
     RetrainClassifier,
     /// The setting that brings a stage under the memory limit, or a higher limit.
     LessMemory(MemoryHint),
+}
+
+/// Why an element cannot be split within its limits.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum Infeasibility {
+    /// Its thickness (the smallest side of its minimum box, which modules
+    /// do not cut through unless allowed) exceeds the dimension limit.
+    #[error("its thickness is {thickness_m:.3} m, over the {max_dimension_m} m module dimension limit, and modules do not cut through an element's thickness")]
+    ThickerThanLimit {
+        /// The smallest side of its minimum box, m.
+        thickness_m: f64,
+        /// The limit, m.
+        max_dimension_m: f64,
+    },
+    /// The whole element is lighter than the lightest module allowed.
+    #[error("the whole element weighs {mass_kg:.0} kg, under the {min_mass_kg} kg minimum module mass")]
+    LighterThanMinimum {
+        /// Its mass, kg.
+        mass_kg: f64,
+        /// The minimum module mass, kg.
+        min_mass_kg: f64,
+    },
+    /// It needs more modules than its mass allows at the minimum mass.
+    #[error("it needs at least {least_modules} modules within {max_dimension_m} m and {max_mass_kg} kg, but {mass_kg:.0} kg makes at most {most_modules} of at least {min_mass_kg} kg")]
+    MinimumMassTooHigh {
+        /// The lower bound on the module count.
+        least_modules: usize,
+        /// The most modules of at least the minimum mass.
+        most_modules: usize,
+        /// Its mass, kg.
+        mass_kg: f64,
+        /// The limits.
+        max_dimension_m: f64,
+        /// See `max_dimension_m`.
+        max_mass_kg: f64,
+        /// See `max_dimension_m`.
+        min_mass_kg: f64,
+    },
 }
 
 /// Over this extent an object is implausible for swarmcast's stages (a

@@ -33,13 +33,16 @@ pub use standard::{divide_standard, piece_figures, Division};
 use crate::app::config::{Auto, Config, ModuleCount};
 use crate::foundation::error::Result;
 use crate::foundation::mbb::OrientedBox;
+use crate::foundation::mbb::{minimum_bounding_box, MbbParams};
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::Solid;
-use crate::stages::agents::{auto_modules, run_variants, AgentParams, Run, VariantMetrics};
+use crate::stages::agents::{
+    check_feasible, continue_run, run_variants, AgentParams, Limits, ModuleState, Run, VariantMetrics,
+};
 use crate::stages::cut::report::{add_deflection_means, measure, measure_solids, ModuleMeasures, PartitionCheck};
 use crate::stages::cut::{add_shear_keys, cut_element, CutElement};
 use crate::stages::print::{print_module, PrintedModule};
-use crate::stages::voxel::voxelize_element;
+use crate::stages::voxel::voxelize;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -160,40 +163,100 @@ pub fn standard_element(
 pub fn modularize_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -> Result<ModularizedElement> {
     let mut times = StageTimes::default();
     ctx.stage(name, "voxelizing");
-    let voxels = timed(&mut times.voxelize, || voxelize_element(mesh, &config.voxel))?;
+    let (voxels, thickness_m) = timed(&mut times.voxelize, || -> Result<_> {
+        let mbb = minimum_bounding_box(&mesh.positions, &MbbParams::default())?;
+        Ok((voxelize(mesh, Some(&mbb), &config.voxel)?, mbb.extents.min_element()))
+    })?;
+    let mut agents = AgentParams { seed: config.seed, print: config.print, ..config.agents };
+    // What no split can meet is refused before the slow stages.
+    let bound = check_feasible(&voxels, thickness_m, &agents, name)?;
     ctx.stage(name, "deflection");
     let deflection = timed(&mut times.deflection, || deflection_field(&voxels, &config.deflection, name))?;
-    let mut agents = AgentParams { seed: config.seed, print: config.print, ..config.agents };
-    agents.modules = match config.modularize.modules {
-        ModuleCount::Count(k) => k,
-        ModuleCount::Word(Auto::Auto) => auto_modules(&voxels, &agents.limits, agents.density_kg_m3),
+    (agents.modules, agents.adapt) = match config.modularize.modules {
+        ModuleCount::Count(k) => (k, false),
+        // From the lower bound, splitting and merging as the limits need.
+        ModuleCount::Word(Auto::Auto) => (bound.modules(), true),
     };
     let mapped = deflection.as_ref().map(|d| d.field.mapped.as_slice());
     ctx.stage(name, "agents");
     let (mut runs, variants, best) =
         timed(&mut times.agents, || run_variants(&voxels, mapped, &agents, config.modularize.variants, name))?;
-    let run = runs.swap_remove(best);
-    ctx.stage(name, "cutting");
-    let clustered = timed(&mut times.cut, || {
-        let mut cut = cut_element(mesh, voxels, &run.labels, &run.distance, agents.modules, &config.cut, name)?;
-        add_shear_keys(&mut cut, mapped, &config.cut.keys)?;
-        Ok::<_, crate::Error>(cut)
-    })?;
-    let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
-        let (mut kernel, partition) = measure(name, mesh, &clustered)?;
-        if let Some(d) = &deflection {
-            add_deflection_means(&mut kernel, &clustered, &d.field.mapped);
+    let mut run = runs.swap_remove(best);
+    // The agents judge modules by their voxels, the limits by the exact
+    // modules: where an exact module is outside them, an adaptive count
+    // continues the run with the margin widened by the excess, and cuts again.
+    let mut retries = 0;
+    loop {
+        agents.modules = run.modules.len();
+        ctx.stage(name, "cutting");
+        let clustered = timed(&mut times.cut, || {
+            let mut cut =
+                cut_element(mesh, voxels.clone(), &run.labels, &run.distance, agents.modules, &config.cut, name)?;
+            add_shear_keys(&mut cut, mapped, &config.cut.keys)?;
+            Ok::<_, crate::Error>(cut)
+        })?;
+        let (kernel, partition, figures) = timed(&mut times.measure, || -> Result<_> {
+            let (mut kernel, partition) = measure(name, mesh, &clustered)?;
+            if let Some(d) = &deflection {
+                add_deflection_means(&mut kernel, &clustered, &d.field.mapped);
+            }
+            let figures = clustered
+                .modules
+                .solids
+                .iter()
+                .map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits))
+                .collect::<Result<Vec<_>>>()?;
+            Ok((kernel, partition, figures))
+        })?;
+        let needed = margin_needed(&figures, &run.modules, &agents.limits);
+        if !agents.adapt || needed.is_none() || retries == MAX_EXACT_RETRIES {
+            run.negotiation.exact_retries = retries;
+            return Ok(ModularizedElement {
+                clustered,
+                deflection,
+                agents,
+                run,
+                variants,
+                best,
+                kernel,
+                partition,
+                figures,
+                times,
+            });
         }
-        let figures = clustered
-            .modules
-            .solids
-            .iter()
-            .map(|s| piece_figures(s, agents.density_kg_m3, &agents.limits))
-            .collect::<Result<Vec<_>>>()?;
-        Ok((kernel, partition, figures))
-    })?;
-    Ok(ModularizedElement { clustered, deflection, agents, run, variants, best, kernel, partition, figures, times })
+        retries += 1;
+        let needed = needed.unwrap_or(0.0);
+        agents.limit_margin = (agents.limit_margin + 0.01).max(needed + 0.01).min(0.5);
+        ctx.stage(name, "agents");
+        run = timed(&mut times.agents, || continue_run(&voxels, mapped, &run, &agents, name))?;
+    }
 }
+
+/// The limit margin under which the agents' figures of the exact modules
+/// outside their limits would have kept them within, as far as each exact
+/// module differs from its voxels (None: every module within).
+fn margin_needed(figures: &[ModuleFigures], voxels: &[ModuleState], limits: &Limits) -> Option<f64> {
+    // Steering keeps a voxel figure within (1 − m) of a limit; the exact
+    // module is that figure × (exact / voxel).
+    let needed = |f: &ModuleFigures, v: &ModuleState| {
+        let mut m: f64 = 0.0;
+        if f.dimensions_m[0] > limits.max_dimension_m {
+            m = m.max(1.0 - v.dimension_m / f.dimensions_m[0]);
+        }
+        if f.mass_kg > limits.max_mass_kg {
+            m = m.max(1.0 - v.mass_kg / f.mass_kg);
+        }
+        if f.mass_kg < limits.min_mass_kg {
+            m = m.max(v.mass_kg / f.mass_kg.max(1e-9) - 1.0);
+        }
+        m
+    };
+    figures.iter().zip(voxels).filter(|(f, _)| !f.within_limits).map(|(f, v)| needed(f, v)).reduce(f64::max)
+}
+
+/// Most times an adaptive run is continued for exact modules outside their
+/// limits.
+const MAX_EXACT_RETRIES: usize = 3;
 
 /// Modularizes, cuts and prints a combinatorial or custom element.
 pub fn printed_element(mesh: &Mesh, config: &Config, ctx: &Ctx, name: &str) -> Result<PrintedElement> {

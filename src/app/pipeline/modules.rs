@@ -2,7 +2,7 @@
 //! per element and per model, always sums of the rows they stand for.
 
 use super::{ModularizedElement, PrintedElement, StandardElement};
-use crate::stages::agents::{Limits, StopReason};
+use crate::stages::agents::{Limits, Negotiation, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
@@ -25,6 +25,20 @@ pub struct ModuleFigures {
 }
 
 impl ModuleFigures {
+    /// How far it is outside `limits`, relative (0 within): the largest of
+    /// its excess over the mass and dimension limits and its shortfall
+    /// under the minimum mass.
+    pub fn excess(&self, limits: &Limits) -> f64 {
+        if self.within_limits {
+            return 0.0;
+        }
+        let under = if limits.min_mass_kg > 0.0 { 1.0 - self.mass_kg / limits.min_mass_kg } else { 0.0 };
+        (self.mass_kg / limits.max_mass_kg - 1.0)
+            .max(self.dimensions_m[0] / limits.max_dimension_m - 1.0)
+            .max(under)
+            .max(1e-6)
+    }
+
     /// From a volume and the box sides.
     pub fn new(volume_m3: f64, density_kg_m3: f64, extents: DVec3, limits: &Limits) -> ModuleFigures {
         let mut sides = extents.to_array();
@@ -123,6 +137,12 @@ pub struct ModuleRow {
     pub deflection_mean: Option<f64>,
     /// The same over its voxels on an interface.
     pub interface_deflection_mean: Option<f64>,
+    /// Its smallest thickness where the element is at least two voxels
+    /// thick, from its voxels (a local thickness by cubes of voxels, capped
+    /// at four voxels), m (agents' modules).
+    pub min_thickness_m: Option<f64>,
+    /// Its voxels' volume over its box's (agents' modules).
+    pub box_fill: Option<f64>,
     /// Its formwork's print model (printed-formwork elements).
     pub print: Option<PrintRow>,
     /// Why the print model failed, if it did.
@@ -140,6 +160,8 @@ impl ModuleRow {
             neighbours: kernel.neighbours.clone(),
             deflection_mean: kernel.deflection_mean,
             interface_deflection_mean: kernel.interface_deflection_mean,
+            min_thickness_m: None,
+            box_fill: None,
             print: None,
             print_error: None,
         }
@@ -169,6 +191,10 @@ impl ModuleRow {
             .enumerate()
             .map(|(id, (k, &f))| {
                 let mut row = ModuleRow::new(k, f);
+                if let Some(state) = e.run.modules.get(id) {
+                    row.min_thickness_m = Some(state.min_thickness_voxels as f64 * c.voxels.frame.voxel_size);
+                    row.box_fill = Some(state.box_fill);
+                }
                 match printed.map(|p| &p[id]) {
                     Some(Ok(p)) => {
                         let mut print = PrintRow::from(p);
@@ -310,6 +336,14 @@ pub struct RunRow {
     pub steps: usize,
     /// The step from which it was at rest.
     pub settled_step: usize,
+    /// The lower bound on the module count (from the element's mass and
+    /// its size along its box axes).
+    pub modules_lower_bound: usize,
+    /// Modules reached.
+    pub modules: usize,
+    /// How the count came about (splits, merges, the bound's parts, thin
+    /// voxels moved).
+    pub negotiation: Negotiation,
 }
 
 impl RunRow {
@@ -324,6 +358,9 @@ impl RunRow {
             stop_reason: e.run.stop_reason,
             steps: e.run.steps.len(),
             settled_step: e.run.settled_step,
+            modules_lower_bound: e.run.negotiation.lower_bound,
+            modules: e.run.modules.len(),
+            negotiation: e.run.negotiation,
         }
     }
 }

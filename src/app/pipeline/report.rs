@@ -33,6 +33,9 @@ pub struct ElementFailure {
     pub stage: String,
     /// The error, naming the file, the element and the defect.
     pub error: String,
+    /// Whether the element cannot be split within the limits (checked
+    /// before the agents run): the run is flagged (exit 3), not failed.
+    pub infeasible: bool,
 }
 
 /// The whole model's report.
@@ -123,7 +126,8 @@ impl ModelReport {
             );
         }
         for f in &self.failed {
-            let _ = writeln!(s, "| {} | failed at {} | | | | | |", f.name, f.stage);
+            let what = if f.infeasible { "cannot fit the limits" } else { "failed" };
+            let _ = writeln!(s, "| {} | {what} at {} | | | | | |", f.name, f.stage);
         }
         for e in &self.elements {
             element_section(&mut s, e);
@@ -169,8 +173,23 @@ fn element_section(s: &mut String, e: &ElementRow) {
                 format!("stopped at the step limit ({} steps)", r.steps)
             };
             let field = r.deflection_source.as_deref().unwrap_or("none");
+            let n = &r.negotiation;
+            let count = if n.adaptive {
+                format!(
+                    "{} modules against a lower bound of {} (by mass {}, by size {}): from {}, {} split, {} merged",
+                    r.modules,
+                    r.modules_lower_bound,
+                    n.bound.by_mass,
+                    n.bound.by_size,
+                    n.start_modules,
+                    n.splits,
+                    n.merges
+                )
+            } else {
+                format!("{} modules as asked (lower bound {})", r.modules, r.modules_lower_bound)
+            };
             format!(
-                "Agents: {} voxels, best of {} variants (seed {}), {rest}; deflection: {field}.",
+                "Agents: {} voxels, best of {} variants (seed {}), {rest}; {count}; deflection: {field}.",
                 r.voxels, r.variants, r.seed
             )
         }
@@ -190,7 +209,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
         let _ = writeln!(s, "Planar joints: the first placement was not exact, so moves that folded or crossed a cutter triangle {} fell back too ({kept} joint vertices kept off their planes in all).\n", if level == CheckLevel::NearElement { "near the element" } else { "anywhere" });
     }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
-    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | deflection (mapped −1…1) | orientation x/y/z ° | pour face | overhang m² | support m³ | support share | print path m | print time h | limits |\n|---:|---:|---:|---|---:|---|---|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | thinnest m / box fill | deflection (mapped −1…1) | orientation x/y/z ° | pour face | overhang m² | support m³ | support share | print path m | print time h | limits |\n|---:|---:|---:|---|---|---:|---|---|---:|---:|---:|---:|---:|---|");
     for m in &e.modules {
         let f = &m.figures;
         let d = f.dimensions_m;
@@ -218,13 +237,17 @@ fn element_section(s: &mut String, e: &ElementRow) {
         };
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {orientation} | {pour} | {overhang} | {support} | {share} | {path} | {time} | {} |",
+            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {} | {orientation} | {pour} | {overhang} | {support} | {share} | {path} | {time} | {} |",
             m.id,
             f.volume_m3,
             f.mass_kg,
             d[0],
             d[1],
             d[2],
+            match (m.min_thickness_m, m.box_fill) {
+                (Some(t), Some(f)) => format!("{t:.2} / {f:.2}"),
+                _ => "–".into(),
+            },
             opt(m.deflection_mean, 2),
             if f.within_limits { "ok" } else { "**outside**" }
         );
@@ -234,7 +257,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
     let dash = |v: String| if printed { v } else { "–".into() };
     let _ = writeln!(
         s,
-        "| **total** | {:.4} | {:.0} | | | | | {} | {} | {} | {} | {} | {} outside |",
+        "| **total** | {:.4} | {:.0} | | | | | | {} | {} | {} | {} | {} | {} outside |",
         t.volume_m3,
         t.mass_kg,
         dash(format!("{:.3}", t.overhang_area_m2)),

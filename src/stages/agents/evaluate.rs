@@ -7,7 +7,9 @@
 //! minimum bounding box of the cut module). Deflection:
 //! the mean mapped deflection (−1 … 1) of the module's voxels and of those
 //! on an interface (a face neighbour in another module). Print path: the
-//! print model's steering estimate ([`lattice_estimate`]).
+//! print model's steering estimate ([`lattice_estimate`]). Shape: the
+//! share of the box (the same box, one voxel added to each side) its voxels
+//! fill, and its voxels that are thin by the cut ([`super::shape`]).
 
 use super::Limits;
 use crate::foundation::grid::GridFrame;
@@ -33,6 +35,15 @@ pub struct ModuleState {
     pub interface_deflection_mean: Option<f64>,
     /// Fast estimate of its formwork's print path, m.
     pub print_path_m: f64,
+    /// Its voxels' volume over its box's.
+    pub box_fill: f64,
+    /// Its voxels that are thin by the cut (in a 2-block of the element,
+    /// in none of the module).
+    pub thin_voxels: usize,
+    /// Its smallest local thickness where the element is at least two
+    /// voxels thick, voxels (capped at [`super::shape::THICKNESS_CAP`]; 0
+    /// until measured, at the end of a run).
+    pub min_thickness_voxels: u8,
     /// Mean of its voxels (voxel index coordinates).
     #[serde(skip)]
     pub centroid: DVec3,
@@ -64,11 +75,12 @@ impl ModuleState {
 /// least-area rectangle has a side along an edge of the convex hull
 /// (rotating calipers). (The principal axes alone are arbitrary for a
 /// squarish module, whose box may then lie along its diagonal.)
-fn longest_side(points: &[DVec3]) -> f64 {
-    let Ok(b) = principal_axes_box(points) else { return 0.0 };
+/// Returns the longest side and the box's sides.
+fn longest_side(points: &[DVec3]) -> (f64, DVec3) {
+    let Ok(b) = principal_axes_box(points) else { return (0.0, DVec3::ZERO) };
     let (u, v) = (b.axes.x_axis, b.axes.y_axis);
     let hull = convex_hull_2d(points.iter().map(|p| DVec2::new(p.dot(u), p.dot(v))).collect());
-    let mut best = (f64::INFINITY, b.extents.x.max(b.extents.y));
+    let mut best = (f64::INFINITY, b.extents.x, b.extents.y);
     for k in 0..hull.len() {
         let Some(a) = (hull[(k + 1) % hull.len()] - hull[k]).try_normalize() else { continue };
         let c = a.perp();
@@ -80,10 +92,10 @@ fn longest_side(points: &[DVec3]) -> f64 {
         };
         let (x, y) = (span(a), span(c));
         if x * y < best.0 {
-            best = (x * y, x.max(y));
+            best = (x * y, x, y);
         }
     }
-    best.1.max(b.extents.z)
+    (best.1.max(best.2).max(b.extents.z), DVec3::new(best.1, best.2, b.extents.z))
 }
 
 /// The voxels of `coords` that may be vertices of their convex hull: those
@@ -121,7 +133,9 @@ fn hull_candidates(coords: &[IVec3]) -> Vec<IVec3> {
         .collect()
 }
 
-/// The states of `clusters` modules of `labels` (one per voxel of `graph`).
+/// The states of `clusters` modules of `labels` (one per voxel of `graph`);
+/// `thin` marks the voxels thin by the cut, when measured.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     graph: &VoxelGraph,
     frame: &GridFrame,
@@ -130,12 +144,15 @@ pub fn evaluate(
     field: Option<&[f32]>,
     density: f64,
     print: &PrintParams,
+    thin: Option<&[bool]>,
 ) -> Vec<ModuleState> {
     let mut members: Vec<Vec<IVec3>> = vec![Vec::new(); clusters];
     let mut sums = vec![[0.0f64; 4]; clusters];
+    let mut thin_voxels = vec![0usize; clusters];
     for (v, &l) in labels.iter().enumerate() {
         let Ok(l) = usize::try_from(l) else { continue };
         members[l].push(graph.coord(v as u32));
+        thin_voxels[l] += usize::from(thin.is_some_and(|t| t[v]));
         if let Some(f) = field {
             let value = f[v] as f64;
             sums[l][0] += value;
@@ -150,20 +167,27 @@ pub fn evaluate(
     members
         .par_iter()
         .zip(&sums)
-        .map(|(voxels, s)| {
+        .zip(&thin_voxels)
+        .map(|((voxels, s), &thin_voxels)| {
             if voxels.is_empty() {
                 return ModuleState::default();
             }
             let points: Vec<DVec3> = hull_candidates(voxels).iter().map(|c| c.as_dvec3() * h).collect();
-            let dimension = longest_side(&points) + h;
+            let (longest, sides) = longest_side(&points);
+            let dimension = longest + h;
+            let box_volume = (sides + h).x * (sides + h).y * (sides + h).z;
+            let volume = voxels.len() as f64 * h * h * h;
             let mean = |sum: f64, n: f64| (n > 0.0).then(|| sum / n);
             ModuleState {
                 voxels: voxels.len(),
-                mass_kg: voxels.len() as f64 * h * h * h * density,
+                mass_kg: volume * density,
                 dimension_m: dimension,
                 deflection_mean: field.and_then(|_| mean(s[0], s[1])),
                 interface_deflection_mean: field.and_then(|_| mean(s[2], s[3])),
                 print_path_m: lattice_estimate(voxels, frame, &print.printer).map_or(0.0, |f| f.print_path_m),
+                box_fill: (volume / box_volume).min(1.0),
+                thin_voxels,
+                min_thickness_voxels: 0,
                 centroid: voxels.iter().map(|c| c.as_dvec3()).sum::<DVec3>() / voxels.len() as f64,
             }
         })
@@ -194,7 +218,7 @@ mod tests {
         assert!((all - few).abs() < 1e-12 * all, "hull volume {all} against {few}");
         // The hull's vertex list may keep a coplanar point more or less, and
         // the principal axes follow the vertices a little.
-        let (all, few) = (longest_side(&points(&coords)), longest_side(&points(&candidates)));
+        let (all, few) = (longest_side(&points(&coords)).0, longest_side(&points(&candidates)).0);
         assert!((all - few).abs() < 1e-3 * all, "{all} against {few}");
     }
 }

@@ -22,28 +22,39 @@
 //!
 //! Stops at a dynamic equilibrium (every module within its limits and no
 //! agent moving more than the rest speed for the rest steps) or at the step
-//! limit, and says which. Invariants: each cluster is one face-connected
-//! region; the same seed and parameters give the same run at any thread
-//! count (agents are updated in index order, sums in fixed order).
+//! limit, and says which. With an adaptive count ([`negotiate`]) the run
+//! goes in rounds from the lower bound ([`feasibility`]): a stalled round
+//! splits the module furthest over its limits, an equilibrium merges two
+//! that fit together, until the count one lower cannot settle. Thin parts
+//! the cut leaves are given back to a neighbour at the end ([`shape`]).
+//!
+//! Invariants: each cluster is one face-connected region; pair p is agents
+//! 2p and 2p + 1 and module p; the same seed and parameters give the same
+//! run at any thread count (agents are updated in index order, sums,
+//! splits and merges in fixed order).
 
 mod evaluate;
+mod feasibility;
+mod negotiate;
 mod plot;
+pub mod shape;
 mod steer;
 mod variants;
 
 pub use evaluate::{evaluate, ModuleState};
+pub use feasibility::{check_feasible, count_lower_bound, CountBound};
+pub use negotiate::Negotiation;
 pub use plot::{convergence_plot, module_colour, snapshot_png};
 pub use steer::Steering;
 pub use variants::{run_variants, VariantMetrics};
 
 use crate::foundation::error::{ClusteringProblem, Error, Result};
-use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use crate::stages::cluster::VoxelGraph;
 use crate::stages::print::PrintParams;
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The constraints every module must meet.
@@ -54,13 +65,16 @@ pub struct Limits {
     pub max_dimension_m: f64,
     /// Heaviest module, kg (a mobile crane's load at reach).
     pub max_mass_kg: f64,
-    /// Lightest module, kg.
+    /// Lightest module, kg, where a plant has one (none by default: at
+    /// 100 kg, light freeform elements — a 0.2 m³ branching node, a thin
+    /// shell — were allowed too few modules to fit a 1.2 m printer; small
+    /// modules are merged anyway where their union fits).
     pub min_mass_kg: f64,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_dimension_m: 1.5, max_mass_kg: 2000.0, min_mass_kg: 100.0 }
+        Limits { max_dimension_m: 1.5, max_mass_kg: 2000.0, min_mass_kg: 0.0 }
     }
 }
 
@@ -102,6 +116,26 @@ pub struct AgentParams {
     pub rest_speed_voxels: f64,
     /// Steps in a row at rest, all constraints met, to stop.
     pub rest_steps: usize,
+    /// Whether the module count adapts (splits and merges between rounds);
+    /// the pipeline sets it for `modules = "auto"`. Not in a config file.
+    #[serde(skip)]
+    pub adapt: bool,
+    /// A round stalls when the modules' excess over the limits has not
+    /// fallen 1 % below its best for this many steps (adaptive count).
+    pub stall_steps: usize,
+    /// Most rounds (count changes + 1) of an adaptive count.
+    pub max_rounds: usize,
+    /// Two modules merge when their union is within this share of the
+    /// limits the agents steer by (adaptive count).
+    pub merge_headroom: f64,
+    /// Whether modules may cut through an element's thickness (the
+    /// smallest side of its minimum box): without it, an element thicker
+    /// than the dimension limit is refused as infeasible.
+    pub cut_through_thickness: bool,
+    /// Ties between equally short voxel paths broken by this seed's order
+    /// (0: the natural order; for tests of how much a run depends on it).
+    #[serde(skip)]
+    pub tie_order: u64,
     /// The print model of the fast print estimate: the pipeline sets the
     /// configuration's `[print]`, so the agents steer by the formwork that
     /// is printed.
@@ -124,6 +158,12 @@ impl Default for AgentParams {
             max_steps: 300,
             rest_speed_voxels: 0.05,
             rest_steps: 5,
+            adapt: false,
+            stall_steps: 30,
+            max_rounds: 40,
+            merge_headroom: 0.9,
+            cut_through_thickness: false,
+            tie_order: 0,
             print: PrintParams::default(),
             snapshot_every: 0,
         }
@@ -157,6 +197,8 @@ pub enum StopReason {
 pub struct StepMetrics {
     /// Step number, from 0.
     pub step: usize,
+    /// Modules (agent pairs) at this step.
+    pub modules: usize,
     /// Modules outside their limits.
     pub violations: usize,
     /// Σ fast print path, m.
@@ -182,10 +224,12 @@ pub struct Run {
     pub distance: Vec<f32>,
     /// The modules' final states.
     pub modules: Vec<ModuleState>,
-    /// Agent pairs (indices into `positions`).
+    /// Agent pairs (indices into `positions`): pair p, module p, is agents
+    /// 2p and 2p + 1.
     pub pairs: Vec<[usize; 2]>,
     /// Agent positions (voxel index coordinates) at the start and after
-    /// every step.
+    /// every step (as many as there were agents then: an adaptive count
+    /// adds and removes pairs).
     #[serde(skip)]
     pub trajectory: Vec<Vec<DVec3>>,
     /// (steps done, cluster id per voxel) every `snapshot_every` steps,
@@ -201,59 +245,8 @@ pub struct Run {
     pub settled_step: usize,
     /// Why it stopped.
     pub stop_reason: StopReason,
-}
-
-/// Everything one step computes from the agents' positions.
-struct Snapshot {
-    labels: Vec<i32>,
-    /// Chamfer distance (10 per voxel step) to the cluster's path.
-    distance: Vec<u32>,
-    states: Vec<ModuleState>,
-}
-
-/// The agents' voxels, the clusters of their pairs' paths and the modules.
-fn snapshot(
-    graph: &VoxelGraph,
-    voxels: &Voxelization,
-    field: Option<&[f32]>,
-    at: &[u32],
-    pairs: &[[usize; 2]],
-    params: &AgentParams,
-    element: &str,
-) -> Result<Snapshot> {
-    let paths: Vec<Option<Vec<u32>>> = pairs.par_iter().map(|&[a, b]| shortest_path(graph, at[a], at[b])).collect();
-    let mut used = vec![false; graph.len()];
-    let mut sources = Vec::with_capacity(pairs.len());
-    for path in paths {
-        let path = path.ok_or_else(|| Error::Clustering {
-            element: element.into(),
-            problem: ClusteringProblem::PairNotConnected { voxel_size_m: voxels.frame.voxel_size },
-        })?;
-        // A voxel claimed by an earlier pair's path stays that pair's. A pair
-        // whose whole path is claimed keeps its first voxel as a nominal
-        // source (the clustering wants one), but the earlier pair wins it:
-        // the cluster is empty this step, which counts as undersized and
-        // pushes the pair's agents apart.
-        let mut fresh: Vec<u32> = path.iter().copied().filter(|&v| !used[v as usize]).collect();
-        if fresh.is_empty() {
-            fresh.push(path[0]);
-        }
-        fresh.iter().for_each(|&v| used[v as usize] = true);
-        sources.push(fresh);
-    }
-    let clustering = geodesic_clusters(graph, &sources)?;
-    let labels = clustering.labels;
-    if labels.iter().any(|&l| l < 0) {
-        return Err(Error::Clustering {
-            element: element.into(),
-            problem: ClusteringProblem::Unreached {
-                voxels: labels.iter().filter(|&&l| l < 0).count(),
-                voxel_size_m: voxels.frame.voxel_size,
-            },
-        });
-    }
-    let states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.print);
-    Ok(Snapshot { labels, distance: clustering.distance, states })
+    /// How the module count came about.
+    pub negotiation: Negotiation,
 }
 
 /// Seeded start voxels, distinct.
@@ -307,7 +300,7 @@ fn pair_up(graph: &VoxelGraph, at: &[u32]) -> Vec<[usize; 2]> {
 /// deflection `field` (one value per voxel), if any, from seeded random
 /// start voxels.
 pub fn modularize(voxels: &Voxelization, field: Option<&[f32]>, params: &AgentParams, element: &str) -> Result<Run> {
-    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims).with_tie_order(params.tie_order);
     if params.modules == 0 {
         return Err(Error::Clustering { element: element.into(), problem: ClusteringProblem::NoModules });
     }
@@ -324,7 +317,7 @@ pub fn modularize_from(
     params: &AgentParams,
     element: &str,
 ) -> Result<Run> {
-    let graph = VoxelGraph::new(&voxels.coords, voxels.dims);
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims).with_tie_order(params.tie_order);
     if starts.is_empty() || starts.len() % 2 != 0 {
         return Err(Error::Clustering {
             element: element.into(),
@@ -343,11 +336,57 @@ pub fn modularize_from(
     run(&graph, voxels, field, at, &AgentParams { modules: starts.len() / 2, ..*params }, element)
 }
 
+/// Continues `previous` under `params` (its limit margin, say): the agents
+/// start where they ended, paired as they were, with fresh memories; the
+/// run returned holds both histories.
+pub fn continue_run(
+    voxels: &Voxelization,
+    field: Option<&[f32]>,
+    previous: &Run,
+    params: &AgentParams,
+    element: &str,
+) -> Result<Run> {
+    let graph = VoxelGraph::new(&voxels.coords, voxels.dims).with_tie_order(params.tie_order);
+    let positions = previous.trajectory.last().map_or(&[][..], |p| p.as_slice());
+    let at = positions
+        .iter()
+        .map(|p| {
+            let voxel = p.round().as_ivec3();
+            graph.id(voxel).ok_or_else(|| Error::Clustering {
+                element: element.into(),
+                problem: ClusteringProblem::StartNotMaterial { voxel },
+            })
+        })
+        .collect::<Result<Vec<u32>>>()?;
+    if at.is_empty() {
+        return Err(Error::Clustering { element: element.into(), problem: ClusteringProblem::NoModules });
+    }
+    let next = negotiate::negotiate(&graph, voxels, field, at, params, element)?;
+    let offset = previous.steps.len();
+    let mut steps = previous.steps.clone();
+    steps.extend(next.steps.iter().map(|s| StepMetrics { step: s.step + offset, ..*s }));
+    let mut trajectory = previous.trajectory.clone();
+    trajectory.extend(next.trajectory.into_iter().skip(1));
+    let mut snapshots = previous.snapshots.clone();
+    snapshots.extend(next.snapshots.into_iter().skip(1).map(|(k, l)| (k + offset, l)));
+    let (was, now) = (&previous.negotiation, &next.negotiation);
+    let negotiation = Negotiation {
+        start_modules: was.start_modules,
+        splits: was.splits + now.splits,
+        merges: was.merges + now.merges,
+        merges_undone: was.merges_undone + now.merges_undone,
+        rounds: was.rounds + now.rounds,
+        thin_voxels_moved: was.thin_voxels_moved + now.thin_voxels_moved,
+        ..*now
+    };
+    Ok(Run { steps, trajectory, snapshots, settled_step: next.settled_step + offset, negotiation, ..next })
+}
+
 fn run(
     graph: &VoxelGraph,
     voxels: &Voxelization,
     field: Option<&[f32]>,
-    mut at: Vec<u32>,
+    at: Vec<u32>,
     params: &AgentParams,
     element: &str,
 ) -> Result<Run> {
@@ -357,79 +396,9 @@ fn run(
             problem: ClusteringProblem::FieldLength { values: f.len(), voxels: voxels.coords.len() },
         });
     }
-    let pairs = pair_up(graph, &at);
-    let mut positions: Vec<DVec3> = at.iter().map(|&v| graph.coord(v).as_dvec3()).collect();
-    let mut agents = steer::Agents::new(positions.len());
-    let limits = params.steering_limits();
-    let mut trajectory = vec![positions.clone()];
-    let mut steps = Vec::new();
-    let mut at_rest = 0;
-    let mut snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
-    let mut snapshots = Vec::new();
-    if params.snapshot_every > 0 {
-        snapshots.push((0, snap.labels.clone()));
-    }
-    let mut stop = StopReason::StepLimit;
-    for step in 0..params.max_steps {
-        let before = at.clone();
-        let moved = agents.step(graph, &mut positions, &mut at, &pairs, &snap.states, &limits, &params.steering);
-        // The clusters and their figures depend on the agents' voxels alone:
-        // when no agent changed voxel (sub-voxel moves near rest), they stand.
-        if at != before {
-            snap = snapshot(graph, voxels, field, &at, &pairs, params, element)?;
-        }
-        trajectory.push(positions.clone());
-        if params.snapshot_every > 0 && (step + 1) % params.snapshot_every == 0 {
-            snapshots.push((step + 1, snap.labels.clone()));
-        }
-        let violations = snap.states.iter().filter(|s| !s.within(&limits)).count();
-        let interface: Vec<f64> = snap.states.iter().filter_map(|s| s.interface_deflection_mean).collect();
-        let max_move = moved.iter().copied().fold(0.0, f64::max);
-        steps.push(StepMetrics {
-            step,
-            violations,
-            total_print_path_m: snap.states.iter().map(|s| s.print_path_m).sum(),
-            max_interface_deflection: interface.iter().copied().reduce(f64::max),
-            mean_interface_deflection: (!interface.is_empty())
-                .then(|| interface.iter().sum::<f64>() / interface.len() as f64),
-            max_movement_voxels: max_move,
-            mean_movement_voxels: moved.iter().sum::<f64>() / moved.len() as f64,
-        });
-        at_rest = if violations == 0 && max_move <= params.rest_speed_voxels { at_rest + 1 } else { 0 };
-        if at_rest >= params.rest_steps {
-            stop = StopReason::Equilibrium;
-            break;
-        }
-    }
-    let settled_step = match stop {
-        StopReason::Equilibrium => steps.len() - params.rest_steps,
-        StopReason::StepLimit => steps.len(),
-    };
-    // Clusters grown along 26-neighbour steps are connected, but a module
-    // cut from one joined only at an edge or corner falls apart: the final
-    // clusters are made face-connected (the steps skip this; it moves a few
-    // voxels at most).
-    let mut labels = snap.labels;
-    let mut states = snap.states;
-    if make_face_connected(graph, &mut labels) > 0 {
-        states = evaluate(graph, &voxels.frame, &labels, pairs.len(), field, params.density_kg_m3, &params.print);
-    }
-    if params.snapshot_every > 0 && snapshots.last().is_none_or(|s| s.0 != steps.len()) {
-        snapshots.push((steps.len(), labels.clone()));
-    }
-    let distance = snap.distance.iter().map(|&d| d as f32 / 10.0).collect();
-    Ok(Run {
-        labels,
-        distance,
-        modules: states,
-        pairs,
-        trajectory,
-        snapshots,
-        steps,
-        converged: stop == StopReason::Equilibrium,
-        settled_step,
-        stop_reason: stop,
-    })
+    // Pair p is agents 2p and 2p + 1 from here on.
+    let at = pair_up(graph, &at).iter().flat_map(|&[a, b]| [at[a], at[b]]).collect();
+    negotiate::negotiate(graph, voxels, field, at, params, element)
 }
 
 /// A module count for `voxels` under `limits`: enough modules that an even

@@ -19,7 +19,10 @@
 //!   no module gains by merely shrinking) was best; while the score
 //!   improves it keeps its heading (velocity damped by `improving_damping` only); when it is worse
 //!   than a step ago it steers back, `memory × min(worse than the best /
-//!   10 %, 1) × max_speed`.
+//!   10 %, 1) × max_speed`. The score also counts the module's shape:
+//!   `box_fill_weight × (1 − box fill) + thinness_weight × share of its
+//!   voxels thin by the cut`, so a position that makes an L-shape or a
+//!   sliver scores worse.
 //!
 //! Locomotion: v = damping × v + Σ forces, clamped to `max_speed`, zero
 //! below `static_friction`; the agent moves to its new position if that is
@@ -62,6 +65,10 @@ pub struct Steering {
     pub memory: f64,
     /// Weight of interface deflection in the score (print path counts 1).
     pub deflection_weight: f64,
+    /// Weight of the part of its box a module leaves empty (1 − box fill).
+    pub box_fill_weight: f64,
+    /// Weight of the share of a module's voxels that are thin by the cut.
+    pub thinness_weight: f64,
 }
 
 impl Default for Steering {
@@ -80,17 +87,21 @@ impl Default for Steering {
             cohesion_radius_voxels: 12.0,
             memory: 0.3,
             deflection_weight: 0.5,
+            box_fill_weight: 0.3,
+            thinness_weight: 4.0,
         }
     }
 }
 
 /// The agents' velocities and memories.
+#[derive(Clone)]
 pub(super) struct Agents {
     velocity: Vec<DVec3>,
     best_position: Vec<DVec3>,
     best_score: Vec<f64>,
     last_score: Vec<f64>,
-    /// Print path of each module at the start: the score's scale.
+    /// Print path per kg of each module when its pair started (NaN until
+    /// its first step): the score's scale.
     scale: Vec<f64>,
 }
 
@@ -106,19 +117,51 @@ fn strength(violation: f64) -> f64 {
 
 /// A module's score: lower is better.
 fn score(state: &ModuleState, scale: f64, weights: &Steering) -> f64 {
+    let thin_share = state.thin_voxels as f64 / state.voxels.max(1) as f64;
     state.print_path_m / state.mass_kg.max(1e-9) / scale.max(1e-12)
         + weights.deflection_weight * state.interface_deflection_mean.unwrap_or(0.0)
+        + weights.box_fill_weight * (1.0 - state.box_fill)
+        + weights.thinness_weight * thin_share
 }
 
 impl Agents {
     pub(super) fn new(n: usize) -> Self {
         Agents {
             velocity: vec![DVec3::ZERO; n],
-            best_position: Vec::new(),
+            best_position: vec![DVec3::ZERO; n],
             best_score: vec![f64::INFINITY; n],
             last_score: vec![f64::INFINITY; n],
-            scale: Vec::new(),
+            scale: vec![f64::NAN; n / 2],
         }
+    }
+
+    /// Pair `p` (agents 2p and 2p + 1) starts afresh: at rest, no memory,
+    /// its scale taken at its next step.
+    pub(super) fn restart_pair(&mut self, p: usize) {
+        for i in [2 * p, 2 * p + 1] {
+            (self.velocity[i], self.best_score[i], self.last_score[i]) = (DVec3::ZERO, f64::INFINITY, f64::INFINITY);
+        }
+        self.scale[p] = f64::NAN;
+    }
+
+    /// A new pair after the others (agents 2p, 2p + 1), started afresh.
+    pub(super) fn push_pair(&mut self) {
+        self.velocity.extend([DVec3::ZERO; 2]);
+        self.best_position.extend([DVec3::ZERO; 2]);
+        self.best_score.extend([f64::INFINITY; 2]);
+        self.last_score.extend([f64::INFINITY; 2]);
+        self.scale.push(f64::NAN);
+    }
+
+    /// Pair `p` leaves; the later pairs move down by one.
+    pub(super) fn remove_pair(&mut self, p: usize) {
+        for v in [&mut self.best_score, &mut self.last_score] {
+            v.drain(2 * p..2 * p + 2);
+        }
+        for v in [&mut self.velocity, &mut self.best_position] {
+            v.drain(2 * p..2 * p + 2);
+        }
+        self.scale.remove(p);
     }
 
     /// One step: every agent steers on the current `states` and moves;
@@ -141,9 +184,10 @@ impl Agents {
         for (p, &[a, b]) in pairs.iter().enumerate() {
             (pair_of[a], pair_of[b], partner[a], partner[b]) = (p, p, b, a);
         }
-        if self.scale.is_empty() {
-            self.scale = states.iter().map(|s| s.print_path_m / s.mass_kg.max(1e-9)).collect();
-            self.best_position = positions.to_vec();
+        for (scale, s) in self.scale.iter_mut().zip(states) {
+            if scale.is_nan() {
+                *scale = s.print_path_m / s.mass_kg.max(1e-9);
+            }
         }
         let before = positions.to_vec();
         let speed = w.max_speed_voxels;

@@ -1,9 +1,10 @@
 //! Seeded variants of one modularization, run in parallel and ranked.
 //!
 //! Variant v runs with seed `seed + v`. Ranking: fewest modules outside
-//! their limits first, then least total print path, then least mean
+//! their limits first, then fewest modules (an adaptive count differs from
+//! variant to variant), then least total print path, then least mean
 //! interface deflection, then seed. The Pareto front is taken over
-//! (violations, total print path, mean interface deflection).
+//! (violations, modules, total print path, mean interface deflection).
 
 use super::{modularize, AgentParams, Run, StopReason};
 use crate::foundation::error::Result;
@@ -24,6 +25,8 @@ pub struct VariantMetrics {
     pub settled_step: usize,
     /// Modules outside their limits at the end.
     pub violations: usize,
+    /// Modules at the end.
+    pub modules: usize,
     /// Σ fast print path at the end, m.
     pub total_print_path_m: f64,
     /// Mean interface deflection (mapped) at the end, when a field is present.
@@ -57,6 +60,7 @@ pub fn run_variants(
                 stop_reason: r.stop_reason,
                 settled_step: r.settled_step,
                 violations: last.map_or(0, |s| s.violations),
+                modules: r.modules.len(),
                 total_print_path_m: last.map_or(0.0, |s| s.total_print_path_m),
                 interface_deflection_mean: last.and_then(|s| s.mean_interface_deflection),
                 rank: 0,
@@ -64,20 +68,21 @@ pub fn run_variants(
             }
         })
         .collect();
-    let key =
-        |m: &VariantMetrics| (m.violations, m.total_print_path_m, m.interface_deflection_mean.unwrap_or(0.0), m.seed);
+    let key = |m: &VariantMetrics| {
+        (m.violations, m.modules, m.total_print_path_m, m.interface_deflection_mean.unwrap_or(0.0), m.seed)
+    };
     let mut order: Vec<usize> = (0..metrics.len()).collect();
     order.sort_by(|&a, &b| {
         let (x, y) = (key(&metrics[a]), key(&metrics[b]));
-        x.0.cmp(&y.0).then(x.1.total_cmp(&y.1)).then(x.2.total_cmp(&y.2)).then(x.3.cmp(&y.3))
+        x.0.cmp(&y.0).then(x.1.cmp(&y.1)).then(x.2.total_cmp(&y.2)).then(x.3.total_cmp(&y.3)).then(x.4.cmp(&y.4))
     });
     for (rank, &i) in order.iter().enumerate() {
         metrics[i].rank = rank;
     }
     let dominates = |a: &VariantMetrics, b: &VariantMetrics| {
         let (a, b) = (key(a), key(b));
-        let le = a.0 <= b.0 && a.1 <= b.1 && a.2 <= b.2;
-        le && (a.0 < b.0 || a.1 < b.1 || a.2 < b.2)
+        let le = a.0 <= b.0 && a.1 <= b.1 && a.2 <= b.2 && a.3 <= b.3;
+        le && (a.0 < b.0 || a.1 < b.1 || a.2 < b.2 || a.3 < b.3)
     };
     for i in 0..metrics.len() {
         metrics[i].pareto = !metrics.iter().any(|o| dominates(o, &metrics[i]));

@@ -45,6 +45,8 @@ pub struct VoxelGraph {
     relax: Vec<Vec<u8>>,
     /// Unique per graph made: a thread's reusable search knows its graph.
     key: u64,
+    /// How ties are broken ([`VoxelGraph::with_tie_order`]).
+    tie_seed: u64,
 }
 
 /// The step index of a source voxel, reached by no step.
@@ -115,7 +117,19 @@ impl VoxelGraph {
         let relax = pruned_steps(&steps);
         static GRAPHS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         let key = GRAPHS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        VoxelGraph { dims, index, cell_of, coords: coords.to_vec(), offsets, weights, relax, key }
+        VoxelGraph { dims, index, cell_of, coords: coords.to_vec(), offsets, weights, relax, key, tie_seed: 0 }
+    }
+
+    /// The same graph with ties between equally short paths broken another
+    /// way: where a second predecessor offers a voxel the same distance, a
+    /// hash of the voxel, the two steps and `seed` picks which one it is
+    /// reached from (0: the first offer, as always). Distances do not
+    /// change; which of two equally short paths a search returns, and which
+    /// source wins a voxel at equal distance, do. For tests of how much a
+    /// result depends on it.
+    pub fn with_tie_order(mut self, seed: u64) -> Self {
+        self.tie_seed = seed;
+        self
     }
 
     /// Number of voxels.
@@ -140,6 +154,16 @@ impl VoxelGraph {
         let id = self.index[k as usize];
         (id != NO_VOXEL).then_some(id)
     }
+    /// The voxel at `id`'s coordinates plus `step` (each component −1, 0 or
+    /// 1), if occupied: one look-up in the padded index, no bounds checks.
+    pub fn step_from(&self, id: u32, step: IVec3) -> Option<u32> {
+        debug_assert!(step.abs().max_element() <= 1);
+        let padded = self.dims.as_i64vec3() + 2;
+        let offset = (step.x as i64 * padded.y + step.y as i64) * padded.z + step.z as i64;
+        let n = self.index[(self.cell_of[id as usize] as i64 + offset) as usize];
+        (n != NO_VOXEL).then_some(n)
+    }
+
     /// Occupied 26-neighbours of voxel `id` with their step weights.
     pub fn neighbours(&self, id: u32) -> impl Iterator<Item = (u32, u32)> + '_ {
         let base = self.cell_of[id as usize] as i64;
@@ -221,6 +245,14 @@ fn with_scratch<T>(graph: &VoxelGraph, query: impl FnOnce(&mut Search) -> T) -> 
     })
 }
 
+/// A seeded hash of reaching cell `u` by step `k`: the lower wins a tie.
+fn tie_rank(seed: u64, u: usize, k: u8) -> u64 {
+    let mut z = seed ^ (u as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (k as u64).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
 /// Dial's algorithm from every source voxel at once, into `search`
 /// (unreached on entry). Stops when the voxel `stop_at` is settled.
 fn multi_source(
@@ -234,7 +266,7 @@ fn multi_source(
                             // Every step costs at least 10, so nothing joins the bucket being
                             // settled: it is taken out whole and put back empty (keeping its memory).
     let mut buckets: Vec<Vec<u32>> = vec![Vec::new(); RING];
-    let (weights, offsets) = (graph.weights, graph.offsets);
+    let (weights, offsets, tie_seed) = (graph.weights, graph.offsets, graph.tie_seed);
     let stop_at = stop_at.map(|v| graph.cell_of[v as usize]);
     let mut pending = 0usize;
     for (v, l) in seeds {
@@ -274,6 +306,10 @@ fn multi_source(
                     (dist[u], label[u], via[u]) = (d, l, k);
                     buckets[d as usize % RING].push(u as u32);
                     pending += 1;
+                } else if tie_seed != 0 && d == dist[u] && tie_rank(tie_seed, u, k) < tie_rank(tie_seed, u, via[u]) {
+                    // Not settled yet (it settles at d > current): only the
+                    // predecessor and the label change.
+                    (label[u], via[u]) = (l, k);
                 }
             }
         }
@@ -332,4 +368,31 @@ pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>>
         path.reverse();
         Some(path)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn another_tie_order_gives_another_path_of_the_same_length() {
+        // A 12 × 6 plate: from one corner to a point 11 along and 4 across
+        // there are many paths of 4 diagonal and 7 straight steps.
+        let coords: Vec<IVec3> = (0..12).flat_map(|x| (0..6).map(move |y| IVec3::new(x, y, 0))).collect();
+        let length = |graph: &VoxelGraph, path: &[u32]| -> i32 {
+            path.windows(2)
+                .map(|w| if (graph.coord(w[0]) - graph.coord(w[1])).abs().element_sum() == 1 { 10 } else { 14 })
+                .sum()
+        };
+        let paths: Vec<Vec<IVec3>> = (0..6)
+            .map(|tie| {
+                let graph = VoxelGraph::new(&coords, UVec3::new(12, 6, 1)).with_tie_order(tie);
+                let (from, to) = (graph.id(IVec3::ZERO).unwrap(), graph.id(IVec3::new(11, 4, 0)).unwrap());
+                let path = shortest_path(&graph, from, to).unwrap();
+                assert_eq!(length(&graph, &path), 7 * 10 + 4 * 14, "tie order {tie}");
+                path.iter().map(|&v| graph.coord(v)).collect()
+            })
+            .collect();
+        assert!(paths.iter().any(|p| *p != paths[0]), "every tie order gave the same path");
+    }
 }
