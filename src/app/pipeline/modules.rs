@@ -25,20 +25,6 @@ pub struct ModuleFigures {
 }
 
 impl ModuleFigures {
-    /// How far it is outside `limits`, relative (0 within): the largest of
-    /// its excess over the mass and dimension limits and its shortfall
-    /// under the minimum mass.
-    pub fn excess(&self, limits: &Limits) -> f64 {
-        if self.within_limits {
-            return 0.0;
-        }
-        let under = if limits.min_mass_kg > 0.0 { 1.0 - self.mass_kg / limits.min_mass_kg } else { 0.0 };
-        (self.mass_kg / limits.max_mass_kg - 1.0)
-            .max(self.dimensions_m[0] / limits.max_dimension_m - 1.0)
-            .max(under)
-            .max(1e-6)
-    }
-
     /// From a volume and the box sides.
     pub fn new(volume_m3: f64, density_kg_m3: f64, extents: DVec3, limits: &Limits) -> ModuleFigures {
         let mut sides = extents.to_array();

@@ -29,7 +29,7 @@
 
 use super::evaluate::ModuleState;
 use super::feasibility::{count_lower_bound, CountBound};
-use super::shape::{absorb_thin, local_thickness, thin_by_cut, ThinTest, THICKNESS_CAP};
+use super::shape::{absorb_thin, local_thickness, ThinTest, THICKNESS_CAP};
 use super::steer::Agents;
 use super::{evaluate, AgentParams, Run, StepMetrics, StopReason};
 use crate::foundation::error::{ClusteringProblem, Error, Result};
@@ -89,8 +89,6 @@ struct Element<'a> {
     field: Option<&'a [f32]>,
     params: &'a AgentParams,
     name: &'a str,
-    /// The element's local thickness, capped at 2 (for thin-by-cut).
-    thickness: Vec<u8>,
     /// Which voxels a clustering leaves thin, per step.
     thin_test: ThinTest,
 }
@@ -292,15 +290,7 @@ pub(super) fn negotiate(
     params: &AgentParams,
     name: &str,
 ) -> Result<Run> {
-    let e = Element {
-        graph,
-        voxels,
-        field,
-        params,
-        name,
-        thickness: local_thickness(graph, None, 2),
-        thin_test: ThinTest::new(graph),
-    };
+    let e = Element { graph, voxels, field, params, name, thin_test: ThinTest::new(graph) };
     let bound = count_lower_bound(voxels, &params.limits, params.density_kg_m3);
     let mut negotiation = Negotiation {
         adaptive: params.adapt,
@@ -477,7 +467,7 @@ fn finish(
     // voxels at most), after the slivers the cut left have gone to a
     // neighbour.
     for _ in 0..8 {
-        let moved = absorb_thin(graph, &mut labels, &e.thickness);
+        let moved = absorb_thin(graph, &mut labels, &e.thin_test);
         negotiation.thin_voxels_moved += moved;
         if make_face_connected(graph, &mut labels) == 0 || moved == 0 {
             break;
@@ -495,7 +485,7 @@ fn finish(
     for (state, &t) in states.iter_mut().zip(&least) {
         state.min_thickness_voxels = if t == u8::MAX { 1 } else { t };
     }
-    negotiation.thin_voxels_left = thin_by_cut(graph, &labels, &e.thickness).iter().filter(|&&t| t).count();
+    negotiation.thin_voxels_left = e.thin_test.thin(&labels).iter().filter(|&&t| t).count();
     negotiation.min_thickness_voxels = states.iter().map(|m| m.min_thickness_voxels).min().unwrap_or(0);
     negotiation.modules = modules;
     if params.snapshot_every > 0 && snapshots.last().is_none_or(|k| k.0 != steps.len()) {

@@ -130,13 +130,13 @@ impl ThinTest {
 /// (Moving the voxel alone may leave it thin in its new module too, where
 /// every block of the element around it straddles the joint.) Clusters may
 /// fall apart at an edge by it: the caller makes them face-connected.
-pub fn absorb_thin(graph: &VoxelGraph, labels: &mut [i32], element_thickness: &[u8]) -> usize {
+pub fn absorb_thin(graph: &VoxelGraph, labels: &mut [i32], thin_test: &ThinTest) -> usize {
     let mut moved = 0;
     // A voxel a block took is not moved again: two blocks pulling one
     // voxel each way would never end.
     let mut locked = vec![false; graph.len()];
     for _ in 0..16 {
-        let thin = thin_by_cut(graph, labels, element_thickness);
+        let thin = thin_test.thin(labels);
         let mut changed = 0;
         for v in (0..graph.len()).filter(|&v| thin[v]) {
             let c = graph.coord(v as u32);
@@ -225,7 +225,7 @@ mod tests {
         let ragged: Vec<i32> = coords.iter().map(|c| (c.x * 7 + c.y * 3 + c.z * 5) / 9 % 3).collect();
         assert_eq!(ThinTest::new(&graph).thin(&ragged), thin_by_cut(&graph, &ragged, &t));
         let mut labels = labels;
-        assert!(absorb_thin(&graph, &mut labels, &t) >= 36);
+        assert!(absorb_thin(&graph, &mut labels, &ThinTest::new(&graph)) >= 36);
         assert!(thin_by_cut(&graph, &labels, &t).iter().all(|&t| !t));
     }
 }
