@@ -120,11 +120,16 @@ fn modularize_print_and_classify_agree_with_run() {
     };
     let run_print = names(&run_out.join("elements").join(element).join("print"));
     assert_eq!(names(&p_out.join("print")), run_print);
-    assert_eq!(run_print.len(), 2 * a.len());
+    // Two files per module and one per formwork part.
+    let parts: usize = a.iter().map(|x| x["print"]["formwork"]["parts"].as_array().map_or(0, |p| p.len())).sum();
+    assert_eq!(run_print.len(), 2 * a.len() + parts);
     // And the same print figures, as `run` reports them.
     let p_report = json(&p_out.join("report.json"));
     for (x, y) in a.iter().zip(p_report["modules"].as_array().unwrap()) {
         assert_eq!(x["print"]["print_path_m"], y["print_path_m"], "module {}", x["id"]);
+        // The module read back from its file lists its vertices in another
+        // order: sums may differ in the last bits.
+        assert_json_close(&x["print"]["formwork"], &y["formwork"], &format!("module {} formwork", x["id"]));
     }
 
     // `classify` writes the classification as `run` does.
@@ -183,5 +188,29 @@ fn classifier_and_config_of_the_wrong_shape_name_the_file_and_the_field() {
         let message = String::from_utf8_lossy(&o.stderr);
         assert!(message.contains("wrong_type.toml") && message.contains("voxel_size"), "{argv:?}: {message}");
         assert!(!out.exists());
+    }
+}
+
+/// `a` and `b` alike, numbers within 1e-9 relative.
+fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-12), "{what}: {x} against {y}");
+        }
+        (Value::Array(x), Value::Array(y)) => {
+            assert_eq!(x.len(), y.len(), "{what}");
+            for (i, (u, v)) in x.iter().zip(y).enumerate() {
+                assert_json_close(u, v, &format!("{what}[{i}]"));
+            }
+        }
+        (Value::Object(x), Value::Object(y)) => {
+            assert_eq!(x.keys().collect::<Vec<_>>(), y.keys().collect::<Vec<_>>(), "{what}");
+            for (k, u) in x {
+                assert_json_close(u, &y[k], &format!("{what}.{k}"));
+            }
+        }
+        _ => assert_eq!(a, b, "{what}"),
     }
 }

@@ -8,6 +8,7 @@ mod bvh;
 mod classify;
 mod cli;
 mod config;
+mod demould;
 mod engines;
 mod fem;
 mod grid;

@@ -399,7 +399,7 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
         let (module_name, shell_name) = layout::write_print_files(&print_dir, &stem, &p)?;
         modules.push(PrintEntry {
             file: path.display().to_string(),
-            print: (&p).into(),
+            print: PrintRow::new(&p, &stem),
             support_contact_area_m2: p.support.support_contact_area_m2,
             oriented_mesh: format!("{}/{module_name}", layout::PRINT_DIR),
             shell_mesh: format!("{}/{shell_name}", layout::PRINT_DIR),

@@ -11,7 +11,8 @@
 //!   ([`write_modules`]: `modules/module_<id>.obj` and `.stl`,
 //!   `modules.ply`, `modules.png`), `grids.vdb` ([`write_grids`]),
 //!   `convergence.png`, `report.json`, and `print/` ([`write_print_files`]:
-//!   `module_<id>_oriented_mm.stl`, `module_<id>_shell_mm.stl`).
+//!   `module_<id>_oriented_mm.stl`, `module_<id>_shell_mm.stl`,
+//!   `module_<id>_part_<k>_mm.stl`).
 //!
 //! The single-stage commands write the same files for their stage into
 //! their own folder (`classify`: the classification; `cluster` and
@@ -53,6 +54,11 @@ pub fn element_folder(folder: &str) -> PathBuf {
 /// The print files of a module named `stem` (`module_<id>` in a run).
 pub fn print_file_names(stem: &str) -> (String, String) {
     (format!("{stem}_oriented_mm.stl"), format!("{stem}_shell_mm.stl"))
+}
+
+/// The STL of part `k` of a module's formwork.
+pub fn part_file_name(stem: &str, k: usize) -> String {
+    format!("{stem}_part_{k}_mm.stl")
 }
 
 /// File or folder names from element or file names: safe characters only,
@@ -163,6 +169,9 @@ pub fn write_print_files(print_dir: &Path, stem: &str, printed: &PrintedModule) 
     let (module_name, shell_name) = print_file_names(stem);
     write_stl(&print_dir.join(&module_name), &printed.module.map_positions(|x| x * PRINT_FILE_SCALE))?;
     write_stl(&print_dir.join(&shell_name), &printed.shell.map_positions(|x| x * PRINT_FILE_SCALE))?;
+    for (k, part) in printed.formwork.iter().flat_map(|f| f.parts.iter()).enumerate() {
+        write_stl(&print_dir.join(part_file_name(stem, k)), &part.mesh.map_positions(|x| x * PRINT_FILE_SCALE))?;
+    }
     Ok((module_name, shell_name))
 }
 

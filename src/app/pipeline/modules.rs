@@ -75,10 +75,96 @@ pub struct PrintRow {
     /// The agents' fast estimate of the print path for the same module
     /// (its voxels), m.
     pub fast_print_path_m: f64,
+    /// The formwork in parts that draw off the cast module.
+    pub formwork: Option<FormworkRow>,
 }
 
-impl From<&PrintedModule> for PrintRow {
-    fn from(p: &PrintedModule) -> PrintRow {
+/// A module's formwork in parts.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FormworkRow {
+    /// The parts release the module (none: the one-piece shell is lost formwork).
+    pub demouldable: bool,
+    /// Contact area no part can release, m².
+    pub undercut_area_m2: f64,
+    /// The part of it no draw direction tried releases at all, m².
+    pub unreleasable_area_m2: f64,
+    /// Contact area of module and formwork, m².
+    pub contact_area_m2: f64,
+    /// Length of the parting line on the module, m.
+    pub parting_line_m: f64,
+    /// The flanges beyond the shell, m³.
+    pub flange_volume_m3: f64,
+    /// Bolt holes through the flanges.
+    pub bolt_holes: usize,
+    /// Σ of the parts' print paths, m.
+    pub print_path_m: f64,
+    /// Σ of the parts' print times, h.
+    pub print_time_h: f64,
+    /// Every part.
+    pub parts: Vec<PartRow>,
+}
+
+/// One part of a module's formwork.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PartRow {
+    /// Its STL (millimetres, on the plate in its print orientation),
+    /// relative to the print folder.
+    pub file: String,
+    /// Direction it is drawn off the module in, in the module's print
+    /// (cast) frame.
+    pub draw_direction: [f64; 3],
+    /// Cast frame → its print orientation, rows.
+    pub rotation: [[f64; 3]; 3],
+    /// Applied after the rotation, m.
+    pub translation: [f64; 3],
+    /// Volume, m³.
+    pub volume_m3: f64,
+    /// Support under it in its print orientation, m³.
+    pub support_volume_m3: f64,
+    /// Its print path, m.
+    pub print_path_m: f64,
+    /// Its print time, h.
+    pub print_time_h: f64,
+}
+
+impl FormworkRow {
+    fn new(d: &crate::stages::print::Demoulding, stem: &str) -> FormworkRow {
+        let parts: Vec<PartRow> = d
+            .parts
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let t = p.rotation.transpose();
+                PartRow {
+                    file: crate::app::layout::part_file_name(stem, k),
+                    draw_direction: p.draw_direction.to_array(),
+                    rotation: [t.x_axis.to_array(), t.y_axis.to_array(), t.z_axis.to_array()],
+                    translation: p.translation.to_array(),
+                    volume_m3: p.volume_m3,
+                    support_volume_m3: p.support.support_volume_m3,
+                    print_path_m: p.path.print_path_m,
+                    print_time_h: p.path.print_time_h,
+                }
+            })
+            .collect();
+        FormworkRow {
+            demouldable: d.demouldable,
+            undercut_area_m2: d.parting.undercut_area_m2,
+            unreleasable_area_m2: d.parting.unreleasable_area_m2,
+            contact_area_m2: d.parting.contact_area_m2,
+            parting_line_m: d.parting.parting_line_m,
+            flange_volume_m3: d.flange_volume_m3,
+            bolt_holes: d.bolt_holes,
+            print_path_m: d.print_path_m(),
+            print_time_h: parts.iter().map(|p| p.print_time_h).sum(),
+            parts,
+        }
+    }
+}
+
+impl PrintRow {
+    /// The row of `p`, whose files are named after `stem`.
+    pub fn new(p: &PrintedModule, stem: &str) -> PrintRow {
         let (o, s, path) = (&p.orientation, &p.support, &p.path);
         PrintRow {
             euler_xyz_deg: o.euler_zyx_deg(),
@@ -99,6 +185,7 @@ impl From<&PrintedModule> for PrintRow {
             orientation_reason: p.orientation_reason.clone(),
             runner_up: p.runner_up,
             fast_print_path_m: 0.0,
+            formwork: p.formwork.as_ref().map(|d| FormworkRow::new(d, stem)),
         }
     }
 }
@@ -183,7 +270,7 @@ impl ModuleRow {
                 }
                 match printed.map(|p| &p[id]) {
                     Some(Ok(p)) => {
-                        let mut print = PrintRow::from(p);
+                        let mut print = PrintRow::new(p, &format!("module_{id}"));
                         let fast = fast_estimate(&voxels[id], &c.voxels.frame, &e.agents.print, &|v| {
                             graph.as_ref().is_some_and(|g| g.id(v).is_some())
                         });

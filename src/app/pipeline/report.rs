@@ -209,7 +209,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
         let _ = writeln!(s, "Planar joints: the first placement was not exact, so moves that folded or crossed a cutter triangle {} fell back too ({kept} joint vertices kept off their planes in all).\n", if level == CheckLevel::NearElement { "near the element" } else { "anywhere" });
     }
     let _ = writeln!(s, "![modules]({}/modules.png)\n", e.folder);
-    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | thinnest m / box fill | deflection (mapped −1…1) | orientation x/y/z ° | pour face | overhang m² | support m³ | support share | print path m | print time h | limits |\n|---:|---:|---:|---|---|---:|---|---|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(s, "| id | volume m³ | mass kg | dimensions m | thinnest m / box fill | deflection (mapped −1…1) | orientation x/y/z ° | pour face | overhang m² | support m³ | support share | print path m | print time h | formwork parts | limits |\n|---:|---:|---:|---|---|---:|---|---|---:|---:|---:|---:|---:|---|---|");
     for m in &e.modules {
         let f = &m.figures;
         let d = f.dimensions_m;
@@ -235,9 +235,17 @@ fn element_section(s: &mut String, e: &ElementRow) {
                 (what.into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into(), "–".into())
             }
         };
+        let parts = match m.print.as_ref().and_then(|p| p.formwork.as_ref()) {
+            Some(f) if !f.parts.is_empty() => {
+                format!("{}, {:.0} m, {:.1} h", f.parts.len(), f.print_path_m, f.print_time_h)
+            }
+            Some(f) if f.demouldable => "one piece, drawn off".into(),
+            Some(f) => format!("one piece, undercut {:.4} m²", f.undercut_area_m2),
+            None => "–".into(),
+        };
         let _ = writeln!(
             s,
-            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {} | {orientation} | {pour} | {overhang} | {support} | {share} | {path} | {time} | {} |",
+            "| {} | {:.4} | {:.0} | {:.2} × {:.2} × {:.2} | {} | {} | {orientation} | {pour} | {overhang} | {support} | {share} | {path} | {time} | {parts} | {} |",
             m.id,
             f.volume_m3,
             f.mass_kg,
@@ -257,7 +265,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
     let dash = |v: String| if printed { v } else { "–".into() };
     let _ = writeln!(
         s,
-        "| **total** | {:.4} | {:.0} | | | | | | {} | {} | {} | {} | {} | {} outside |",
+        "| **total** | {:.4} | {:.0} | | | | | | {} | {} | {} | {} | {} | | {} outside |",
         t.volume_m3,
         t.mass_kg,
         dash(format!("{:.3}", t.overhang_area_m2)),
@@ -267,6 +275,33 @@ fn element_section(s: &mut String, e: &ElementRow) {
         dash(format!("{:.1}", t.print_time_h)),
         t.outside_limits
     );
+    let formwork: Vec<(&super::ModuleRow, &super::modules::FormworkRow)> =
+        e.modules.iter().filter_map(|m| Some((m, m.print.as_ref()?.formwork.as_ref()?))).collect();
+    if !formwork.is_empty() {
+        let parted: Vec<_> = formwork.iter().filter(|(_, f)| !f.parts.is_empty()).collect();
+        let one: f64 = parted.iter().map(|(m, _)| m.print.as_ref().map_or(0.0, |p| p.print_path_m)).sum();
+        let split: f64 = parted.iter().map(|(_, f)| f.print_path_m).sum();
+        let others = formwork.len() - parted.len();
+        let rest = match others {
+            0 => String::new(),
+            1 => " The other keeps a one-piece shell (lost formwork): no parting within the maximum parts releases it.".into(),
+            n => format!(" The other {n} keep a one-piece shell (lost formwork): no parting within the maximum parts releases them."),
+        };
+        if parted.is_empty() {
+            let _ = writeln!(s, "\nFormwork in parts: none of the {} modules comes off in parts; each keeps a one-piece shell (lost formwork), its undercut in the table.", formwork.len());
+        } else {
+            let _ = writeln!(
+                s,
+                "\nFormwork in parts: {} of {} modules come off in parts that draw off the cast module ({} parts); their print path is {:.0} m against {:.0} m for the same modules' one-piece shells ({:.2}×).{rest}",
+                parted.len(),
+                formwork.len(),
+                parted.iter().map(|(_, f)| f.parts.len()).sum::<usize>(),
+                split,
+                one,
+                split / one.max(1e-12)
+            );
+        }
+    }
     for m in &e.modules {
         if let Some(p) = m.print.as_ref().filter(|p| p.cavity_support_m3 > 0.0) {
             let _ = writeln!(

@@ -11,5 +11,5 @@ mod build;
 pub mod families;
 mod sample;
 
-pub use build::{box_mesh, cylinder, loft, prism, star_body, thickened_patch};
+pub use build::{box_mesh, circle, cylinder, loft, prism, star_body, thickened_patch};
 pub use sample::{bad_fixtures, sample_model, BadFixture, SAMPLE_ELEMENTS};

@@ -8,8 +8,11 @@
 //! minus the module) placed for the best few ([`cast_in`]: floor on the
 //! plate, [`opened`] over the pour face, supports of the formwork itself,
 //! cavity and outside apart) → [`print_path`]: sliced contours × walls plus
-//! support, time with allowances, material. [`print_module`] does it all
-//! and keeps the best by the cast order.
+//! support, time with allowances, material. [`print_module`] does it all,
+//! keeps the best by the cast order, and splits its formwork into parts
+//! that draw off the cast module ([`choose_parting`], [`demould`]: convex
+//! cells with planar boundaries, flanges and bolt holes, each part printed
+//! on its own), or says why it stays in one piece.
 //!
 //! Invariants: the shell is a closed 2-manifold whose inner surface is the
 //! module's; estimates are sums in a fixed order, identical at any thread
@@ -19,19 +22,23 @@
 //! voxel estimate, is what the agent loop steers by.
 
 mod cast;
+mod demould;
 mod fast;
 mod lattice;
 mod orient;
+mod parting;
 mod path;
 mod shell;
 mod support;
 
 pub use cast::{CastFigures, CastParams, PourFace, PourKind};
+pub use demould::{demould, Demoulding, FormworkPart};
 pub use fast::{fast_estimate, FastPrint};
 pub use lattice::{lattice_estimate, LatticePrint};
 pub use orient::{box_face_directions, candidate_directions, finalists, orient, Orientation};
+pub use parting::{choose_parting, FormworkParams, Parting, PartsMode};
 pub use path::{print_path, PrintPath, PrinterParams};
-pub use shell::{closed_shell, opened, ShellParams};
+pub use shell::{closed_shell, offset_solid, opened, ShellParams};
 pub use support::{SupportEstimate, SupportModel};
 
 use crate::foundation::error::{MemoryHint, Result};
@@ -74,6 +81,8 @@ pub struct PrintParams {
     pub printer: PrinterParams,
     /// The cast: pour face and print-time allowances.
     pub cast: CastParams,
+    /// The formwork's parts: parting, draft, flanges and bolts.
+    pub formwork: FormworkParams,
 }
 
 impl Default for PrintParams {
@@ -91,6 +100,7 @@ impl Default for PrintParams {
             shell: ShellParams::default(),
             printer: PrinterParams::default(),
             cast: CastParams::default(),
+            formwork: FormworkParams::default(),
         }
     }
 }
@@ -139,6 +149,23 @@ pub struct PrintedModule {
     pub orientation_reason: String,
     /// The best of the other orientations placed.
     pub runner_up: Option<CastFigures>,
+    /// The formwork in parts that draw off the cast module (or why not).
+    pub formwork: Option<Demoulding>,
+    /// The module and the opened shell (not welded) placed by the same
+    /// arithmetic, so that the shell's cavity is the module's surface
+    /// exactly: what the parts are cut from.
+    cavity: Mesh,
+    unwelded_shell: Mesh,
+    /// That arithmetic: module → print coordinates, then down by `floor`.
+    map: DAffine3,
+    floor: f64,
+}
+
+impl PrintedModule {
+    /// A point of the module in print coordinates, as the shell was placed.
+    fn place(&self, p: DVec3) -> DVec3 {
+        self.map.transform_point3(p) - DVec3::new(0.0, 0.0, self.floor)
+    }
 }
 
 /// Peak bytes of the print model of `module`: the formwork offset's
@@ -213,7 +240,21 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
         }
     };
     chosen.runner_up = runner_up;
+    chosen.formwork = Some(parts_of(module, &chosen, params)?);
     Ok(chosen)
+}
+
+/// The parts of `chosen`'s formwork ([`demould`]); the flanges' rim is the
+/// module's offset, placed as the shell was.
+fn parts_of(module: &Mesh, chosen: &PrintedModule, params: &PrintParams) -> Result<Demoulding> {
+    let offset = |distance: f64| -> Result<Solid> {
+        let s = &params.shell;
+        // The rim needs no finer voxel than a quarter of the flange.
+        let voxel = (s.wall_thickness_m * s.voxel_fraction).max(0.25 * params.formwork.flange_width_m);
+        let rim = offset_solid(module, distance, voxel, s.adaptivity)?.to_mesh()?;
+        Solid::from_mesh(&rim.map_positions(|p| chosen.place(p)), "flange rim")
+    };
+    demould(&chosen.cavity, &Solid::from_mesh(&chosen.unwelded_shell, "formwork shell")?, offset, params)
 }
 
 /// `module` cast with `up` up, its formwork `closed` placed with its floor
@@ -238,10 +279,13 @@ pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) ->
             .to_mesh()?;
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
     let floor = shell.bounds().map_or(0.0, |s| s.min.z);
-    let shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
+    let unwelded_shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
+    // In canonical order: the parts then do not depend on how the module's
+    // vertices happened to be listed (read back from a file, say).
+    let cavity_mesh = module.map_positions(|p| map.transform_point3(p) - DVec3::new(0.0, 0.0, floor)).canonical();
     // Written as STL in millimetres: vertices that file cannot tell apart
     // are merged here, so the file is as closed and manifold as the mesh.
-    let shell = shell.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or(shell);
+    let shell = unwelded_shell.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or_else(|| unwelded_shell.clone());
     let orientation = Orientation { translation: map.translation - DVec3::new(0.0, 0.0, floor), ..orientation };
     let module_placed = orientation.apply(module);
     // The shell's faces on the cavity: just inside them (along their outward normal) is the module.
@@ -300,5 +344,10 @@ pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) ->
         path,
         orientation_reason: String::new(),
         runner_up: None,
+        formwork: None,
+        cavity: cavity_mesh,
+        unwelded_shell,
+        map,
+        floor,
     })
 }

@@ -71,7 +71,8 @@ pub(super) fn better(a: &SupportEstimate, b: &SupportEstimate, tol: f64) -> bool
         .unwrap_or(false)
 }
 
-fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
+/// `n` directions spread evenly over the sphere (a Fibonacci lattice).
+pub(super) fn fibonacci_sphere(n: usize) -> Vec<DVec3> {
     let golden = std::f64::consts::PI * (3.0 - 5f64.sqrt());
     (0..n)
         .map(|i| {

@@ -47,19 +47,25 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
     if !(t > 0.0 && params.voxel_fraction > 0.0) {
         return Err(Error::ShellSettings { wall_thickness_m: t, voxel_fraction: params.voxel_fraction });
     }
-    let h = t * params.voxel_fraction;
+    let inner = Solid::from_mesh(module, "module")?;
+    let outer = offset_solid(module, t, t * params.voxel_fraction, params.adaptivity)?;
+    outer.difference(&inner, "formwork minus module")
+}
+
+/// The module grown outward by `distance` (a level set of voxel `voxel`,
+/// meshed with `adaptivity`), without sealed bubbles.
+pub fn offset_solid(module: &Mesh, distance: f64, voxel: f64, adaptivity: f64) -> Result<Solid> {
     let b = module
         .bounds()
         .ok_or_else(|| Error::EmptyResult { context: "formwork shell: module has no vertices".into() })?;
-    let frame = GridFrame::axis_aligned(h, b.min - DVec3::splat(2.0 * t));
+    let frame = GridFrame::axis_aligned(voxel, b.min - DVec3::splat(2.0 * distance));
     // The band must reach past the offset surface.
-    let band = (t / h).ceil() as f32 + 3.0;
-    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(t, params.adaptivity.clamp(0.0, 1.0))?;
+    let band = (distance / voxel).ceil() as f32 + 3.0;
+    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(distance, adaptivity.clamp(0.0, 1.0))?;
     // In a crease of the module a pocket a little farther than the wall
     // from every side becomes a sealed bubble in the wall, a second surface
     // a slicer fills anyway: the wall is solid there.
-    let outer = Solid::from_mesh(&outer.without_voids(), "formwork offset surface")?;
-    outer.difference(&Solid::from_mesh(module, "module")?, "formwork minus module")
+    Solid::from_mesh(&outer.without_voids(), "formwork offset surface")
 }
 
 impl ShellParams {
