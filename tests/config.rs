@@ -214,3 +214,19 @@ fn assert_json_close(a: &serde_json::Value, b: &serde_json::Value, what: &str) {
         _ => assert_eq!(a, b, "{what}"),
     }
 }
+
+#[test]
+fn formwork_settings_that_would_hang_or_make_no_parts_are_refused() {
+    use swarmcast::app::config::Config;
+    for (toml, key) in [
+        ("[print.formwork]\nbolt_spacing_m = 0.0", "print.formwork.bolt_spacing_m"),
+        ("[print.formwork]\nmax_parts = 0", "print.formwork.max_parts"),
+        ("[print.formwork]\ndraft_angle_deg = 95.0", "print.formwork.draft_angle_deg"),
+        ("[print.formwork]\nflange_width_m = -0.01", "print.formwork.flange_width_m"),
+        ("[print.formwork]\nsample_spacing_m = 0.0", "print.formwork.sample_spacing_m"),
+    ] {
+        let e = Config::from_toml(toml).and_then(|c| c.validate()).err().unwrap_or_else(|| panic!("{toml}: accepted"));
+        assert!(e.contains(key), "{toml}: {e}");
+    }
+    assert!(Config::from_toml("[print.formwork]\nparts = 1\nflange_width_m = 0.0").and_then(|c| c.validate()).is_ok());
+}

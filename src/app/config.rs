@@ -371,6 +371,30 @@ impl Config {
         if p.printer.walls == 0 {
             return Err("print.printer.walls must be at least 1".into());
         }
+        let f = &p.formwork;
+        if !(0.0..90.0).contains(&f.draft_angle_deg) {
+            return Err("print.formwork.draft_angle_deg must be between 0 and 90 degrees".into());
+        }
+        if f.max_parts == 0 || f.max_parts > 64 {
+            return Err("print.formwork.max_parts must be between 1 and 64".into());
+        }
+        for (v, key) in [
+            (f.bolt_spacing_m, "print.formwork.bolt_spacing_m"),
+            (f.sample_spacing_m, "print.formwork.sample_spacing_m"),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return Err(format!("{key} must be a positive length in metres"));
+            }
+        }
+        for (v, key) in [
+            (f.flange_width_m, "print.formwork.flange_width_m"),
+            (f.flange_thickness_m, "print.formwork.flange_thickness_m"),
+            (f.bolt_diameter_m, "print.formwork.bolt_diameter_m"),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(format!("{key} must be zero (none) or a positive length in metres"));
+            }
+        }
         if !(0.0..45.0).contains(&p.cast.max_pour_tilt_deg) {
             return Err("print.cast.max_pour_tilt_deg must be between 0 and 45 degrees".into());
         }

@@ -92,7 +92,7 @@ pub struct FormworkParams {
     /// Spacing of the bolt holes along a flange, m.
     pub bolt_spacing_m: f64,
     /// Spacing of the samples on the contact faces, m (coarser on large
-    /// modules: at most about 6000 samples).
+    /// modules, aiming at about 6000 samples; long thin faces add some).
     pub sample_spacing_m: f64,
 }
 
