@@ -10,11 +10,9 @@
 //! `SWEEP_ONLY=name` runs the elements whose name contains it;
 //! `SWEEP_VERBOSE=1` adds every module's exact and voxel figures (stderr).
 
-use rand::rngs::StdRng;
-use rand::SeedableRng;
 use swarmcast::app::config::{Config, DeflectionSource};
 use swarmcast::app::pipeline::modularize_element;
-use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass, FAMILIES};
+use swarmcast::foundation::shapes::families::holdout_elements;
 use swarmcast::stages::agents::Limits;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -24,19 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         _ => return Err("usage: negotiation_sweep ELEMENT_SEED COUNT SEEDS [VOXEL_M]".into()),
     };
     let voxel: f64 = args.get(3).map_or(Ok(0.05), |v| v.parse())?;
-    let mut rng = StdRng::seed_from_u64(seed);
-    let printed: Vec<(ShapeClass, &'static str)> = FAMILIES
-        .iter()
-        .filter(|(class, _)| *class != ShapeClass::Standard)
-        .flat_map(|(class, names)| names.iter().map(move |n| (*class, *n)))
-        .collect();
-    let elements: Vec<(String, swarmcast::foundation::mesh::Mesh)> = (0..count)
-        .map(|i| {
-            let (class, family) = printed[i % printed.len()];
-            let g = generate(class, family, &mut rng, ParamRange::Holdout)?;
-            Ok((format!("{family}_{seed}_{i:02}"), g.mesh))
-        })
-        .collect::<Result<_, swarmcast::Error>>()?;
+    let elements = holdout_elements(seed, count)?;
     let limit_sets = [(1.5, 2000.0), (1.2, 900.0), (1.0, 600.0)];
     println!(
         "limits\telement\tseed\toutcome\tsteps\tmodules\tlower_bound\tworst_side_m\tworst_mass_kg\tmin_thickness_vox"

@@ -22,6 +22,8 @@ mod meshlab;
 mod negotiation;
 mod pipeline;
 mod print;
+mod print_sweep;
 mod readers_fuzz;
+mod slicer;
 mod solid;
 mod voxel;

@@ -313,130 +313,6 @@ fn print_command_orients_modules_and_reports_them() {
     assert!((volumes[0] - volumes[1]).abs() > 1.0, "the second shell overwrote the first: {volumes:?}");
 }
 
-/// PrusaSlicer's extruding paths (metres) for `stl` (millimetres), by the
-/// G-code's `;TYPE:` (perimeters, support, other): the G1 moves that
-/// extrude, with the settings of `printer`, automatic supports (parts may
-/// stand on an edge), no infill, no solid layers.
-fn prusa_slicer_path(
-    stl: &std::path::Path,
-    printer: &swarmcast::stages::print::PrinterParams,
-    overhang_angle_deg: f64,
-    height_mm: f64,
-) -> std::collections::BTreeMap<String, f64> {
-    let gcode = stl.with_extension("gcode");
-    let mm = |m: f64| format!("{}", m * 1000.0);
-    let out = std::process::Command::new("prusa-slicer")
-        .args(["--loglevel", "1", "--export-gcode", "--output"])
-        .arg(&gcode)
-        .args(["--center", "100,100", "--bed-shape", "0x0,200x0,200x200,0x200", "--max-print-height"])
-        .arg(format!("{}", height_mm + 10.0))
-        .args(["--nozzle-diameter", "0.4", "--filament-diameter", "1.75"])
-        .args(["--layer-height", &mm(printer.layer_height_m), "--first-layer-height", &mm(printer.layer_height_m)])
-        .args([
-            "--extrusion-width",
-            &mm(printer.extrusion_width_m),
-            "--first-layer-extrusion-width",
-            &mm(printer.extrusion_width_m),
-        ])
-        .args([
-            "--perimeters",
-            &printer.walls.to_string(),
-            "--top-solid-layers",
-            "0",
-            "--bottom-solid-layers",
-            "0",
-            "--fill-density",
-            "0%",
-            "--skirts",
-            "0",
-        ])
-        .args([
-            "--perimeter-generator",
-            "classic",
-            "--gap-fill-enabled=0",
-            "--thin-walls=0",
-            "--support-material",
-            "--support-material-auto",
-        ])
-        // The same support model: lines at the support density, no
-        // interface layers, no sheath, snug towers, the same angle (PrusaSlicer
-        // measures slopes from the horizontal, and supports those up to one
-        // degree steeper than its threshold).
-        // Its lines lie their spacing plus one flow spacing (the width less
-        // the rounded edges, w − h(1 − π/4)) apart.
-        .args([
-            "--support-material-spacing",
-            &mm(printer.extrusion_width_m / printer.support_density
-                - (printer.extrusion_width_m - printer.layer_height_m * (1.0 - std::f64::consts::FRAC_PI_4))),
-        ])
-        .args([
-            "--support-material-interface-layers",
-            "0",
-            "--support-material-with-sheath=0",
-            "--support-material-style",
-            "snug",
-        ])
-        .args(["--support-material-threshold", &format!("{}", 89.0 - overhang_angle_deg)])
-        .arg(stl)
-        .output()
-        .expect("prusa-slicer (scripts/setup --test installs it)");
-    let log = String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "prusa-slicer failed on {}:\n{log}", stl.display());
-    let text = std::fs::read_to_string(&gcode).unwrap();
-    let (mut pos, mut e) = ([0.0f64; 3], 0.0f64);
-    let mut lengths = std::collections::BTreeMap::new();
-    let mut kind = String::from("other");
-    let mut relative_e = false;
-    for line in text.lines() {
-        if let Some(t) = line.strip_prefix(";TYPE:") {
-            kind = if t.contains("erimeter") {
-                "perimeters".into()
-            } else if t.contains("upport") {
-                "support".into()
-            } else {
-                "other".into()
-            };
-        }
-        let line = line.split(';').next().unwrap().trim();
-        if line.starts_with("M83") {
-            relative_e = true;
-        } else if line.starts_with("M82") {
-            relative_e = false;
-        }
-        if !(line.starts_with("G1 ") || line.starts_with("G0 ")) {
-            continue;
-        }
-        let mut next = pos;
-        let mut new_e = None;
-        for word in line.split_whitespace().skip(1) {
-            let (k, v) = word.split_at(1);
-            let Ok(v) = v.parse::<f64>() else { continue };
-            match k {
-                "X" => next[0] = v,
-                "Y" => next[1] = v,
-                "Z" => next[2] = v,
-                "E" => new_e = Some(v),
-                _ => {}
-            }
-        }
-        let extruding = match new_e {
-            Some(v) if relative_e => v > 0.0,
-            Some(v) => v > e,
-            None => false,
-        };
-        if let (Some(v), false) = (new_e, relative_e) {
-            e = v;
-        }
-        if extruding {
-            *lengths.entry(kind.clone()).or_insert(0.0) +=
-                ((next[0] - pos[0]).powi(2) + (next[1] - pos[1]).powi(2) + (next[2] - pos[2]).powi(2)).sqrt() / 1000.0;
-        }
-        pos = next;
-    }
-    assert!(!log.to_lowercase().contains("error"), "prusa-slicer reports an error for {}:\n{log}", stl.display());
-    lengths
-}
-
 #[test]
 fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
     use swarmcast::stages::print::print_module;
@@ -455,11 +331,8 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
             let shell = printed.shell.clone();
             let stl = dir.path(&format!("{name}_{i}_shell_mm.stl"));
             swarmcast::foundation::mesh::io::write_stl(&stl, &shell.map_positions(|p| p * 1000.0)).unwrap();
-            let height = shell.bounds().unwrap().max.z * 1000.0;
-            let paths = prusa_slicer_path(&stl, &printer, params.overhang_angle_deg, height);
-            let slicer_walls = paths.get("perimeters").copied().unwrap_or(0.0);
-            let slicer_support = paths.get("support").copied().unwrap_or(0.0);
-            let slicer = paths.values().sum::<f64>();
+            let sliced = crate::slicer::prusa_slicer(&stl, &printer, params.overhang_angle_deg).unwrap();
+            let (slicer_walls, slicer_support, slicer) = (sliced.perimeters_m(), sliced.support_m(), sliced.total_m());
             let (walls, ours) = (printed.path.wall_path_m, printed.path.print_path_m);
             eprintln!(
                 "{name} module {i}: shell {:.1} cm³, {} layers; walls: ours {walls:.2} m, PrusaSlicer {slicer_walls:.2} m ({:+.1} %); support: ours {:.1} cm³ → {:.2} m, PrusaSlicer {slicer_support:.2} m; other {:.2} m; total: ours {ours:.2} m, PrusaSlicer {slicer:.2} m ({:+.1} %)",
@@ -468,7 +341,7 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
                 100.0 * (walls / slicer_walls - 1.0),
                 printed.support.support_volume_m3 * 1e6,
                 printed.path.support_path_m,
-                paths.get("other").copied().unwrap_or(0.0),
+                sliced.other_m(),
                 100.0 * (ours / slicer - 1.0),
             );
             rows.push((format!("{name} {i}"), walls, slicer_walls, ours, slicer));
@@ -493,7 +366,7 @@ fn formwork_shells_pass_meshlab_and_match_prusaslicer() {
             (walls / slicer_walls - 1.0).abs() < 0.03,
             "{what}: wall path: ours {walls} m vs PrusaSlicer {slicer_walls} m"
         );
-        assert!((ours / slicer - 1.0).abs() < 0.10, "{what}: print path: ours {ours} m vs PrusaSlicer {slicer} m");
+        assert!((ours / slicer - 1.0).abs() < 0.05, "{what}: print path: ours {ours} m vs PrusaSlicer {slicer} m");
     }
 }
 

@@ -75,6 +75,26 @@ pub const FAMILIES: [(ShapeClass, &[&str]); 3] = [
     (ShapeClass::Custom, &["twisted", "shell", "branching", "blob"]),
 ];
 
+/// `count` elements that no parameter was tuned on: the printed families
+/// in turn, from their holdout ranges, drawn from `seed`, named
+/// `<family>_<seed>_<i>` (what the sweeps and `examples/generated` use).
+pub fn holdout_elements(seed: u64, count: usize) -> Result<Vec<(String, Mesh)>> {
+    use rand::SeedableRng;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let printed: Vec<(ShapeClass, &'static str)> = FAMILIES
+        .iter()
+        .filter(|(class, _)| *class != ShapeClass::Standard)
+        .flat_map(|(class, names)| names.iter().map(move |n| (*class, *n)))
+        .collect();
+    (0..count)
+        .map(|i| {
+            let (class, family) = printed[i % printed.len()];
+            let g = generate(class, family, &mut rng, ParamRange::Holdout)?;
+            Ok((format!("{family}_{seed}_{i:02}"), g.mesh))
+        })
+        .collect()
+}
+
 /// One random element of family `family`, randomly rotated in space.
 pub fn generate(class: ShapeClass, family: &'static str, rng: &mut impl Rng, range: ParamRange) -> Result<Generated> {
     let mut d = Draw { rng, range };

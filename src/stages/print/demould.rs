@@ -355,7 +355,13 @@ fn printed_part(parting: &Parting, i: usize, component: Solid, params: &PrintPar
     let placed = turned.map_positions(|p| p + translation);
     let mesh = placed.welded_to_single_precision(PRINT_FILE_SCALE).unwrap_or(placed);
     let solid = Solid::from_mesh(&mesh, "formwork part")?;
-    let path = print_path(&solid, support.support_volume_m3, &params.printer, &params.cast)?;
+    let (_, columns) = params.support_model(&mesh).columns_where(
+        DVec3::NEG_Z,
+        params.overhang_angle_deg,
+        params.support_spacing_m,
+        |_| true,
+    );
+    let path = print_path(&solid, &columns, &params.printer, &params.cast)?;
     Ok(FormworkPart {
         cell: i,
         draw_direction: parting.directions[i],

@@ -37,9 +37,9 @@ pub use fast::{fast_estimate, FastPrint};
 pub use lattice::{lattice_estimate, LatticePrint};
 pub use orient::{box_face_directions, candidate_directions, finalists, orient, Orientation};
 pub use parting::{choose_parting, FormworkParams, Parting, PartsMode};
-pub use path::{print_path, PrintPath, PrinterParams};
+pub use path::{layer_paths, print_path, LayerPath, PrintPath, PrinterParams};
 pub use shell::{closed_shell, offset_solid, opened, ShellParams};
-pub use support::{SupportEstimate, SupportModel};
+pub use support::{SupportColumn, SupportEstimate, SupportModel};
 
 use crate::foundation::error::{MemoryHint, Result};
 use crate::foundation::memory;
@@ -302,8 +302,9 @@ pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) ->
         inside.contains_all(&probes).into_iter().map(|c| c == crate::foundation::bvh::Containment::Inside).collect();
     let model = params.support_model(&shell);
     let (angle, spacing) = (params.overhang_angle_deg, params.support_spacing_m);
-    let outside = model.estimate_where(DVec3::NEG_Z, angle, spacing, |t| !cavity_face[t]);
-    let cavity = model.estimate_where(DVec3::NEG_Z, angle, spacing, |t| cavity_face[t]);
+    let (outside, mut columns) = model.columns_where(DVec3::NEG_Z, angle, spacing, |t| !cavity_face[t]);
+    let (cavity, cavity_columns) = model.columns_where(DVec3::NEG_Z, angle, spacing, |t| cavity_face[t]);
+    columns.extend(cavity_columns);
     let support = SupportEstimate {
         overhang_area_m2: outside.overhang_area_m2 + cavity.overhang_area_m2,
         support_volume_m3: outside.support_volume_m3 + cavity.support_volume_m3,
@@ -312,7 +313,7 @@ pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) ->
         ridge_length_m: outside.ridge_length_m + cavity.ridge_length_m,
     };
     let solid = Solid::from_mesh(&shell, "formwork shell")?;
-    let path = print_path(&solid, support.support_volume_m3, &params.printer, &params.cast)?;
+    let path = print_path(&solid, &columns, &params.printer, &params.cast)?;
     let pour_z = shell.bounds().map_or(0.0, |s| s.max.z);
     let (area, cap) = cast::section_and_cap(&Solid::from_mesh(&module_placed, "module")?, pour_z)?;
     let tilt = face.map_or(0.0, |(_, n)| n.dot(up).clamp(-1.0, 1.0).acos().to_degrees());

@@ -48,6 +48,19 @@ pub struct SupportEstimate {
     pub ridge_length_m: f64,
 }
 
+/// One column of support under a sample of an overhang (or of a ridge's or
+/// an outline's strip): its share of the projected area and its extent, as
+/// heights above the plate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SupportColumn {
+    /// Projected area, m².
+    pub area_m2: f64,
+    /// Where it stands: 0 on the plate, else on the part, m.
+    pub bottom_m: f64,
+    /// Where it ends, under the sample, m.
+    pub top_m: f64,
+}
+
 /// A mesh prepared for support estimates in any orientation.
 pub struct SupportModel<'a> {
     mesh: &'a Mesh,
@@ -126,6 +139,30 @@ impl<'a> SupportModel<'a> {
         spacing: f64,
         counts: impl Fn(usize) -> bool + Sync,
     ) -> SupportEstimate {
+        self.sample(down, overhang_deg, spacing, counts, false).0
+    }
+
+    /// [`estimate_where`](Self::estimate_where) with its support columns,
+    /// in a fixed order (faces, then ridges and outlines, each in mesh
+    /// order).
+    pub fn columns_where(
+        &self,
+        down: DVec3,
+        overhang_deg: f64,
+        spacing: f64,
+        counts: impl Fn(usize) -> bool + Sync,
+    ) -> (SupportEstimate, Vec<SupportColumn>) {
+        self.sample(down, overhang_deg, spacing, counts, true)
+    }
+
+    fn sample(
+        &self,
+        down: DVec3,
+        overhang_deg: f64,
+        spacing: f64,
+        counts: impl Fn(usize) -> bool + Sync,
+        collect: bool,
+    ) -> (SupportEstimate, Vec<SupportColumn>) {
         let down = down.normalize();
         let depth = |p: DVec3| p.dot(down);
         let (lo, hi) = self
@@ -138,7 +175,8 @@ impl<'a> SupportModel<'a> {
         let on_plate = 1e-9 * self.scale;
         let threshold = overhang_deg.to_radians().sin();
         let offset = 1e-7 * self.scale;
-        let per_face: Vec<[f64; 3]> = (0..self.mesh.triangles.len())
+        let column = |area_m2: f64, top_m: f64, bottom_m: f64| SupportColumn { area_m2, bottom_m, top_m };
+        let per_face: Vec<([f64; 3], Vec<SupportColumn>)> = (0..self.mesh.triangles.len())
             .into_par_iter()
             .filter_map(|t| {
                 let n = self.normals[t];
@@ -154,6 +192,7 @@ impl<'a> SupportModel<'a> {
                 let k = if spacing > 0.0 { (longest / spacing).ceil().clamp(1.0, 256.0) as usize } else { 1 };
                 let share = self.areas[t] * tilt / (k * k) as f64;
                 let (mut volume, mut landing) = (0.0, 0.0);
+                let mut columns = Vec::new();
                 // The k² sub-triangles of a regular split, by their centroids.
                 for i in 0..k {
                     for j in 0..k - i {
@@ -170,21 +209,25 @@ impl<'a> SupportModel<'a> {
                             let p = a + (b - a) * u + (c - a) * v;
                             let start = p + down * offset;
                             let plate = height(p);
-                            match self.bvh.closest_hit(start, down, plate) {
+                            let depth = match self.bvh.closest_hit(start, down, plate) {
                                 Some(hit) => {
-                                    volume += share * (hit.t + offset);
                                     landing += share;
+                                    hit.t + offset
                                 }
-                                None => volume += share * plate,
+                                None => plate,
+                            };
+                            volume += share * depth;
+                            if collect {
+                                columns.push(column(share, plate, plate - depth));
                             }
                         }
                     }
                 }
-                Some([self.areas[t], volume, self.areas[t] * tilt + landing])
+                Some(([self.areas[t], volume, self.areas[t] * tilt + landing], columns))
             })
             .collect();
         let flatter_than = overhang_deg.to_radians().cos();
-        let per_ridge: Vec<[f64; 3]> = if self.ridge_width > 0.0 || self.margin > 0.0 {
+        let per_ridge: Vec<([f64; 3], Vec<SupportColumn>)> = if self.ridge_width > 0.0 || self.margin > 0.0 {
             self.ridges
                 .par_iter()
                 .filter_map(|&[a, b, t1, t2]| {
@@ -230,37 +273,44 @@ impl<'a> SupportModel<'a> {
                     let k = if spacing > 0.0 { (len / spacing).ceil().clamp(1.0, 4096.0) as usize } else { 1 };
                     let share = width * len * (1.0 - slope * slope).sqrt() / k as f64;
                     let (mut volume, mut landing, mut area) = (0.0, 0.0, 0.0);
+                    let mut columns = Vec::new();
                     for i in 0..k {
                         let p = pa.lerp(pb, (i as f64 + 0.5) / k as f64) + shift;
                         let plate = height(p);
                         if plate <= 0.0 {
                             continue;
                         }
-                        match self.bvh.closest_hit(p + down * offset, down, plate) {
+                        let depth = match self.bvh.closest_hit(p + down * offset, down, plate) {
                             // Leaving the solid: the strip is inside the part here.
                             Some(hit) if self.normals[hit.triangle as usize].dot(down) > 0.0 => continue,
                             Some(hit) => {
-                                volume += share * (hit.t + offset);
                                 landing += share;
+                                hit.t + offset
                             }
-                            None => volume += share * plate,
-                        }
+                            None => plate,
+                        };
+                        volume += share * depth;
                         area += share;
+                        if collect {
+                            columns.push(column(share, plate, plate - depth));
+                        }
                     }
-                    Some([if ridge { len } else { 0.0 }, volume, area + landing])
+                    Some(([if ridge { len } else { 0.0 }, volume, area + landing], columns))
                 })
                 .collect()
         } else {
             Vec::new()
         };
         // + 0.0: an empty sum is −0.0.
-        let sum = |v: &[[f64; 3]], i: usize| v.iter().map(|f| f[i]).sum::<f64>() + 0.0;
-        SupportEstimate {
+        let sum = |v: &[([f64; 3], Vec<SupportColumn>)], i: usize| v.iter().map(|f| f.0[i]).sum::<f64>() + 0.0;
+        let columns = per_face.iter().chain(&per_ridge).flat_map(|f| f.1.iter().copied()).collect();
+        let estimate = SupportEstimate {
             overhang_area_m2: sum(&per_face, 0),
             support_volume_m3: sum(&per_face, 1) + sum(&per_ridge, 1),
             support_contact_area_m2: sum(&per_face, 2) + sum(&per_ridge, 2),
             height_m: hi - lo,
             ridge_length_m: sum(&per_ridge, 0),
-        }
+        };
+        (estimate, columns)
     }
 }
