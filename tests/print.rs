@@ -492,3 +492,58 @@ fn cast_formwork_opens_over_a_level_pour_face_and_the_fast_estimate_follows_it()
     assert!(faces > 0, "no module is poured through a face of its own");
     assert!(cavity <= 0.05 * support, "support in the cavities: {cavity} of {support} m³");
 }
+
+/// The sweep's small version, on a seed of its own (the full one:
+/// `scripts/print-sweep`): a twisted column and a branching node cut by
+/// both cutters, their first modules at the desktop scale and the column's
+/// also at the large-format one. The walls are within 3 % of the slicer's
+/// perimeters everywhere, the whole path within 5 % on the desktop; at
+/// large format, where support regions are fewer lines wide and the
+/// slicer's joins along their outlines weigh more, the support model runs
+/// short (measured: the column's cluster module −11.9 %), held here to
+/// 15 % until it is modelled.
+#[test]
+fn print_paths_match_prusaslicer_on_generated_modules() {
+    let dir = crate::common::scratch("print_sweep");
+    let elements = swarmcast::foundation::shapes::families::holdout_elements(1717, 6).unwrap();
+    let pick = |family: &str| elements.iter().find(|(n, _)| n.starts_with(family)).cloned().unwrap();
+    let (column, node) = (pick("twisted"), pick("branching"));
+    use crate::print_sweep::{scales, sweep, Scale, LARGE_FORMAT_TOTAL_BOUND, TOTAL_BOUND, WALL_BOUND};
+    let [desktop, large] = <[Scale; 2]>::try_from(scales()).ok().unwrap();
+    let (mut rows, mut failures) = (Vec::new(), Vec::new());
+    for (elements, scale) in [(vec![column.clone(), node], desktop), (vec![column], large)] {
+        sweep(&elements, 1717, 1, std::slice::from_ref(&scale), &dir.dir, |r| rows.push(r), |f| failures.push(f));
+    }
+    assert!(failures.is_empty(), "{failures:#?}");
+    assert_eq!(rows.len(), 6, "two elements × two cutters on the desktop, the column's two at large format");
+    for r in &rows {
+        eprintln!(
+            "{} {}: walls {:.2} m against {:.2} m ({:+.2} %), support {:.2} m against {:.2} m, total {:+.2} %",
+            r.label.replace('\t', " "),
+            r.scale,
+            r.walls,
+            r.slicer_walls,
+            100.0 * r.wall_error(),
+            r.support,
+            r.slicer_support,
+            100.0 * r.total_error()
+        );
+    }
+    for r in &rows {
+        assert!(
+            r.wall_error().abs() <= WALL_BOUND,
+            "{} {}: wall path {:+.2} % off",
+            r.label,
+            r.scale,
+            100.0 * r.wall_error()
+        );
+        let bound = if r.scale == "desktop" { TOTAL_BOUND } else { LARGE_FORMAT_TOTAL_BOUND };
+        assert!(
+            r.total_error().abs() <= bound,
+            "{} {}: print path {:+.2} % off",
+            r.label,
+            r.scale,
+            100.0 * r.total_error()
+        );
+    }
+}
