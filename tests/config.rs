@@ -230,3 +230,51 @@ fn formwork_settings_that_would_hang_or_make_no_parts_are_refused() {
     }
     assert!(Config::from_toml("[print.formwork]\nparts = 1\nflange_width_m = 0.0").and_then(|c| c.validate()).is_ok());
 }
+
+/// A printer profile sets its keys (printer, formwork wall, module limit)
+/// between the defaults and what the file and the command line give;
+/// `--printer` on the command line wins over the file's profile, a key
+/// either gives wins over both; an unknown name is an error naming where it
+/// came from and the profiles there are.
+#[test]
+fn a_printer_profile_sets_its_keys_under_those_given() {
+    use swarmcast::app::config::{Config, Override};
+    let pellet = Config::from_toml("[print.printer]\nprofile = \"large-format-pellet\"").unwrap();
+    let p = pellet.print.printer;
+    assert_eq!((p.extrusion_width_m, p.layer_height_m, p.walls, p.speed_m_s), (0.006, 0.003, 1, 0.12));
+    assert_eq!(p.material_density_kg_m3, 1270.0);
+    assert_eq!(pellet.print.shell.wall_thickness_m, 0.012);
+    // The 1.5 m side of its 2 × 2 × 1.5 m volume less two 12 mm walls.
+    assert!((pellet.agents.limits.max_dimension_m - 1.476).abs() < 1e-12);
+    assert_eq!(Config::default().agents.limits.max_dimension_m, 1.5, "no profile: the defaults");
+
+    let given = "[print.printer]\nprofile = \"desktop-fdm\"\nwalls = 3\n[agents.limits]\nmax_dimension_m = 0.15\n";
+    let desktop = Config::from_toml(given).unwrap();
+    assert_eq!((desktop.print.printer.extrusion_width_m, desktop.print.printer.walls), (0.00045, 3));
+    assert_eq!(desktop.agents.limits.max_dimension_m, 0.15);
+
+    let dir = scratch("config_profile");
+    let file = dir.path("swarmcast.toml");
+    std::fs::write(&file, given).unwrap();
+    let cli = [
+        Override::new("print.printer.profile", "large-format-pellet").unwrap(),
+        Override::new("print.printer.speed_m_s", 0.2).unwrap(),
+    ];
+    let both = Config::load(Some(&file), &cli).unwrap();
+    let p = both.print.printer;
+    assert_eq!(p.profile.map(|p| p.name()), Some("large-format-pellet"));
+    assert_eq!((p.extrusion_width_m, p.walls, p.speed_m_s), (0.006, 3, 0.2), "the file's walls, the CLI's speed");
+    assert_eq!(both.agents.limits.max_dimension_m, 0.15);
+    assert_eq!(both.agents.print.printer, p, "the agents estimate with the same printer");
+
+    std::fs::write(&file, "[print.printer]\nprofile = \"pellet\"\n").unwrap();
+    let e = Config::load(Some(&file), &[]).unwrap_err().to_string();
+    assert!(e.contains(s(&file)) && e.contains("`pellet`") && e.contains("large-format-pellet"), "{e}");
+
+    let r = swarmcast(&["run", "--printer", "desktop-fdm", "--print-config"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let printed = String::from_utf8_lossy(&r.stdout);
+    assert!(printed.contains("profile = \"desktop-fdm\"") && printed.contains("max_dimension_m = 0.204"), "{printed}");
+    let r = swarmcast(&["run", "--printer", "pellet", "--print-config"]);
+    assert!(!r.status.success());
+}

@@ -61,15 +61,70 @@ fn on_bed(mesh: &Mesh) -> (Mesh, f64) {
     (mesh.map_positions(|p| (p - b.min) * scale), scale)
 }
 
-/// PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines, 0.2 mm layers, 2 perimeters.
+/// The desktop profile (PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines,
+/// 0.2 mm layers, 2 perimeters), with its formwork wall.
 fn slicer_params() -> PrintParams {
-    let printer = swarmcast::stages::print::PrinterParams {
-        extrusion_width_m: 0.00045,
-        layer_height_m: 0.0002,
-        walls: 2,
-        ..Default::default()
-    };
-    PrintParams { printer, ..Default::default() }
+    use swarmcast::stages::print::{PrinterProfile, ShellParams};
+    let profile = PrinterProfile::DesktopFdm;
+    let shell = ShellParams { wall_thickness_m: profile.wall_thickness_m(), ..Default::default() };
+    PrintParams { printer: profile.printer(), shell, ..Default::default() }
+}
+
+/// Each printer profile through `swarmcast print --printer`: the report
+/// carries the profile's settings, and its print time and material follow
+/// by hand from the figures the profile documents (line, layer, speed,
+/// material density) and the cast allowances (2 s per layer, 0.5 s per
+/// contour); the pellet printer, with 16× the bead section, prints the
+/// same module several times faster than the filament one.
+#[test]
+fn print_times_follow_from_the_printer_profile() {
+    let dir = crate::common::scratch("profiles");
+    let module = fixture_modules("custom_column_twisted_01", 1, 0.05).modules.solids[0].to_mesh().unwrap();
+    let (module, _) = on_bed(&module);
+    let stl = dir.path("module.stl");
+    swarmcast::foundation::mesh::io::write_stl(&stl, &module).unwrap();
+    let mut hours = Vec::new();
+    for (name, width, layer, walls, speed, density) in [
+        ("desktop-fdm", 0.00045, 0.0002, 2, 0.045, 1240.0),
+        ("large-format-filament", 0.0015, 0.0006, 1, 0.05, 1240.0),
+        ("large-format-pellet", 0.006, 0.003, 1, 0.12, 1270.0),
+    ] {
+        let out = dir.path(name);
+        let r = std::process::Command::new(env!("CARGO_BIN_EXE_swarmcast"))
+            .args(["print", "--printer", name, "--out"])
+            .arg(&out)
+            .arg(&stl)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{name}: {}", String::from_utf8_lossy(&r.stderr));
+        let report: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+        let printer = &report["params"]["printer"];
+        assert_eq!(printer["profile"], name);
+        assert_eq!(printer["extrusion_width_m"], width, "{name}");
+        assert_eq!(printer["walls"], walls, "{name}");
+        let p = &report["modules"][0];
+        let f = |k: &str| p[k].as_f64().unwrap_or_else(|| panic!("{name}: {k}"));
+        let path = f("wall_path_m") + f("support_path_m");
+        let (layers, contours) = (f("layers"), f("contours"));
+        let time_h = (path / speed + layers * 2.0 + contours * 0.5) / 3600.0;
+        let material_kg = path * width * layer * density;
+        eprintln!(
+            "{name}: {layers} layers, {contours} contours, path {path:.1} m, time {:.3} h (by hand {time_h:.3} h), material {:.4} kg",
+            f("print_time_h"),
+            f("material_kg")
+        );
+        assert!((f("print_path_m") / path - 1.0).abs() < 1e-12, "{name}: path");
+        assert!(
+            (f("print_time_h") / time_h - 1.0).abs() < 1e-9,
+            "{name}: time {} h, by hand {time_h} h",
+            f("print_time_h")
+        );
+        assert!((f("material_kg") / material_kg - 1.0).abs() < 1e-9, "{name}: material");
+        assert!((layers - (f("print_height_m") / layer).ceil()).abs() <= 1.0, "{name}: {layers} layers");
+        hours.push(f("print_time_h"));
+    }
+    assert!(hours[2] * 3.0 < hours[1] && hours[1] < hours[0], "print times {hours:?}");
 }
 
 #[test]

@@ -16,7 +16,7 @@ use swarmcast::foundation::grid::GridFrame;
 use swarmcast::foundation::mesh::Mesh;
 use swarmcast::foundation::solid::Solid;
 use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutElement};
-use swarmcast::stages::print::{fast_estimate, layer_paths, print_module, PrintParams, PrinterParams};
+use swarmcast::stages::print::{fast_estimate, layer_paths, print_module, PrintParams, PrinterProfile, ShellParams};
 
 /// The wall path's bound against the slicer's perimeters.
 pub const WALL_BOUND: f64 = 0.03;
@@ -40,15 +40,16 @@ pub struct Scale {
 /// 0.2 mm layers, 2 perimeters; the default 3 mm shell) and large-format
 /// (the print model's defaults, full size up to 0.5 m).
 pub fn scales() -> Vec<Scale> {
-    let printer = PrinterParams { extrusion_width_m: 0.00045, layer_height_m: 0.0002, walls: 2, ..Default::default() };
-    let desktop = Scale {
-        name: "desktop",
-        longest_m: 0.12,
-        scale_up: true,
-        params: PrintParams { printer, ..Default::default() },
+    // The printer profiles, with their formwork walls.
+    let params = |profile: PrinterProfile| {
+        let shell = ShellParams { wall_thickness_m: profile.wall_thickness_m(), ..Default::default() };
+        PrintParams { printer: profile.printer(), shell, ..Default::default() }
     };
-    // The print model's own defaults: a large-format filament printer.
-    let large = Scale { name: "large", longest_m: 0.5, scale_up: false, params: PrintParams::default() };
+    let desktop =
+        Scale { name: "desktop", longest_m: 0.12, scale_up: true, params: params(PrinterProfile::DesktopFdm) };
+    // The print model's own defaults.
+    let large =
+        Scale { name: "large", longest_m: 0.5, scale_up: false, params: params(PrinterProfile::LargeFormatFilament) };
     vec![desktop, large]
 }
 

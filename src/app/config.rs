@@ -9,7 +9,7 @@ use crate::stages::agents::AgentParams;
 use crate::stages::classify::FeatureParams;
 use crate::stages::cut::{CutParams, Interface};
 use crate::stages::fem::{FemParams, Support};
-use crate::stages::print::PrintParams;
+use crate::stages::print::{PrintParams, PrinterProfile};
 use crate::stages::voxel::VoxelParams;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -274,6 +274,21 @@ impl Config {
     /// caused it.
     fn from_tables(given: toml::Table, overrides: &[Override]) -> std::result::Result<Config, (bool, String)> {
         let mut merged = toml::Table::try_from(Config::default()).expect("the defaults serialize");
+        // A printer profile sets its keys between the defaults and the
+        // file's: every key the file or the command line gives still wins.
+        let profile = overrides
+            .iter()
+            .rev()
+            .find(|o| o.key == ["print", "printer", "profile"])
+            .map(|o| (true, &o.value))
+            .or_else(|| given.get("print")?.get("printer")?.get("profile").map(|v| (false, v)));
+        if let Some((from_cli, value)) = profile {
+            let name =
+                value.as_str().ok_or((from_cli, format!("print.printer.profile: expected a name, got {value}")))?;
+            let profile: PrinterProfile =
+                name.parse().map_err(|e| (from_cli, format!("print.printer.profile: {e}")))?;
+            merge(&mut merged, profile.table());
+        }
         merge(&mut merged, given);
         let from_file: Config =
             toml::Value::Table(merged.clone()).try_into().map_err(|e: toml::de::Error| (false, e.to_string()))?;

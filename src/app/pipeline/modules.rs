@@ -54,6 +54,8 @@ pub struct PrintRow {
     pub shell_volume_m3: f64,
     /// Layers.
     pub layers: usize,
+    /// Contours over all layers (each one travel).
+    pub contours: usize,
     /// Walls' extrusion path, m.
     pub wall_path_m: f64,
     /// Support's extrusion path, m.
@@ -175,6 +177,7 @@ impl PrintRow {
             print_height_m: s.height_m,
             shell_volume_m3: p.shell_volume_m3,
             layers: path.layers,
+            contours: path.contours,
             wall_path_m: path.wall_path_m,
             support_path_m: path.support_path_m,
             print_path_m: path.print_path_m,

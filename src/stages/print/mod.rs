@@ -28,6 +28,7 @@ mod lattice;
 mod orient;
 mod parting;
 mod path;
+mod profile;
 mod shell;
 mod support;
 
@@ -38,6 +39,7 @@ pub use lattice::{lattice_estimate, LatticePrint};
 pub use orient::{box_face_directions, candidate_directions, finalists, orient, Orientation};
 pub use parting::{choose_parting, FormworkParams, Parting, PartsMode};
 pub use path::{layer_paths, print_path, LayerPath, PrintPath, PrinterParams};
+pub use profile::PrinterProfile;
 pub use shell::{closed_shell, offset_solid, opened, ShellParams};
 pub use support::{SupportColumn, SupportEstimate, SupportModel};
 

@@ -37,6 +37,11 @@ pub struct PrinterParams {
     pub speed_m_s: f64,
     /// Density of the printed material, kg/m³ (PLA: 1240).
     pub material_density_kg_m3: f64,
+    /// The printer profile these settings started from, if any: it sets
+    /// the keys above that the configuration leaves out, the formwork
+    /// wall and the module size limit ([`super::PrinterProfile`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profile: Option<super::PrinterProfile>,
 }
 
 impl Default for PrinterParams {
@@ -49,6 +54,7 @@ impl Default for PrinterParams {
             support_margin_m: 0.0015,
             speed_m_s: 0.05,
             material_density_kg_m3: 1240.0,
+            profile: None,
         }
     }
 }
