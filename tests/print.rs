@@ -64,10 +64,7 @@ fn on_bed(mesh: &Mesh) -> (Mesh, f64) {
 /// The desktop profile (PrusaSlicer's usual 0.4 mm nozzle: 0.45 mm lines,
 /// 0.2 mm layers, 2 perimeters), with its formwork wall.
 fn slicer_params() -> PrintParams {
-    use swarmcast::stages::print::{PrinterProfile, ShellParams};
-    let profile = PrinterProfile::DesktopFdm;
-    let shell = ShellParams { wall_thickness_m: profile.wall_thickness_m(), ..Default::default() };
-    PrintParams { printer: profile.printer(), shell, ..Default::default() }
+    crate::print_sweep::profile_params(swarmcast::stages::print::PrinterProfile::DesktopFdm)
 }
 
 /// Each printer profile through `swarmcast print --printer`: the report

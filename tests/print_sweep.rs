@@ -36,20 +36,26 @@ pub struct Scale {
     pub params: PrintParams,
 }
 
-/// Desktop (modules scaled to 120 mm; a 0.4 mm nozzle's 0.45 mm lines,
-/// 0.2 mm layers, 2 perimeters; the default 3 mm shell) and large-format
-/// (the print model's defaults, full size up to 0.5 m).
+/// The print model's defaults with `profile`'s printer and formwork wall
+/// (the shell's other settings as `swarmcast print`'s, not `run`'s).
+pub fn profile_params(profile: PrinterProfile) -> PrintParams {
+    let shell = ShellParams { wall_thickness_m: profile.wall_thickness_m(), ..Default::default() };
+    PrintParams { printer: profile.printer(), shell, ..Default::default() }
+}
+
+/// Desktop (modules scaled to 120 mm) with the `desktop-fdm` profile and
+/// large-format (full size up to 0.5 m) with `large-format-filament`, the
+/// print model's defaults.
 pub fn scales() -> Vec<Scale> {
-    // The printer profiles, with their formwork walls.
-    let params = |profile: PrinterProfile| {
-        let shell = ShellParams { wall_thickness_m: profile.wall_thickness_m(), ..Default::default() };
-        PrintParams { printer: profile.printer(), shell, ..Default::default() }
-    };
     let desktop =
-        Scale { name: "desktop", longest_m: 0.12, scale_up: true, params: params(PrinterProfile::DesktopFdm) };
+        Scale { name: "desktop", longest_m: 0.12, scale_up: true, params: profile_params(PrinterProfile::DesktopFdm) };
     // The print model's own defaults.
-    let large =
-        Scale { name: "large", longest_m: 0.5, scale_up: false, params: params(PrinterProfile::LargeFormatFilament) };
+    let large = Scale {
+        name: "large",
+        longest_m: 0.5,
+        scale_up: false,
+        params: profile_params(PrinterProfile::LargeFormatFilament),
+    };
     vec![desktop, large]
 }
 

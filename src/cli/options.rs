@@ -29,6 +29,11 @@ pub(crate) struct ConfigArgs {
     /// available memory) [limits.memory_gb].
     #[arg(long, value_name = "GB")]
     pub max_memory: Option<f64>,
+    /// Printer profile: its line, layers, walls, speed, material, formwork
+    /// wall and module size limit, under every key given
+    /// [print.printer.profile].
+    #[arg(long, value_enum)]
+    pub printer: Option<swarmcast::stages::print::PrinterProfile>,
 }
 
 impl ConfigArgs {
@@ -36,6 +41,7 @@ impl ConfigArgs {
     /// has printed it (the command then stops).
     pub fn load(&self, mut options: Vec<Override>) -> Result<Option<Config>> {
         set(&mut options, "limits.memory_gb", self.max_memory)?;
+        set(&mut options, "print.printer.profile", self.printer)?;
         for text in &self.set {
             options.push(Override::parse(text)?);
         }

@@ -8,18 +8,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use swarmcast::app::commands::print_files;
 use swarmcast::foundation::mesh::io::Unit;
-use swarmcast::stages::print::PrinterProfile;
 
 #[derive(Args)]
 pub(crate) struct PrintArgs {
     /// Module meshes (.obj, .stl or .ply), one closed module each.
     #[arg(required_unless_present = "print_config")]
     modules: Vec<PathBuf>,
-    /// Printer profile: its line, layers, walls, speed, material, formwork
-    /// wall and module size limit, under every key given
-    /// [print.printer.profile].
-    #[arg(long, value_enum)]
-    printer: Option<PrinterProfile>,
     /// Faces tilted further than this from vertical, facing down, need
     /// support, degrees [print.overhang_angle_deg].
     #[arg(long)]
@@ -49,7 +43,6 @@ pub(crate) struct PrintArgs {
 pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
     let mm = |v: Option<f64>| v.map(|v| v / 1e3);
     let mut options = Vec::new();
-    set(&mut options, "print.printer.profile", args.printer)?;
     set(&mut options, "print.overhang_angle_deg", args.overhang_angle)?;
     set(&mut options, "print.shell.wall_thickness_m", mm(args.wall))?;
     set(&mut options, "print.printer.extrusion_width_m", mm(args.extrusion_width))?;

@@ -22,7 +22,6 @@ use swarmcast::app::config::Config;
 use swarmcast::app::model::{run_model, ModelInput, ModelRun, Progress, RunStatus};
 use swarmcast::app::pipeline::StageTimes;
 use swarmcast::foundation::mesh::io::{Format, Unit};
-use swarmcast::stages::print::PrinterProfile;
 
 /// Options shared by `run` and `demo`.
 #[derive(Args)]
@@ -32,11 +31,6 @@ pub(crate) struct PipelineArgs {
     /// Seed of every random choice [seed].
     #[arg(long)]
     seed: Option<u64>,
-    /// Printer profile: its line, layers, walls, speed, material, formwork
-    /// wall and module size limit, under every key given
-    /// [print.printer.profile].
-    #[arg(long, value_enum)]
-    printer: Option<PrinterProfile>,
     /// Worker threads (default: one per core). Outputs do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -112,7 +106,6 @@ pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
 fn load(args: &PipelineArgs) -> Result<Option<Config>> {
     let mut options = Vec::new();
     set(&mut options, "seed", args.seed)?;
-    set(&mut options, "print.printer.profile", args.printer)?;
     args.config.load(options)
 }
 
