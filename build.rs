@@ -40,6 +40,32 @@ fn main() {
     for lib in ["openvdb", "tbb", "Imath"] {
         println!("cargo:rustc-link-lib={lib}");
     }
+    bundle_viewer();
+}
+
+/// report.html's 3D view: `web/viewer.js` and three.js (installed from the
+/// npm registry by scripts/setup, `npm ci` in web/) bundled by esbuild into
+/// one classic script, `$OUT_DIR/viewer.js`, that the binary carries.
+fn bundle_viewer() {
+    for path in ["web/viewer.js", "web/package.json", "web/package-lock.json"] {
+        println!("cargo:rerun-if-changed={path}");
+    }
+    let esbuild = Path::new("web/node_modules/.bin/esbuild");
+    let three = Path::new("web/node_modules/three/package.json");
+    if !esbuild.exists() || !three.exists() {
+        panic!("report.html's viewer needs three.js and esbuild from npm: run scripts/setup (or: apt-get install nodejs npm && npm ci --prefix web)");
+    }
+    println!("cargo:rerun-if-changed=web/node_modules/three/package.json");
+    let out = PathBuf::from(std::env::var("OUT_DIR").expect("cargo sets OUT_DIR")).join("viewer.js");
+    let status = std::process::Command::new(esbuild)
+        .args(["web/viewer.js", "--bundle", "--minify", "--format=iife", "--legal-comments=eof", "--log-level=warning"])
+        .arg("--banner:js=/* swarmcast report viewer, bundled with three.js (MIT License, Copyright 2010-2025 three.js authors) */")
+        .arg(format!("--outfile={}", out.display()))
+        .status()
+        .unwrap_or_else(|e| panic!("cannot run {}: {e}", esbuild.display()));
+    if !status.success() {
+        panic!("esbuild could not bundle web/viewer.js ({status})");
+    }
 }
 
 fn check_openvdb(include: &Path) {

@@ -120,9 +120,10 @@ fn modularize_print_and_classify_agree_with_run() {
     };
     let run_print = names(&run_out.join("elements").join(element).join("print"));
     assert_eq!(names(&p_out.join("print")), run_print);
-    // Two files per module and one per formwork part.
+    // Two files per module, one per formwork part, and the plates' folder.
     let parts: usize = a.iter().map(|x| x["print"]["formwork"]["parts"].as_array().map_or(0, |p| p.len())).sum();
-    assert_eq!(run_print.len(), 2 * a.len() + parts);
+    assert_eq!(run_print.len(), 2 * a.len() + parts + 1);
+    assert_eq!(names(&p_out.join("print/plates")), names(&run_out.join("elements").join(element).join("print/plates")));
     // And the same print figures, as `run` reports them.
     let p_report = json(&p_out.join("report.json"));
     for (x, y) in a.iter().zip(p_report["modules"].as_array().unwrap()) {
@@ -246,7 +247,10 @@ fn a_printer_profile_sets_its_keys_under_those_given() {
     assert_eq!(pellet.print.shell.wall_thickness_m, 0.012);
     // The 1.5 m side of its 2 × 2 × 1.5 m volume less two 12 mm walls.
     assert!((pellet.agents.limits.max_dimension_m - 1.476).abs() < 1e-12);
-    assert_eq!(Config::default().agents.limits.max_dimension_m, 1.5, "no profile: the defaults");
+    assert_eq!(Config::default(), pellet, "no profile named: the default printer's");
+    let filament = Config::from_toml("[print.printer]\nprofile = \"large-format-filament\"").unwrap();
+    assert_eq!(filament.print.printer, swarmcast::stages::print::PrinterProfile::LargeFormatFilament.printer());
+    assert!((filament.agents.limits.max_dimension_m - 0.999).abs() < 1e-12);
 
     let given = "[print.printer]\nprofile = \"desktop-fdm\"\nwalls = 3\n[agents.limits]\nmax_dimension_m = 0.15\n";
     let desktop = Config::from_toml(given).unwrap();

@@ -180,7 +180,10 @@ fn a_joint_gap_sets_each_module_back_by_half_of_it() {
 #[test]
 fn fixture_elements_get_planar_joints() {
     let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
-    let text = format!("{}[cut]\ninterface = \"planar\"\n", small_config(1, 1));
+    // The 1.5 m limit these clusterings were checked at (the default
+    // printer's 1.476 m gives the twisted column a joint between modules 0
+    // and 2 that no plane separates: it falls back to smooth).
+    let text = format!("{}[cut]\ninterface = \"planar\"\n[agents.limits]\nmax_dimension_m = 1.5\n", small_config(1, 1));
     let config = swarmcast::app::config::Config::from_toml(&text).unwrap();
     assert_eq!(config.cut.interface, Interface::Planar);
     for name in ["custom_column_twisted_01", "combinatorial_beam_soffit_01", "combinatorial_column_sculpted_01"] {

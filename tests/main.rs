@@ -20,6 +20,7 @@ mod limits;
 mod mesh_io;
 mod meshlab;
 mod negotiation;
+mod outputs;
 mod pipeline;
 mod print;
 mod print_sweep;

@@ -18,6 +18,10 @@ fn swarmcast(args: &[&str], threads: &str) -> Output {
         .expect("run swarmcast")
 }
 
+fn all_modules(elements: &[Value]) -> usize {
+    elements.iter().map(|e| e["modules"].as_array().unwrap().len()).sum()
+}
+
 fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs()).max(1e-12)
 }
@@ -91,6 +95,10 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
         "feature_space.png",
         "report.json",
         "report.md",
+        "report.html",
+        "viewer.js",
+        "model.js",
+        "model.glb",
         "swarmcast.toml",
     ] {
         assert!(one.join(f).is_file(), "{f} missing");
@@ -181,6 +189,18 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
     }
     eprintln!("{} modules ({} printed) and {} shells pass MeshLab", modules.len(), printed.len(), shells.len());
 
+    // The files people open: the build plates of every printed element,
+    // model.glb in the glTF validator, report.html in Chromium.
+    let mut plates = 0;
+    for e in elements.iter().filter(|e| e["class"] != "standard") {
+        let folder = one.join(e["folder"].as_str().unwrap());
+        assert!(e["plates"]["too_large"].as_array().unwrap().is_empty(), "{}: {}", e["name"], e["plates"]["too_large"]);
+        plates += crate::outputs::check_plates(&folder, &e["plates"]).len();
+    }
+    assert!(plates > 0, "no build plates");
+    crate::outputs::check_glb(&one, elements.len(), all_modules(elements));
+    crate::outputs::check_report_html(&one, all_modules(elements), &dir.dir);
+
     // The same command at one thread: byte-identical files.
     let b = swarmcast(&["demo", "--config", config.to_str().unwrap(), "--out", two.to_str().unwrap(), "--quiet"], "1");
     assert_eq!(b.status.code(), a.status.code(), "{}", text(&b));
@@ -231,11 +251,12 @@ fn run_reports_a_defective_element_and_finishes_the_others() {
     assert!(text(&r).contains("open_box"), "the summary names the failed element: {}", text(&r));
     let names: Vec<&str> = report["elements"].as_array().unwrap().iter().map(|e| e["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["beam", "column"]);
-    // The 4 m beam in bays of at most 1.5 m; the 3 m column in two.
+    // Bays of at most the default printer's 1.476 m: the 4 m beam in
+    // three, the 3 m column in three (two of 1.5 m would not fit it).
     let counts: Vec<usize> =
         report["elements"].as_array().unwrap().iter().map(|e| e["modules"].as_array().unwrap().len()).collect();
-    assert_eq!(counts, [3, 2]);
-    // Bays of exactly the largest dimension (the 3 m column's) are within it.
+    assert_eq!(counts, [3, 3]);
+    // Every bay within the limit.
     for e in report["elements"].as_array().unwrap() {
         assert!(
             e["modules"].as_array().unwrap().iter().all(|m| m["within_limits"] == true),

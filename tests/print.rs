@@ -325,7 +325,8 @@ fn print_command_orients_modules_and_reports_them() {
     };
     let (module, shell) = (read("oriented_mesh"), read("shell_mesh"));
     let (mb, sb) = (module.bounds().unwrap(), shell.bounds().unwrap());
-    assert!(sb.min.z.abs() < 1e-6 && (mb.min.z - 0.003).abs() < 2e-4, "module {mb:?}, shell {sb:?}");
+    let wall = report["params"]["shell"]["wall_thickness_m"].as_f64().unwrap();
+    assert!(sb.min.z.abs() < 1e-6 && (mb.min.z - wall).abs() < 2e-4, "module {mb:?}, shell {sb:?}, wall {wall}");
     let v = crate::meshlab::meshlab(&[out.join(m["shell_mesh"].as_str().unwrap())]);
     assert!(v[0].two_manifold && v[0].boundary_edges == 0, "shell not closed");
     let rows: Vec<Vec<f64>> = m["rotation"]

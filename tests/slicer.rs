@@ -253,3 +253,28 @@ pub fn parse_gcode(gcode: &str) -> Sliced {
     }
     Sliced { layers }
 }
+
+/// Slices a build plate (3MF, millimetres) where its parts lie, on
+/// `printer`'s bed (PrusaSlicer takes at most 1200 mm of height) with its
+/// settings; an error when the slicer reports one, or a part off the bed.
+pub fn slice_plate(plate: &Path, printer: &PrinterParams, overhang_angle_deg: f64) -> Result<Sliced, String> {
+    let [x, y, z] = printer.build_volume_m.map(|v| v * 1000.0);
+    let gcode = plate.with_extension("gcode");
+    let out = std::process::Command::new("prusa-slicer")
+        .args(["--loglevel", "1", "--export-gcode", "--dont-arrange", "--output"])
+        .arg(&gcode)
+        .arg("--bed-shape")
+        .arg(format!("0x0,{x}x0,{x}x{y},0x{y}"))
+        .arg("--max-print-height")
+        .arg(format!("{}", z.min(1200.0)))
+        .args(slicer_args(printer, overhang_angle_deg))
+        .arg(plate)
+        .output()
+        .map_err(|e| format!("prusa-slicer (scripts/setup --test installs it): {e}"))?;
+    let log = String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    if !out.status.success() || log.to_lowercase().contains("error") || log.contains("outside") {
+        return Err(format!("prusa-slicer on {}:\n{log}", plate.display()));
+    }
+    let text = std::fs::read_to_string(&gcode).map_err(|e| e.to_string())?;
+    Ok(parse_gcode(&text))
+}

@@ -369,6 +369,8 @@ pub struct PrintReport {
     pub params: PrintParams,
     /// Every module, in the order given.
     pub modules: Vec<PrintEntry>,
+    /// Their formwork arranged on the printer's build plates.
+    pub plates: crate::app::plates::PlateReport,
 }
 
 /// The print model of each module mesh (one closed module per file),
@@ -393,10 +395,13 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
     let stems =
         layout::file_names(meshes.iter().map(|(p, _)| p.file_stem().and_then(|s| s.to_str()).unwrap_or("module")));
     let mut modules = Vec::new();
+    // What is printed of each module, for the plates (the rest is dropped).
+    let mut parts = Vec::new();
     for ((path, element), stem) in meshes.iter().zip(stems) {
         let p: PrintedModule = print_module(element.mesh(), &config.print)
             .map_err(|e| Error::InFile { path: path.to_path_buf(), error: Box::new(e) })?;
         let (module_name, shell_name) = layout::write_print_files(&print_dir, &stem, &p)?;
+        parts.extend(crate::app::plates::printed_parts(&stem, &p));
         modules.push(PrintEntry {
             file: path.display().to_string(),
             print: PrintRow::new(&p, &stem),
@@ -405,7 +410,8 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
             shell_mesh: format!("{}/{shell_name}", layout::PRINT_DIR),
         });
     }
-    let report = PrintReport { params: config.print, modules };
+    let plates = crate::app::plates::write_plates(&print_dir, layout::PRINT_DIR, &parts, &config.print.printer)?;
+    let report = PrintReport { params: config.print, modules, plates };
     write_json(&out.path(layout::ELEMENT_REPORT), &report)?;
     Ok((report, out.commit()?))
 }

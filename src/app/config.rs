@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 
 /// The whole pipeline's configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[serde(deny_unknown_fields, default = "Config::unprofiled")]
 pub struct Config {
     /// Seed of every random choice (agent starts; variant v uses seed + v).
     pub seed: u64,
@@ -66,8 +66,20 @@ pub enum MemoryLimit {
     Word(Auto),
 }
 
+/// The printer a configuration that names none prints with: formwork of
+/// 1–1.5 m precast modules is printed on large-format pellet machines.
+pub const DEFAULT_PRINTER: PrinterProfile = PrinterProfile::LargeFormatPellet;
+
 impl Default for Config {
+    /// The defaults with [`DEFAULT_PRINTER`]'s keys.
     fn default() -> Self {
+        Config::from_tables(toml::Table::new(), &[]).expect("the defaults are valid")
+    }
+}
+
+impl Config {
+    /// The defaults before a printer profile sets its keys.
+    fn unprofiled() -> Self {
         let mut print = PrintParams::default();
         // Building-scale modules: a 3 mm offset voxel (the wall itself) and
         // merged flat polygons keep the formwork at a few hundred thousand
@@ -273,22 +285,25 @@ impl Config {
     /// Defaults ← `given` ← `overrides`; an error says whether an override
     /// caused it.
     fn from_tables(given: toml::Table, overrides: &[Override]) -> std::result::Result<Config, (bool, String)> {
-        let mut merged = toml::Table::try_from(Config::default()).expect("the defaults serialize");
-        // A printer profile sets its keys between the defaults and the
-        // file's: every key the file or the command line gives still wins.
+        let mut merged = toml::Table::try_from(Config::unprofiled()).expect("the defaults serialize");
+        // A printer profile (the one named, else the default printer's)
+        // sets its keys between the defaults and the file's: every key the
+        // file or the command line gives still wins.
         let profile = overrides
             .iter()
             .rev()
             .find(|o| o.key == ["print", "printer", "profile"])
             .map(|o| (true, &o.value))
             .or_else(|| given.get("print")?.get("printer")?.get("profile").map(|v| (false, v)));
-        if let Some((from_cli, value)) = profile {
-            let name =
-                value.as_str().ok_or((from_cli, format!("print.printer.profile: expected a name, got {value}")))?;
-            let profile: PrinterProfile =
-                name.parse().map_err(|e| (from_cli, format!("print.printer.profile: {e}")))?;
-            merge(&mut merged, profile.table());
-        }
+        let profile = match profile {
+            Some((from_cli, value)) => {
+                let name =
+                    value.as_str().ok_or((from_cli, format!("print.printer.profile: expected a name, got {value}")))?;
+                name.parse().map_err(|e| (from_cli, format!("print.printer.profile: {e}")))?
+            }
+            None => DEFAULT_PRINTER,
+        };
+        merge(&mut merged, profile.table());
         merge(&mut merged, given);
         let from_file: Config =
             toml::Value::Table(merged.clone()).try_into().map_err(|e: toml::de::Error| (false, e.to_string()))?;
@@ -385,6 +400,11 @@ impl Config {
         }
         if p.printer.walls == 0 {
             return Err("print.printer.walls must be at least 1".into());
+        }
+        if !p.printer.build_volume_m.iter().all(|v| *v > 0.0 && v.is_finite()) {
+            return Err(
+                "print.printer.build_volume_m must be three positive lengths in metres (bed x, bed y, height)".into()
+            );
         }
         let f = &p.formwork;
         if !(0.0..90.0).contains(&f.draft_angle_deg) {

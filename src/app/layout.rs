@@ -12,7 +12,8 @@
 //!   `modules.ply`, `modules.png`), `grids.vdb` ([`write_grids`]),
 //!   `convergence.png`, `report.json`, and `print/` ([`write_print_files`]:
 //!   `module_<id>_oriented_mm.stl`, `module_<id>_shell_mm.stl`,
-//!   `module_<id>_part_<k>_mm.stl`).
+//!   `module_<id>_part_<k>_mm.stl`, and the build plates
+//!   `plates/plate_<n>.3mf`, [`crate::app::plates`]).
 //!
 //! The single-stage commands write the same files for their stage into
 //! their own folder (`classify`: the classification; `cluster` and

@@ -5,13 +5,18 @@
 //! [`pipeline`] (the stages on one element, the module table and report),
 //! [`model`] (a whole model: [`model::run_model`]), [`commands`] (the
 //! single-stage commands), [`layout`] (every file and folder name and the
-//! shared writers), [`advice`] (errors worded in `swarmcast.toml` terms).
+//! shared writers), [`plates`] (3MF build plates), [`glb`] (`model.glb`),
+//! [`html`] (`report.html`), [`advice`] (errors worded in `swarmcast.toml`
+//! terms).
 //!
 //! Invariant: imports foundations and stages; nothing below imports it.
 
 pub mod advice;
 pub mod commands;
 pub mod config;
+pub mod glb;
+pub mod html;
 pub mod layout;
 pub mod model;
 pub mod pipeline;
+pub mod plates;

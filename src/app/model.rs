@@ -14,14 +14,17 @@
 //! times.
 
 use crate::app::config::Config;
+use crate::app::glb::{model_glb, GlbMesh, MODEL_GLB};
+use crate::app::html::write_report_html;
 use crate::app::layout::{self, element_folder, write_json, write_text};
 use crate::app::pipeline::{
     printed_element, standard_element, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes,
 };
+use crate::app::plates;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::io::{read_raw_bytes, Format, Unit};
 use crate::foundation::mesh::{prepare_element, Element, HygieneParams, Model};
-use crate::foundation::output::OutputDir;
+use crate::foundation::output::{write_atomically, OutputDir};
 use crate::stages::agents::{convergence_plot, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
 use rayon::prelude::*;
@@ -64,8 +67,9 @@ pub enum RunStatus {
     /// its limits, every print model done, every agents' run at rest.
     Complete,
     /// Written, but something is flagged (a module outside its limits, a
-    /// print model failed, a partition not exact, a run not at rest, an
-    /// element that cannot be split within the limits).
+    /// print model failed, a formwork part on no build plate, a partition
+    /// not exact, a run not at rest, an element that cannot be split
+    /// within the limits).
     Flagged,
     /// Written, but an element failed.
     ElementFailed,
@@ -179,7 +183,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
                 crate::foundation::output::test_pause("element-written");
             }
             let verdict = match &outcome {
-                Ok((row, _)) => Ok(row.modules.len()),
+                Ok((row, _, _)) => Ok(row.modules.len()),
                 Err(f) => Err(f.stage.as_str()),
             };
             progress.finished(element.name(), verdict);
@@ -189,11 +193,13 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
 
     let mut rows = Vec::new();
     let mut times = Vec::new();
+    let mut meshes = Vec::new();
     for o in outcomes {
         match o {
-            Ok((row, t)) => {
+            Ok((row, t, m)) => {
                 times.push((row.name.clone(), t));
                 rows.push(row);
+                meshes.push(m);
             }
             Err(f) => failed.push(f),
         }
@@ -207,14 +213,19 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
     let report = ModelReport::new(input_file, classifier_name, config.clone(), rows, failed);
     let report_json = layout::to_json(&report);
     write_text(&dir.path(layout::MODEL_REPORT), &report_json)?;
-    write_text(&dir.path(layout::MODEL_REPORT_MD), &report.markdown())?;
+    let markdown = report.markdown();
+    write_text(&dir.path(layout::MODEL_REPORT_MD), &markdown)?;
+    let glb: Vec<(&ElementRow, &[GlbMesh])> = report.elements.iter().zip(meshes.iter().map(Vec::as_slice)).collect();
+    let glb = model_glb(&glb)?;
+    write_atomically(&dir.path(MODEL_GLB), |w| w.write_all(&glb))?;
+    write_report_html(dir.staging(), &report, &markdown, &glb)?;
     write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text()?)?;
     let folder = dir.commit()?;
     Ok(ModelRun { report, report_json, folder, times })
 }
 
 /// What one element's worker hands back.
-type Outcome = std::result::Result<(ElementRow, StageTimes), ElementFailure>;
+type Outcome = std::result::Result<(ElementRow, StageTimes, Vec<GlbMesh>), ElementFailure>;
 
 /// Every imported deflection names a printed-formwork element of the model
 /// and a file that exists (a misspelt name would silently fall back).
@@ -270,7 +281,7 @@ fn element_run(
         progress.stage(element, now);
     };
     let ctx = Ctx { on_stage: Some(&record) };
-    let result = (|| -> Result<(ElementRow, StageTimes)> {
+    let result = (|| -> Result<(ElementRow, StageTimes, Vec<GlbMesh>)> {
         let relative = element_folder(folder);
         let dir = out.staging().join(&relative);
         std::fs::create_dir_all(&dir).map_err(|e| Error::Io { path: dir.clone(), source: e })?;
@@ -284,7 +295,7 @@ fn element_run(
             layout::render_modules(&dir.join("modules.png"), &meshes, &title)?;
             let row = ElementRow::standard(name, class.class, class.probabilities, relative, &e);
             write_json(&dir.join(layout::ELEMENT_REPORT), &row)?;
-            Ok((row, e.times))
+            Ok((row, e.times, meshes.iter().map(GlbMesh::from).collect()))
         } else {
             let e = printed_element(element.mesh(), config, &ctx, name)?;
             record(name, "writing");
@@ -294,12 +305,16 @@ fn element_run(
             convergence_plot(&dir.join("convergence.png"), &m.run, name)?;
             let print_dir = dir.join(layout::PRINT_DIR);
             std::fs::create_dir_all(&print_dir).map_err(|e| Error::Io { path: print_dir.clone(), source: e })?;
+            let mut parts = Vec::new();
             for (id, p) in e.printed.iter().enumerate() {
                 if let Ok(p) = p {
-                    layout::write_print_files(&print_dir, &format!("module_{id}"), p)?;
+                    let stem = format!("module_{id}");
+                    layout::write_print_files(&print_dir, &stem, p)?;
+                    parts.extend(plates::printed_parts(&stem, p));
                 }
             }
-            let row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
+            let mut row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
+            row.plates = Some(plates::write_plates(&print_dir, layout::PRINT_DIR, &parts, &config.print.printer)?);
             let detail = ElementDetail {
                 row: &row,
                 agents: &m.agents,
@@ -308,7 +323,7 @@ fn element_run(
                 steps_of_best: &m.run.steps,
             };
             write_json(&dir.join(layout::ELEMENT_REPORT), &detail)?;
-            Ok((row, m.times))
+            Ok((row, m.times, meshes.iter().map(GlbMesh::from).collect()))
         }
     })();
     result.map_err(|e| ElementFailure {

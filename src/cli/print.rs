@@ -70,6 +70,17 @@ pub(crate) fn run(args: &PrintArgs) -> Result<ExitCode> {
             e[2]
         );
     }
+    let plates = &report.plates;
+    println!(
+        "{} build plates of {:.0} × {:.0} mm under print/plates/",
+        plates.plates.len(),
+        plates.bed_mm[0],
+        plates.bed_mm[1]
+    );
+    for t in &plates.too_large {
+        let z = t.size_mm;
+        println!("{} does not fit the printer ({:.0} × {:.0} × {:.0} mm): on no plate", t.part, z[0], z[1], z[2]);
+    }
     println!("wrote {}", folder.display());
     Ok(ExitCode::SUCCESS)
 }

@@ -171,7 +171,12 @@ fn summary(done: &ModelRun, seconds: f64) {
         "{} modules, {:.2} m³, {:.0} kg; printed formwork: {} modules, {:.0} m print path, {:.0} h; {:.0} s",
         t.modules, t.volume_m3, t.mass_kg, p.modules, p.print_path_m, p.print_time_h, seconds
     );
-    println!("wrote {} (module table: {})", done.folder.display(), done.folder.join("report.md").display());
+    println!(
+        "wrote {} (open {} in a browser; module tables as text: {})",
+        done.folder.display(),
+        done.folder.join("report.html").display(),
+        done.folder.join("report.md").display()
+    );
 }
 
 fn print_timings(times: &[(String, StageTimes)]) {

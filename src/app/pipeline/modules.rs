@@ -64,7 +64,7 @@ pub struct PrintRow {
     pub print_path_m: f64,
     /// Print time at the printer's speed, h.
     pub print_time_h: f64,
-    /// Filament, kg.
+    /// Printed material, kg.
     pub material_kg: f64,
     /// Where the module is poured (cast orientation: up).
     pub pour_face: PourFace,
@@ -315,7 +315,7 @@ pub struct Totals {
     pub print_path_m: f64,
     /// Σ print time, h.
     pub print_time_h: f64,
-    /// Σ filament, kg.
+    /// Σ printed material, kg.
     pub material_kg: f64,
 }
 
@@ -464,6 +464,8 @@ pub struct ElementRow {
     pub modules: Vec<ModuleRow>,
     /// Their sums.
     pub totals: Totals,
+    /// The build plates of its printed formwork (printed elements).
+    pub plates: Option<crate::app::plates::PlateReport>,
 }
 
 impl ElementRow {
@@ -488,6 +490,7 @@ impl ElementRow {
             partition: (&e.partition).into(),
             modules,
             totals,
+            plates: None,
         }
     }
 
@@ -512,15 +515,18 @@ impl ElementRow {
             partition: (&e.modules.partition).into(),
             modules,
             totals,
+            plates: None,
         }
     }
 
     /// An exact partition, every module within its limits, every print
-    /// model done and, for agents, a run that came to rest.
+    /// model done, every printed part on a build plate and, for agents, a
+    /// run that came to rest.
     pub fn all_good(&self) -> bool {
         self.partition.exact()
             && self.totals.outside_limits == 0
             && self.totals.print_failures == 0
             && self.run.as_ref().is_none_or(|r| r.converged)
+            && self.plates.as_ref().is_none_or(|p| p.too_large.is_empty())
     }
 }

@@ -97,7 +97,7 @@ impl ModelReport {
         let t = &self.totals;
         let _ = writeln!(
             s,
-            "**{} elements** finished ({} failed), **{} modules**, {:.3} m³, {:.0} kg; {} modules outside their limits. Printed formwork: {} modules, print path {:.0} m, {:.1} h, {:.1} kg filament.\n",
+            "**{} elements** finished ({} failed), **{} modules**, {:.3} m³, {:.0} kg; {} modules outside their limits. Printed formwork: {} modules, print path {:.0} m, {:.1} h, {:.1} kg of printed material.\n",
             self.elements.len(),
             self.failed.len(),
             t.modules,
@@ -132,7 +132,7 @@ impl ModelReport {
         for e in &self.elements {
             element_section(&mut s, e);
         }
-        let _ = writeln!(s, "## Totals\n\n| | modules | outside limits | volume m³ | mass kg | overhang m² | support m³ | print path m | print time h | filament kg |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(s, "## Totals\n\n| | modules | outside limits | volume m³ | mass kg | overhang m² | support m³ | print path m | print time h | printed material kg |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
         for (name, t) in [("printed formwork", &self.printed_totals), ("whole model", &self.totals)] {
             let _ = writeln!(
                 s,
@@ -314,7 +314,36 @@ fn element_section(s: &mut String, e: &ElementRow) {
     for m in e.modules.iter().filter(|m| m.print_error.is_some()) {
         let _ = writeln!(s, "\nModule {}: {}", m.id, m.print_error.as_deref().unwrap_or_default());
     }
+    if let Some(p) = &e.plates {
+        plates_paragraph(s, p, &e.folder);
+    }
     joint_table(s, &p.joints);
+}
+
+/// The build plates of an element's formwork, and the parts no bed holds.
+fn plates_paragraph(s: &mut String, p: &crate::app::plates::PlateReport, folder: &str) {
+    let b = p.bed_mm;
+    let parts: usize = p.plates.iter().map(|p| p.parts.len()).sum();
+    let _ = writeln!(s, "\nBuild plates ({:.0} × {:.0} mm bed, {:.0} mm high): {parts} formwork parts on {} plates, in print orientation, as 3MF.\n", b[0], b[1], b[2], p.plates.len());
+    if !p.plates.is_empty() {
+        let _ = writeln!(s, "| plate | parts |\n|---|---|");
+        for plate in &p.plates {
+            let _ = writeln!(s, "| `{folder}/{}` | {} |", plate.file, plate.parts.join(", "));
+        }
+    }
+    if !p.too_large.is_empty() {
+        let list: Vec<String> = p
+            .too_large
+            .iter()
+            .map(|t| format!("{} ({:.0} × {:.0} × {:.0} mm)", t.part, t.size_mm[0], t.size_mm[1], t.size_mm[2]))
+            .collect();
+        let _ = writeln!(
+            s,
+            "\n**{} parts do not fit the printer** and are on no plate (sizes in print orientation): {}.",
+            list.len(),
+            list.join(", ")
+        );
+    }
 }
 
 /// A joint's keys: how many, and how many found no place.

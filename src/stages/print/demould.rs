@@ -326,8 +326,9 @@ fn inside(p: DVec2, loops: &[Vec<DVec2>]) -> bool {
     odd
 }
 
-/// Part `component` of cell `i`: its print orientation (least support of
-/// the cast pose and its parting faces down), supports and path.
+/// Part `component` of cell `i`: its print orientation (of the cast pose
+/// and its parting faces down, one the build volume holds, then the least
+/// support), supports and path.
 fn printed_part(parting: &Parting, i: usize, component: Solid, params: &PrintParams) -> Result<FormworkPart> {
     let cast = component.to_mesh()?;
     let volume_m3 = component.volume();
@@ -337,19 +338,24 @@ fn printed_part(parting: &Parting, i: usize, component: Solid, params: &PrintPar
         let (n, _) = parting.boundary(i, j);
         poses.push(DMat3::from_quat(DQuat::from_rotation_arc(n, DVec3::Z)));
     }
-    let mut best: Option<(DMat3, Mesh, SupportEstimate)> = None;
+    // Poses the build volume holds come first.
+    let volume = params.printer.build_volume_m;
+    let fits = |m: &Mesh| m.bounds().is_some_and(|b| (0..3).all(|a| b.size()[a] <= volume[a]));
+    let mut best: Option<(DMat3, Mesh, SupportEstimate, bool)> = None;
     for rotation in poses {
         let turned = cast.map_positions(|p| rotation * p);
         let support =
             params.support_model(&turned).estimate(DVec3::NEG_Z, params.overhang_angle_deg, params.support_spacing_m);
-        let better = best.as_ref().is_none_or(|(_, _, b)| {
-            support.support_volume_m3 < b.support_volume_m3 - 1e-3 * b.support_volume_m3 - 1e-12
+        let fit = fits(&turned);
+        let better = best.as_ref().is_none_or(|(_, _, b, b_fit)| {
+            let less = support.support_volume_m3 < b.support_volume_m3 - 1e-3 * b.support_volume_m3 - 1e-12;
+            (fit, less) > (*b_fit, false)
         });
         if better {
-            best = Some((rotation, turned, support));
+            best = Some((rotation, turned, support, fit));
         }
     }
-    let (rotation, turned, support) = best.expect("the cast pose at least");
+    let (rotation, turned, support, _) = best.expect("the cast pose at least");
     let low = turned.bounds().expect("a non-empty part").min;
     let translation = -low;
     let placed = turned.map_positions(|p| p + translation);

@@ -208,14 +208,28 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     // As a mesh: each thread builds its own Manifold solid from it.
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
     let mut candidates = cast::candidates(module, params)?;
+    // Orientations whose formwork the printer is tall enough for first
+    // (the order kept within each): a module within the size limit can
+    // still stand taller than the build volume on a diagonal.
+    let build_height = params.printer.build_volume_m[2];
+    candidates.sort_by_key(|c| {
+        let (lo, hi) = module.positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+            let h = p.dot(c.up);
+            (lo.min(h), hi.max(h))
+        });
+        hi - lo + 2.0 * shell.wall_thickness_m > build_height
+    });
     candidates.truncate(params.formwork_candidates.max(1));
     let placed: Vec<Result<PrintedModule>> =
         candidates.into_par_iter().map(|c| cast_in(module, &closed, c.up, params)).collect();
     let mut placed = placed.into_iter().collect::<Result<Vec<_>>>()?;
-    // The best by the tolerant order, first found among equals.
+    // The best by the tolerant order among those the printer holds (if
+    // any does), first found among equals.
+    let fits = |p: &PrintedModule| p.figures.height_m <= build_height;
     let mut best = 0;
     for i in 1..placed.len() {
-        if placed[i].figures.beats(&placed[best].figures, 1e-3).is_some() {
+        let better = placed[i].figures.beats(&placed[best].figures, 1e-3).is_some();
+        if (fits(&placed[i]), better) > (fits(&placed[best]), false) {
             best = i;
         }
     }
@@ -225,7 +239,11 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     chosen.orientation_reason = match runner_up {
         None => "the only candidate".into(),
         Some(r) => {
-            let why = chosen.figures.beats(&r, 1e-3).unwrap_or("a tie, the first candidate");
+            let why = if fits(&chosen) && r.height_m > build_height {
+                "the printer is tall enough for it"
+            } else {
+                chosen.figures.beats(&r, 1e-3).unwrap_or("a tie, the first candidate")
+            };
             format!(
                 "{why}: {:.2} h, {:.0} m of walls, {:.0} m of support ({:.4} m³ in the cavity), {:.3} m high, against the runner-up's {:.2} h, {:.0} m, {:.0} m ({:.4} m³), {:.3} m",
                 chosen.figures.print_time_h,

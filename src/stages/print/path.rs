@@ -37,6 +37,9 @@ pub struct PrinterParams {
     pub speed_m_s: f64,
     /// Density of the printed material, kg/m³ (PLA: 1240).
     pub material_density_kg_m3: f64,
+    /// Build volume (bed x, bed y, height), metres: the build plates'
+    /// size (a large-format filament printer's 1005 mm cube).
+    pub build_volume_m: [f64; 3],
     /// The printer profile these settings started from, if any: it sets
     /// the keys above that the configuration leaves out, the formwork
     /// wall and the module size limit ([`super::PrinterProfile`]).
@@ -54,6 +57,7 @@ impl Default for PrinterParams {
             support_margin_m: 0.0015,
             speed_m_s: 0.05,
             material_density_kg_m3: 1240.0,
+            build_volume_m: [1.005; 3],
             profile: None,
         }
     }

@@ -63,6 +63,7 @@ impl PrinterProfile {
             walls,
             speed_m_s,
             material_density_kg_m3,
+            build_volume_m: self.build_volume_m(),
             profile: Some(self),
             ..PrinterParams::default()
         }
@@ -95,11 +96,14 @@ impl PrinterProfile {
     pub fn table(self) -> toml::Table {
         let p = self.printer();
         let mut printer = toml::Table::new();
+        printer.insert("profile".into(), self.name().into());
         printer.insert("extrusion_width_m".into(), p.extrusion_width_m.into());
         printer.insert("layer_height_m".into(), p.layer_height_m.into());
         printer.insert("walls".into(), i64::from(p.walls).into());
         printer.insert("speed_m_s".into(), p.speed_m_s.into());
         printer.insert("material_density_kg_m3".into(), p.material_density_kg_m3.into());
+        let volume: toml::value::Array = p.build_volume_m.iter().map(|&v| toml::Value::from(v)).collect();
+        printer.insert("build_volume_m".into(), volume.into());
         let mut shell = toml::Table::new();
         shell.insert("wall_thickness_m".into(), self.wall_thickness_m().into());
         let mut print = toml::Table::new();
