@@ -81,7 +81,7 @@ impl Config {
     /// The defaults before a printer profile sets its keys.
     fn unprofiled() -> Self {
         let mut print = PrintParams::default();
-        // Building-scale modules: a 3 mm offset voxel (the wall itself) and
+        // Building-scale modules: an offset voxel as thick as the wall and
         // merged flat polygons keep the formwork at a few hundred thousand
         // triangles for a 1.5 m module, against millions at the finer
         // default of `swarmcast print` (figures in the README).

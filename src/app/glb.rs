@@ -93,8 +93,16 @@ fn extras(value: &impl Serialize) -> json::Extras {
     Some(serde_json::value::RawValue::from_string(text).expect("valid JSON"))
 }
 
-/// Standard elements' modules: a concrete grey.
-const STANDARD_GREY: [f32; 3] = [0.62, 0.62, 0.6];
+fn srgb_to_linear(c: f32) -> f32 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Standard elements' modules: a concrete grey (linear).
+const STANDARD_GREY: [f32; 3] = [0.34, 0.34, 0.32];
 
 /// `model.glb` of `elements`, each with its modules' meshes (in the order
 /// of its rows).
@@ -113,28 +121,32 @@ pub fn model_glb(elements: &[(&ElementRow, &[GlbMesh])]) -> Result<Vec<u8>> {
         for (m, mesh) in row.modules.iter().zip(meshes.iter()) {
             let colour = match row.class {
                 Class::Standard => STANDARD_GREY,
-                _ => module_colour(m.id).map(|c| f32::from(c) / 255.0),
+                // glTF's colour factors are linear; the pictures' are sRGB.
+                _ => module_colour(m.id).map(|c| srgb_to_linear(f32::from(c) / 255.0)),
             };
-            let material = root.push(json::Material {
-                name: Some(module_node_name(&row.name, m.id)),
-                pbr_metallic_roughness: json::material::PbrMetallicRoughness {
-                    base_color_factor: json::material::PbrBaseColorFactor([colour[0], colour[1], colour[2], 1.0]),
-                    metallic_factor: json::material::StrengthFactor(0.0),
-                    roughness_factor: json::material::StrengthFactor(0.9),
+            // A module without triangles keeps its node, without a mesh.
+            let gltf_mesh = (!mesh.indices.is_empty()).then(|| {
+                let material = root.push(json::Material {
+                    name: Some(module_node_name(&row.name, m.id)),
+                    pbr_metallic_roughness: json::material::PbrMetallicRoughness {
+                        base_color_factor: json::material::PbrBaseColorFactor([colour[0], colour[1], colour[2], 1.0]),
+                        metallic_factor: json::material::StrengthFactor(0.0),
+                        roughness_factor: json::material::StrengthFactor(0.9),
+                        ..Default::default()
+                    },
                     ..Default::default()
-                },
-                ..Default::default()
-            });
-            let primitive = primitive(&mut root, &mut bin, buffer, mesh, material);
-            let gltf_mesh = root.push(json::Mesh {
-                extensions: None,
-                extras: None,
-                name: Some(module_node_name(&row.name, m.id)),
-                primitives: vec![primitive],
-                weights: None,
+                });
+                let primitive = primitive(&mut root, &mut bin, buffer, mesh, material);
+                root.push(json::Mesh {
+                    extensions: None,
+                    extras: None,
+                    name: Some(module_node_name(&row.name, m.id)),
+                    primitives: vec![primitive],
+                    weights: None,
+                })
             });
             children.push(root.push(json::Node {
-                mesh: Some(gltf_mesh),
+                mesh: gltf_mesh,
                 name: Some(module_node_name(&row.name, m.id)),
                 extras: extras(&ModuleExtras::new(&row.name, m)),
                 ..Default::default()
@@ -166,7 +178,11 @@ pub fn model_glb(elements: &[(&ElementRow, &[GlbMesh])]) -> Result<Vec<u8>> {
     let scene =
         root.push(json::Scene { extensions: None, extras: None, name: Some("model".into()), nodes: scene_nodes });
     root.scene = Some(scene);
-    let failed = |e: String| Error::Config { origin: MODEL_GLB.into(), detail: format!("cannot be written: {e}") };
+    let failed = |e: String| Error::Io { path: MODEL_GLB.into(), source: std::io::Error::other(e) };
+    // A binary glTF's lengths are 32-bit.
+    if bin.len() as u64 + (1 << 26) > u64::from(u32::MAX) {
+        return Err(failed(format!("{} bytes of geometry exceed what one binary glTF holds (4 GiB)", bin.len())));
+    }
     let text = json::serialize::to_vec(&root).map_err(|e| failed(e.to_string()))?;
     let glb = gltf::binary::Glb {
         header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },

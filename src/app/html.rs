@@ -16,7 +16,6 @@ use crate::app::pipeline::ModelReport;
 use crate::foundation::error::Result;
 use base64::Engine;
 use pulldown_cmark::{html, CowStr, Event, HeadingLevel, Options, Parser, Tag, TagEnd};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// The page.
@@ -38,35 +37,34 @@ pub fn write_report_html(dir: &Path, report: &ModelReport, markdown: &str, glb: 
     write_text(&dir.join(REPORT_HTML), &page(report, markdown))
 }
 
-/// The element sections' headings (as the Markdown report writes them) →
-/// element names.
-fn sections(report: &ModelReport) -> HashMap<String, String> {
-    report.elements.iter().map(|e| (format!("{} ({})", e.name, e.class.name()), e.name.clone())).collect()
-}
-
 /// The Markdown as HTML, every module row marked with its node's name
-/// (`data-node`) and every total row as such.
-fn body(report: &ModelReport, markdown: &str) -> String {
-    let sections = sections(report);
+/// (`data-node`) and every total row as such. HTML in the Markdown (an
+/// element's name is the model file's) is shown as text, never run.
+fn body(elements: &[&str], markdown: &str) -> String {
     let mut events: Vec<Event> = Vec::new();
-    let mut heading: Option<String> = None;
-    let mut element: Option<String> = None;
+    // Second-level headings: the classification, then one per finished
+    // element in report order, then the totals and failures.
+    let mut h2 = 0usize;
+    let mut element: Option<&str> = None;
     // In a table: whether it is a module table (its first header "id");
     // the first cell's text of the row being read.
     let mut module_table = false;
     let mut in_head = false;
     let mut row_start: Option<usize> = None;
     let mut first_cell: Option<String> = None;
+    // The attributes of the marked rows, by marker number.
+    let mut marks: Vec<String> = Vec::new();
     for event in Parser::new_ext(markdown, Options::ENABLE_TABLES) {
+        let event = match event {
+            Event::Html(t) | Event::InlineHtml(t) => Event::Text(t),
+            e => e,
+        };
         match &event {
-            Event::Start(Tag::Heading { level: HeadingLevel::H2, .. }) => heading = Some(String::new()),
-            Event::End(TagEnd::Heading(HeadingLevel::H2)) => {
-                element = heading.take().and_then(|h| sections.get(&h).cloned());
+            Event::Start(Tag::Heading { level: HeadingLevel::H2, .. }) => {
+                h2 += 1;
+                element = h2.checked_sub(2).and_then(|k| elements.get(k)).copied();
             }
             Event::Text(t) | Event::Code(t) => {
-                if let Some(h) = &mut heading {
-                    h.push_str(t);
-                }
                 if let Some(cell) = &mut first_cell {
                     cell.push_str(t);
                 }
@@ -84,15 +82,16 @@ fn body(report: &ModelReport, markdown: &str) -> String {
                     if in_head {
                         module_table = cell.trim() == "id";
                     } else if let Some(at) = row_start {
-                        let mark = match (cell.trim().parse::<usize>(), &element) {
+                        let mark = match (cell.trim().parse::<usize>(), element) {
                             (Ok(id), Some(e)) if module_table => {
-                                format!("<!--row data-node=\"{}\"-->", escape(&module_node_name(e, id)))
+                                Some(format!("data-node=\"{}\"", escape(&module_node_name(e, id))))
                             }
-                            _ if cell.trim() == "total" => "<!--row class=\"total\"-->".into(),
-                            _ => String::new(),
+                            _ if cell.trim() == "total" => Some("class=\"total\"".into()),
+                            _ => None,
                         };
-                        if !mark.is_empty() {
-                            events.insert(at, Event::Html(CowStr::from(mark)));
+                        if let Some(mark) = mark {
+                            events.insert(at, Event::Html(CowStr::from(format!("<!--row {}-->", marks.len()))));
+                            marks.push(mark);
                         }
                     }
                 }
@@ -105,18 +104,21 @@ fn body(report: &ModelReport, markdown: &str) -> String {
     }
     let mut out = String::new();
     html::push_html(&mut out, events.into_iter());
-    // Each marker opens the row after it with its attributes.
+    // Each marker (only ours: the Markdown's own HTML is text now) opens
+    // the row after it with its attributes.
     let mut marked = String::with_capacity(out.len());
     let mut rest = out.as_str();
     while let Some(at) = rest.find("<!--row ") {
         marked.push_str(&rest[..at]);
         let after = &rest[at + "<!--row ".len()..];
-        let end = after.find("-->").expect("the marker closes");
-        let attributes = &after[..end];
-        let after = &after[end + 3..];
-        let tr = after.find("<tr>").expect("a row follows its marker");
-        marked.push_str(&after[..tr]);
-        marked.push_str(&format!("<tr {attributes}>"));
+        let end = after.find("-->");
+        let mark = end.and_then(|end| after[..end].parse::<usize>().ok()).and_then(|i| marks.get(i));
+        let (Some(end), Some(tr), Some(mark)) = (end, after.find("<tr>"), mark) else {
+            rest = after;
+            continue;
+        };
+        marked.push_str(&after[end + 3..tr]);
+        marked.push_str(&format!("<tr {mark}>"));
         rest = &after[tr + 4..];
     }
     marked.push_str(rest);
@@ -207,6 +209,29 @@ fn page(report: &ModelReport, markdown: &str) -> String {
     format!(
         "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>swarmcast report: {title}</title>\n<style>{STYLE}</style>\n</head>\n<body data-ready=\"no\">\n<main>\n{body}</main>\n<aside id=\"view\"><canvas id=\"model\"></canvas><div id=\"pick\"></div></aside>\n<script src=\"{VIEWER_JS}\"></script>\n<script src=\"{MODEL_JS}\"></script>\n<script>{SCRIPT}</script>\n</body>\n</html>\n",
         title = escape(&report.input.file),
-        body = body(report, markdown),
+        body = body(&report.elements.iter().map(|e| e.name.as_str()).collect::<Vec<_>>(), markdown),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::body;
+
+    #[test]
+    fn module_rows_are_marked_by_position_and_html_in_names_stays_text() {
+        let name = "<img src=x onerror=alert(1)> <!--row 0--> *a*";
+        let markdown = format!(
+            "# report\n\n## Classification\n\n| element |\n|---|\n| {name} |\n\n## {name} (custom)\n\n\
+             | id | mass kg |\n|---:|---:|\n| 0 | 5 |\n| 1 | 7 |\n| **total** | 12 |\n\n\
+             | joint | mode |\n|---|---|\n| 0–1 | planar |\n\n## Totals\n\n| | modules |\n|---|---:|\n| 1 | 2 |\n"
+        );
+        let html = body(&[name], &markdown);
+        assert!(!html.contains("<img"), "{html}");
+        let node = |id: usize| {
+            format!("<tr data-node=\"&lt;img src=x onerror=alert(1)&gt; &lt;!--row 0--&gt; *a*/module_{id}\">")
+        };
+        assert!(html.contains(&node(0)) && html.contains(&node(1)), "{html}");
+        assert_eq!(html.matches("data-node").count(), 2, "only the module table's rows: {html}");
+        assert_eq!(html.matches("<tr class=\"total\">").count(), 1, "{html}");
+    }
 }

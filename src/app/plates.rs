@@ -123,7 +123,8 @@ pub type Plate = Vec<(usize, [f64; 2])>;
 pub struct Plates {
     /// Every plate.
     pub plates: Vec<Plate>,
-    /// Parts on no plate: larger than the bed or taller than the volume.
+    /// Parts on no plate: larger than the bed (with the gap, to the
+    /// millimetre), taller than the volume, or empty.
     pub too_large: Vec<usize>,
 }
 
@@ -134,13 +135,20 @@ pub fn arrange(parts: &[PlatePart], bed_mm: [f64; 3], gap_mm: f64) -> Plates {
     let mut placed = Vec::new();
     let mut lows = Vec::new();
     let mut area = 0.0;
+    // To a micrometre: a bed of 1.005 m is 1005 mm, not 1004.999….
+    let bed_mm = bed_mm.map(|v| (v * 1e3).round() / 1e3);
+    // Whole millimetres: each slot is a footprint and a gap beyond it, the
+    // bin the bed and a gap.
+    let (bin_w, bin_d) = ((bed_mm[0] + gap_mm).floor() as u32, (bed_mm[1] + gap_mm).floor() as u32);
     for (k, part) in parts.iter().enumerate() {
-        let Some(b) = part.mesh.bounds() else { continue };
+        let Some(b) = part.mesh.bounds() else {
+            too_large.push(k);
+            continue;
+        };
         let size = b.size();
-        // Whole millimetres, the gap around each footprint.
         let w = (size.x + gap_mm).ceil() as u32;
         let d = (size.y + gap_mm).ceil() as u32;
-        if size.x > bed_mm[0] || size.y > bed_mm[1] || size.z > bed_mm[2] {
+        if w > bin_w || d > bin_d || size.z > bed_mm[2] {
             too_large.push(k);
             continue;
         }
@@ -149,7 +157,6 @@ pub fn arrange(parts: &[PlatePart], bed_mm: [f64; 3], gap_mm: f64) -> Plates {
         lows.push([b.min.x, b.min.y]);
         area += f64::from(w) * f64::from(d);
     }
-    let (bin_w, bin_d) = ((bed_mm[0] + gap_mm).floor() as u32, (bed_mm[1] + gap_mm).floor() as u32);
     let bin = TargetBin::new(bin_w, bin_d, 1);
     let lower_bound = (area / (f64::from(bin_w) * f64::from(bin_d))).ceil().max(1.0) as usize;
     let mut plates = Vec::new();
@@ -173,6 +180,11 @@ pub fn arrange(parts: &[PlatePart], bed_mm: [f64; 3], gap_mm: f64) -> Plates {
             }
             plates = by_bin;
             break;
+        }
+        if plates.is_empty() {
+            // Not even one part per bed packed: none is placed silently.
+            too_large.extend(&placed);
+            too_large.sort_unstable();
         }
     }
     Plates { plates, too_large }
@@ -261,6 +273,14 @@ mod tests {
         let names: Vec<String> =
             models[0].resources.object.iter().map(|o| o.name.clone().unwrap_or_default()).collect();
         assert_eq!(names, (0..6).map(|i| format!("part_{i}")).collect::<Vec<_>>());
+        // The filament printer's 1.005 m bed, as metres × 1000 give it: a
+        // part just under it fits alone, one just over it is reported.
+        let bed = [1.005 * 1e3; 3];
+        let near = box_mesh(DVec3::ZERO, DVec3::new(1004.5, 200.0, 100.0));
+        let over = box_mesh(DVec3::ZERO, DVec3::new(1005.5, 200.0, 100.0));
+        let edge = [PlatePart { name: "near".into(), mesh: &near }, PlatePart { name: "over".into(), mesh: &over }];
+        let plates = arrange(&edge, bed, 10.0);
+        assert_eq!((plates.plates, plates.too_large), (vec![vec![(0, [0.0, 0.0])]], vec![1]));
         if let Some(keep) = std::env::var_os("SWARMCAST_DUMP") {
             std::fs::copy(&a, std::path::Path::new(&keep).join("plate.3mf")).unwrap();
         }

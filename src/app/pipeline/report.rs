@@ -306,7 +306,7 @@ fn element_section(s: &mut String, e: &ElementRow) {
         if let Some(p) = m.print.as_ref().filter(|p| p.cavity_support_m3 > 0.0) {
             let _ = writeln!(
                 s,
-                "\nModule {}: {:.5} m³ of support inside the cavity; every orientation placed left a ceiling over it. Chosen for {}.",
+                "\nModule {}: {:.5} m³ of support inside the cavity: the orientation chosen leaves a ceiling over it. Chosen for {}.",
                 m.id, p.cavity_support_m3, p.orientation_reason
             );
         }

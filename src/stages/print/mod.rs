@@ -9,7 +9,8 @@
 //! plate, [`opened`] over the pour face, supports of the formwork itself,
 //! cavity and outside apart) → [`print_path`]: sliced contours × walls plus
 //! support, time with allowances, material. [`print_module`] does it all,
-//! keeps the best by the cast order, and splits its formwork into parts
+//! keeps the best by the cast order among those whose formwork the build
+//! volume holds, and splits its formwork into parts
 //! that draw off the cast module ([`choose_parting`], [`demould`]: convex
 //! cells with planar boundaries, flanges and bolt holes, each part printed
 //! on its own), or says why it stays in one piece.
@@ -196,9 +197,11 @@ pub fn memory_estimate(module: &Mesh, params: &PrintParams) -> f64 {
 /// Cast orientation, shell, opening, supports and print path of `module`.
 ///
 /// The candidates are scored from the module alone ([`cast`]); the best few
-/// are then placed with the formwork itself (offset, opened over the pour
-/// face, its supports inside and outside, sliced), and the best of those by
-/// the same order is printed. The report keeps the runner-up.
+/// (those the printer is tall enough for first) are then placed with the
+/// formwork itself (offset, opened over the pour face, its supports inside
+/// and outside, sliced), and the best of those by the same order, among
+/// those whose formwork the build volume holds if any does, is printed.
+/// The report keeps the runner-up.
 pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule> {
     let shell = &params.shell;
     let estimate = memory_estimate(module, params);
@@ -209,9 +212,12 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     let closed = closed_shell(module, &params.shell)?.to_mesh()?;
     let mut candidates = cast::candidates(module, params)?;
     // Orientations whose formwork the printer is tall enough for first
-    // (the order kept within each): a module within the size limit can
-    // still stand taller than the build volume on a diagonal.
-    let build_height = params.printer.build_volume_m[2];
+    // (the order kept within each; the module's height and a wall above
+    // and below it, a little more than the opened shell's): a module within
+    // the size limit can still stand taller than the build volume on a
+    // diagonal.
+    let volume = params.printer.build_volume_m;
+    let build_height = volume[2];
     candidates.sort_by_key(|c| {
         let (lo, hi) = module.positions.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
             let h = p.dot(c.up);
@@ -223,9 +229,9 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     let placed: Vec<Result<PrintedModule>> =
         candidates.into_par_iter().map(|c| cast_in(module, &closed, c.up, params)).collect();
     let mut placed = placed.into_iter().collect::<Result<Vec<_>>>()?;
-    // The best by the tolerant order among those the printer holds (if
-    // any does), first found among equals.
-    let fits = |p: &PrintedModule| p.figures.height_m <= build_height;
+    // The best by the tolerant order among those whose formwork the build
+    // volume holds (if any does), first found among equals.
+    let fits = |p: &PrintedModule| p.shell.bounds().is_some_and(|b| (0..3).all(|a| b.size()[a] <= volume[a]));
     let mut best = 0;
     for i in 1..placed.len() {
         let better = placed[i].figures.beats(&placed[best].figures, 1e-3).is_some();
@@ -239,11 +245,12 @@ pub fn print_module(module: &Mesh, params: &PrintParams) -> Result<PrintedModule
     chosen.orientation_reason = match runner_up {
         None => "the only candidate".into(),
         Some(r) => {
-            let why = if fits(&chosen) && r.height_m > build_height {
-                "the printer is tall enough for it"
+            let fit_won = fits(&chosen) && !placed.iter().all(fits);
+            let why = chosen.figures.beats(&r, 1e-3).unwrap_or(if fit_won {
+                "a formwork the printer holds"
             } else {
-                chosen.figures.beats(&r, 1e-3).unwrap_or("a tie, the first candidate")
-            };
+                "a tie, the first candidate"
+            });
             format!(
                 "{why}: {:.2} h, {:.0} m of walls, {:.0} m of support ({:.4} m³ in the cavity), {:.3} m high, against the runner-up's {:.2} h, {:.0} m, {:.0} m ({:.4} m³), {:.3} m",
                 chosen.figures.print_time_h,
