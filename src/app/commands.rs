@@ -400,8 +400,8 @@ pub fn print_files(files: &[PathBuf], unit: Unit, config: &Config, out: &Path) -
     for ((path, element), stem) in meshes.iter().zip(stems) {
         let p: PrintedModule = print_module(element.mesh(), &config.print)
             .map_err(|e| Error::InFile { path: path.to_path_buf(), error: Box::new(e) })?;
-        let (module_name, shell_name) = layout::write_print_files(&print_dir, &stem, &p)?;
-        parts.extend(crate::app::plates::printed_parts(&stem, &p));
+        let layout::PrintFiles { module_name, shell_name, printed } = layout::write_print_files(&print_dir, &stem, &p)?;
+        parts.extend(printed);
         modules.push(PrintEntry {
             file: path.display().to_string(),
             print: PrintRow::new(&p, &stem),

@@ -9,6 +9,7 @@
 //! in `extras`). Invariants: nodes = elements + modules; the same rows and
 //! meshes give the same bytes; no times.
 
+use crate::app::layout::MODEL_GLB;
 use crate::app::pipeline::{ElementRow, ModuleRow};
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::Mesh;
@@ -17,9 +18,6 @@ use crate::stages::classify::Class;
 use gltf::json;
 use json::validation::{Checked::Valid, USize64};
 use serde::Serialize;
-
-/// The file, in a run folder.
-pub const MODEL_GLB: &str = "model.glb";
 
 /// A module's mesh as glTF stores it: single-precision positions and
 /// 32-bit indices.

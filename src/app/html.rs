@@ -12,18 +12,12 @@
 //! the folder; the same report gives the same bytes.
 
 use crate::app::glb::module_node_name;
+use crate::app::layout::{MODEL_JS, REPORT_HTML, VIEWER_JS};
 use crate::app::pipeline::ModelReport;
 use crate::foundation::error::Result;
 use base64::Engine;
 use pulldown_cmark::{html, CowStr, Event, HeadingLevel, Options, Parser, Tag, TagEnd};
 use std::path::Path;
-
-/// The page.
-pub const REPORT_HTML: &str = "report.html";
-/// three.js and the viewer, one classic script.
-pub const VIEWER_JS: &str = "viewer.js";
-/// `model.glb` as base64, one classic script.
-pub const MODEL_JS: &str = "model.js";
 
 /// The bundle build.rs made of `web/viewer.js` and three.js.
 const VIEWER_BUNDLE: &str = include_str!(concat!(env!("OUT_DIR"), "/viewer.js"));

@@ -3,7 +3,9 @@
 //! stage's files look the same whichever command wrote them.
 //!
 //! A run folder (`swarmcast run`):
-//! - `report.json`, `report.md`, `swarmcast.toml` ([`MODEL_REPORT`] …);
+//! - `report.json`, `report.md`, `swarmcast.toml` ([`MODEL_REPORT`] …),
+//!   `model.glb` ([`MODEL_GLB`], [`crate::app::glb`]) and `report.html`
+//!   with `viewer.js` and `model.js` ([`REPORT_HTML`], [`crate::app::html`]);
 //! - the classification ([`write_classification`]): `classification.json`,
 //!   `classified_model.obj` + `.mtl`, `classified_model.png`,
 //!   `feature_space.png`;
@@ -46,6 +48,21 @@ pub const CLASSIFICATION: &str = "classification.json";
 pub const ELEMENT_REPORT: &str = "report.json";
 /// The print files' folder.
 pub const PRINT_DIR: &str = "print";
+/// The build plates' folder, in a print folder.
+pub const PLATES_DIR: &str = "plates";
+/// The whole model as glTF, in a run folder.
+pub const MODEL_GLB: &str = "model.glb";
+/// The report to explore in a browser.
+pub const REPORT_HTML: &str = "report.html";
+/// three.js and the viewer beside it, one classic script.
+pub const VIEWER_JS: &str = "viewer.js";
+/// `model.glb` as base64, one classic script.
+pub const MODEL_JS: &str = "model.js";
+
+/// The file of build plate `n`.
+pub fn plate_file_name(n: usize) -> String {
+    format!("plate_{n}.3mf")
+}
 
 /// The folder of element `folder` in a run folder, relative.
 pub fn element_folder(folder: &str) -> PathBuf {
@@ -163,17 +180,37 @@ pub fn write_cut_element(dir: &Path, clustered: &CutElement, deflection: Option<
     Ok(meshes)
 }
 
+/// A module's print files, as written.
+pub struct PrintFiles {
+    /// The module on the plate.
+    pub module_name: String,
+    /// Its opened formwork shell.
+    pub shell_name: String,
+    /// What is printed of it, for the build plates: the formwork's parts
+    /// where it comes off in parts (`<stem>_part_<k>`), else its shell
+    /// (`<stem>`); print orientation, millimetres.
+    pub printed: Vec<(String, Mesh)>,
+}
+
 /// A module's print files into `print_dir` (millimetres, as slicers
-/// expect); returns their names.
-pub fn write_print_files(print_dir: &Path, stem: &str, printed: &PrintedModule) -> Result<(String, String)> {
+/// expect).
+pub fn write_print_files(print_dir: &Path, stem: &str, printed: &PrintedModule) -> Result<PrintFiles> {
     create_dir(print_dir)?;
+    let mm = |m: &Mesh| m.map_positions(|x| x * PRINT_FILE_SCALE);
     let (module_name, shell_name) = print_file_names(stem);
-    write_stl(&print_dir.join(&module_name), &printed.module.map_positions(|x| x * PRINT_FILE_SCALE))?;
-    write_stl(&print_dir.join(&shell_name), &printed.shell.map_positions(|x| x * PRINT_FILE_SCALE))?;
+    write_stl(&print_dir.join(&module_name), &mm(&printed.module))?;
+    let shell = mm(&printed.shell);
+    write_stl(&print_dir.join(&shell_name), &shell)?;
+    let mut parts = Vec::new();
     for (k, part) in printed.formwork.iter().flat_map(|f| f.parts.iter()).enumerate() {
-        write_stl(&print_dir.join(part_file_name(stem, k)), &part.mesh.map_positions(|x| x * PRINT_FILE_SCALE))?;
+        let part = mm(&part.mesh);
+        write_stl(&print_dir.join(part_file_name(stem, k)), &part)?;
+        parts.push((format!("{stem}_part_{k}"), part));
     }
-    Ok((module_name, shell_name))
+    if parts.is_empty() {
+        parts.push((stem.to_string(), shell));
+    }
+    Ok(PrintFiles { module_name, shell_name, printed: parts })
 }
 
 /// What `classification.json` holds.

@@ -14,7 +14,7 @@
 //! times.
 
 use crate::app::config::Config;
-use crate::app::glb::{model_glb, GlbMesh, MODEL_GLB};
+use crate::app::glb::{model_glb, GlbMesh};
 use crate::app::html::write_report_html;
 use crate::app::layout::{self, element_folder, write_json, write_text};
 use crate::app::pipeline::{
@@ -217,7 +217,7 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
     write_text(&dir.path(layout::MODEL_REPORT_MD), &markdown)?;
     let glb: Vec<(&ElementRow, &[GlbMesh])> = report.elements.iter().zip(meshes.iter().map(Vec::as_slice)).collect();
     let glb = model_glb(&glb)?;
-    write_atomically(&dir.path(MODEL_GLB), |w| w.write_all(&glb))?;
+    write_atomically(&dir.path(layout::MODEL_GLB), |w| w.write_all(&glb))?;
     write_report_html(dir.staging(), &report, &markdown, &glb)?;
     write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text()?)?;
     let folder = dir.commit()?;
@@ -309,8 +309,7 @@ fn element_run(
             for (id, p) in e.printed.iter().enumerate() {
                 if let Ok(p) = p {
                     let stem = format!("module_{id}");
-                    layout::write_print_files(&print_dir, &stem, p)?;
-                    parts.extend(plates::printed_parts(&stem, p));
+                    parts.extend(layout::write_print_files(&print_dir, &stem, p)?.printed);
                 }
             }
             let mut row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);

@@ -10,9 +10,10 @@
 //! part larger than the bed, or taller than the build volume, is on no
 //! plate and is reported; the same parts give the same plates and bytes.
 
+use crate::app::layout::{plate_file_name, PLATES_DIR};
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::Mesh;
-use crate::stages::print::{PrintedModule, PrinterParams, PRINT_FILE_SCALE};
+use crate::stages::print::{PrinterParams, PRINT_FILE_SCALE};
 use rectangle_pack::{
     contains_smallest_box, pack_rects, volume_heuristic, GroupedRectsToPlace, RectToInsert, TargetBin,
 };
@@ -23,14 +24,6 @@ use std::path::Path;
 /// Space between parts on a plate, mm: room for a skirt and for the
 /// nozzle to pass.
 pub const PLATE_GAP_MM: f64 = 10.0;
-
-/// The folder of the plates, in a print folder.
-pub const PLATES_DIR: &str = "plates";
-
-/// The file of plate `n`.
-pub fn plate_file_name(n: usize) -> String {
-    format!("plate_{n}.3mf")
-}
 
 /// The plates written for a set of modules, for the reports.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -61,18 +54,8 @@ pub struct TooLarge {
     pub size_mm: [f64; 3],
 }
 
-/// What is printed of a module: the parts of its formwork where it comes
-/// off in parts, else its opened shell; named after the module, in print
-/// orientation, millimetres.
-pub fn printed_parts(stem: &str, printed: &PrintedModule) -> Vec<(String, Mesh)> {
-    let mm = |m: &Mesh| m.map_positions(|x| x * PRINT_FILE_SCALE);
-    match printed.formwork.as_ref().filter(|f| !f.parts.is_empty()) {
-        Some(f) => f.parts.iter().enumerate().map(|(k, p)| (format!("{stem}_part_{k}"), mm(&p.mesh))).collect(),
-        None => vec![(stem.to_string(), mm(&printed.shell))],
-    }
-}
-
-/// Arranges `meshes` (named parts, [`printed_parts`]) on the beds of
+/// Arranges `meshes` (named parts, [`crate::app::layout::PrintFiles`]'s
+/// `printed`) on the beds of
 /// `printer` and writes every plate into `print_dir/plates/`;
 /// `print_dir_name` is how the report names the print folder.
 pub fn write_plates(
