@@ -25,6 +25,7 @@ mod pipeline;
 mod print;
 mod print_sweep;
 mod readers_fuzz;
+mod shards;
 mod slicer;
 mod solid;
 mod voxel;

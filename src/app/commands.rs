@@ -64,7 +64,8 @@ pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> R
         return Err(Error::Unclassified { path: model.source.clone(), elements: failures });
     }
     let dir = OutputDir::create(out)?;
-    let json = layout::write_classification(&dir, &model.source, &classifier, &classifier_name, &classes)?;
+    let refs: Vec<_> = classes.iter().map(|(e, c)| (*e, c)).collect();
+    let json = layout::write_classification(&dir, &model.source, &classifier, &classifier_name, &refs)?;
     let folder = dir.commit()?;
     Ok(ClassifyOutput { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder })
 }

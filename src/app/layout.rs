@@ -36,6 +36,14 @@ use crate::stages::print::{PrintedModule, PRINT_FILE_SCALE};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// A shard's manifest in its folder ([`crate::app::shards`]).
+pub const SHARD_MANIFEST: &str = "shard.json";
+/// An element folder's module meshes.
+pub const MODULES_DIR: &str = "modules";
+/// The classification's files in a run folder ([`write_classification`]).
+pub const CLASSIFICATION_FILES: [&str; 5] =
+    [CLASSIFICATION, "classified_model.obj", "classified_model.mtl", "classified_model.png", "feature_space.png"];
+
 /// The model's report, JSON.
 pub const MODEL_REPORT: &str = "report.json";
 /// The model's report for people.
@@ -58,6 +66,11 @@ pub const REPORT_HTML: &str = "report.html";
 pub const VIEWER_JS: &str = "viewer.js";
 /// `model.glb` as base64, one classic script.
 pub const MODEL_JS: &str = "model.js";
+
+/// A module's OBJ in [`MODULES_DIR`].
+pub fn module_obj_name(id: usize) -> String {
+    format!("module_{id}.obj")
+}
 
 /// The file of build plate `n`.
 pub fn plate_file_name(n: usize) -> String {
@@ -124,13 +137,13 @@ fn create_dir(dir: &Path) -> Result<()> {
 /// Module meshes in place into `dir`: `modules/module_<id>.obj` and `.stl`
 /// and `modules.ply` (a colour per module).
 pub fn write_modules(dir: &Path, meshes: &[Mesh]) -> Result<()> {
-    let modules = dir.join("modules");
+    let modules = dir.join(MODULES_DIR);
     create_dir(&modules)?;
     let mut combined = Mesh::default();
     let mut colours = Vec::new();
     for (id, mesh) in meshes.iter().enumerate() {
         let name = format!("module_{id}");
-        write_obj(&modules.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh, material: None }], None)?;
+        write_obj(&modules.join(module_obj_name(id)), &[ObjGroup { name: &name, mesh, material: None }], None)?;
         write_stl(&modules.join(format!("{name}.stl")), mesh)?;
         combined.append(mesh);
         colours.extend(std::iter::repeat_n(module_colour(id), mesh.positions.len()));
@@ -232,9 +245,9 @@ pub fn write_classification(
     source: &Path,
     classifier: &ModelFile,
     classifier_name: &str,
-    classes: &[(&crate::foundation::mesh::Element, ElementClass)],
+    classes: &[(&crate::foundation::mesh::Element, &ElementClass)],
 ) -> Result<String> {
-    let elements: Vec<&ElementClass> = classes.iter().map(|(_, c)| c).collect();
+    let elements: Vec<&ElementClass> = classes.iter().map(|(_, c)| *c).collect();
     let file = ClassificationFile { file: source.display().to_string(), classifier: classifier_name, elements };
     let json = to_json(&file);
     write_text(&out.path(CLASSIFICATION), &json)?;
@@ -261,7 +274,7 @@ pub fn write_classification(
         .collect();
     let title = format!("{}: classified", source.display());
     render_png(&out.path("classified_model.png"), &items, &View::default(), &title, &legend)?;
-    let owned: Vec<ElementClass> = classes.iter().map(|(_, c)| c.clone()).collect();
+    let owned: Vec<ElementClass> = classes.iter().map(|(_, c)| (*c).clone()).collect();
     write_feature_plot(&out.path("feature_space.png"), &classifier.model, &classifier.samples, &owned)?;
     Ok(json)
 }

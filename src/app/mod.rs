@@ -6,7 +6,8 @@
 //! [`model`] (a whole model: [`model::run_model`]), [`commands`] (the
 //! single-stage commands), [`layout`] (every file and folder name and the
 //! shared writers), [`plates`] (3MF build plates), [`glb`] (`model.glb`),
-//! [`html`] (`report.html`), [`advice`] (errors worded in `swarmcast.toml`
+//! [`html`] (`report.html`), [`shards`] (a run in shards), [`merge`]
+//! (their folders into one), [`advice`] (errors worded in `swarmcast.toml`
 //! terms).
 //!
 //! Invariant: imports foundations and stages; nothing below imports it.
@@ -17,6 +18,8 @@ pub mod config;
 pub mod glb;
 pub mod html;
 pub mod layout;
+pub mod merge;
 pub mod model;
 pub mod pipeline;
 pub mod plates;
+pub mod shards;

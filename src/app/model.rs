@@ -1,17 +1,25 @@
 //! `run_model`: every element of a building model through the pipeline,
 //! written as one run folder ([`crate::app::layout`]).
 //!
-//! **Input → output:** a model file's bytes and a [`Config`] → a folder
-//! with the classification, every element's modules, print files and
-//! report, and the model report ([`ModelRun`]). Defective elements are
-//! reported and left out; the others go on. An element that fails at any
-//! stage, or panics, fails alone: its row says where and why, and its
-//! folder is removed.
+//! **Input → output:** a model file's bytes, a [`Config`] and
+//! [`RunOptions`] → a folder with the classification, every element's
+//! modules, print files and report, and the model report ([`ModelRun`]).
+//! Defective elements are reported and left out; the others go on. An
+//! element that fails at any stage, or panics, fails alone: its row says
+//! where and why, and its folder is removed. With a shard, only that
+//! shard's elements run and the folder gets `shard.json`
+//! ([`crate::app::shards`]; their merge: [`crate::app::merge`]).
+//!
+//! **Resume:** each finished element leaves an [`ElementRecord`] in the
+//! working folder; a run of the same target after a kill takes that folder
+//! over and keeps the elements whose records match ([`element_key`]).
+//! [`finish_run`] writes the model's files from the rows and the element
+//! folders, for a run, a resumed run and a merge alike.
 //!
 //! Invariants: the folder is assembled beside its destination and renamed
 //! into place only when complete; the outputs do not depend on the thread
-//! count (elements run in parallel, results in model order) and hold no
-//! times.
+//! count, on resuming or on sharding (elements run in parallel, results in
+//! model order) and hold no times.
 
 use crate::app::config::Config;
 use crate::app::glb::{model_glb, GlbMesh};
@@ -21,8 +29,9 @@ use crate::app::pipeline::{
     printed_element, standard_element, Ctx, ElementFailure, ElementRow, InputFile, ModelReport, StageTimes,
 };
 use crate::app::plates;
+use crate::app::shards::{assign, element_cost, sha256_hex, ElementRecord, PlannedElement, ShardManifest, ShardSpec};
 use crate::foundation::error::{Error, Result};
-use crate::foundation::mesh::io::{read_raw_bytes, Format, Unit};
+use crate::foundation::mesh::io::{read_raw_bytes, read_written_obj, Format, Unit};
 use crate::foundation::mesh::{prepare_element, Element, HygieneParams, Model};
 use crate::foundation::output::{write_atomically, OutputDir};
 use crate::stages::agents::{convergence_plot, AgentParams, StepMetrics, VariantMetrics};
@@ -54,6 +63,9 @@ pub trait Progress: Sync {
     fn stage(&self, _element: &str, _stage: &str) {}
     /// Element `element` finished: `Ok(modules)` or the stage it failed at.
     fn finished(&self, _element: &str, _outcome: std::result::Result<usize, &str>) {}
+    /// `elements` of those to run were finished by a killed run and are
+    /// kept (before the first is reported finished).
+    fn resumed(&self, _elements: usize) {}
 }
 
 /// No progress shown.
@@ -83,9 +95,13 @@ pub struct ModelRun {
     pub report_json: String,
     /// The folder written.
     pub folder: PathBuf,
-    /// Each finished element's stage times (never written: outputs stay
-    /// identical from run to run).
+    /// Each element computed by this run: its stage times (never written:
+    /// outputs stay identical from run to run).
     pub times: Vec<(String, StageTimes)>,
+    /// Elements a killed run had finished, kept rather than computed.
+    pub resumed: usize,
+    /// Elements this run computed (failed ones included).
+    pub computed: usize,
 }
 
 impl ModelRun {
@@ -113,9 +129,63 @@ pub fn load_classifier(config: &Config) -> Result<(ModelFile, String)> {
     }
 }
 
-/// Every element of `input` through the pipeline into the folder `out`.
-pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn Progress) -> Result<ModelRun> {
-    config.apply_limits();
+/// How a run is split and continued.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunOptions {
+    /// Only this shard's elements ([`crate::app::shards`]); the folder
+    /// also gets `shard.json` for the merge.
+    pub shard: Option<ShardSpec>,
+    /// Computes every element again, ignoring the finished elements a
+    /// killed run of the same folder left.
+    pub fresh: bool,
+}
+
+/// A model read and classified: what every shard of a run shares.
+pub struct ClassifiedModel {
+    /// The elements that could be read.
+    pub model: Model,
+    /// Each classified element: its index in `model` and class.
+    pub classes: Vec<(usize, ElementClass)>,
+    /// Each classified element's folder under `elements/`.
+    pub folders: Vec<String>,
+    /// Elements that could not be read or classified, in that order.
+    pub failed: Vec<ElementFailure>,
+    /// The input file's name, hash, size and unit.
+    pub input: InputFile,
+    /// The classifier.
+    pub classifier: ModelFile,
+    /// Its name for the report.
+    pub classifier_name: String,
+}
+
+impl ClassifiedModel {
+    /// The classified elements with their classes, in model order.
+    pub fn elements(&self) -> impl Iterator<Item = (&Element, &ElementClass)> {
+        self.classes.iter().map(|(i, c)| (&self.model.elements[*i], c))
+    }
+
+    /// Every classified element with its folder, estimated cost and shard
+    /// of `count`.
+    pub fn plan(&self, config: &Config, count: usize) -> Vec<PlannedElement> {
+        let costs: Vec<f64> = self.elements().map(|(e, c)| element_cost(e.mesh().signed_volume(), c, config)).collect();
+        let shards = assign(&costs, count);
+        self.elements()
+            .zip(&self.folders)
+            .zip(costs.iter().zip(shards))
+            .map(|(((e, _), folder), (&cost_s, shard))| PlannedElement {
+                name: e.name().into(),
+                folder: folder.clone(),
+                cost_s,
+                shard,
+            })
+            .collect()
+    }
+}
+
+/// Reads and classifies every element of `input` (an element that cannot
+/// be read or classified is a failure; a model with none readable is an
+/// error).
+pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedModel> {
     let (classifier, classifier_name) = load_classifier(config)?;
     let source = &input.source;
     let raw = read_raw_bytes(source, input.bytes, input.format, input.unit)?;
@@ -138,9 +208,11 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
     }
     let model = Model { source: source.clone(), elements };
     let mut classes = Vec::new();
-    for (e, c) in model.elements.iter().zip(classify_model(&model, &classifier.model, &config.classify.features)) {
+    for (i, (e, c)) in
+        model.elements.iter().zip(classify_model(&model, &classifier.model, &config.classify.features)).enumerate()
+    {
         match c {
-            Ok(c) => classes.push((e, c)),
+            Ok(c) => classes.push((i, c)),
             Err(err) => failed.push(ElementFailure {
                 name: e.name().into(),
                 stage: "classifying".into(),
@@ -149,16 +221,91 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
             }),
         }
     }
-    check_imported(config, &classes, source)?;
+    let folders = layout::file_names(classes.iter().map(|(i, _)| model.elements[*i].name()));
+    let input = InputFile {
+        file: source.display().to_string(),
+        sha256: sha256_hex(input.bytes),
+        bytes: input.bytes.len(),
+        unit: format!("{:?}", input.unit).to_lowercase(),
+    };
+    Ok(ClassifiedModel { model, classes, folders, failed, input, classifier, classifier_name })
+}
 
-    let dir = OutputDir::create(out)?;
-    layout::write_classification(&dir, source, &classifier, &classifier_name, &classes)?;
-    let folders = layout::file_names(classes.iter().map(|(e, _)| e.name()));
-    progress.start(classes.len());
-    let outcomes: Vec<Outcome> = classes
+/// What a run's outcome of an element is kept under: SHA-256 of
+/// swarmcast's version, the configuration (`swarmcast.toml`'s text), and
+/// the element's name, folder, class and mesh (to the bit). Another
+/// version, configuration or element gives another key, so nothing stale
+/// is resumed.
+pub fn element_key(config_text: &str, element: &Element, class: &ElementClass, folder: &str) -> String {
+    let mut h = Sha256::new();
+    for part in [env!("CARGO_PKG_VERSION"), config_text, element.name(), folder, &layout::to_json(class)] {
+        h.update((part.len() as u64).to_le_bytes());
+        h.update(part.as_bytes());
+    }
+    let mesh = element.mesh();
+    h.update((mesh.positions.len() as u64).to_le_bytes());
+    for p in &mesh.positions {
+        for v in p.to_array() {
+            h.update(v.to_bits().to_le_bytes());
+        }
+    }
+    for t in &mesh.triangles {
+        for i in t {
+            h.update(i.to_le_bytes());
+        }
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Every element of `input` (or of `options.shard`) through the pipeline
+/// into the folder `out`. Unless `options.fresh`, the finished elements of
+/// a killed run of the same folder, input element, configuration and
+/// version are kept and only the others are computed.
+pub fn run_model(
+    input: &ModelInput,
+    config: &Config,
+    out: &Path,
+    progress: &dyn Progress,
+    options: &RunOptions,
+) -> Result<ModelRun> {
+    config.apply_limits();
+    let c = classify_input(input, config)?;
+    let source = &input.source;
+    check_imported(config, &c, source)?;
+    let config_text = config.to_toml_text()?;
+    let count = options.shard.map_or(1, |s| s.count);
+    let plan = c.plan(config, count);
+    let mine: Vec<usize> =
+        (0..plan.len()).filter(|&i| options.shard.is_none_or(|s| plan[i].shard == s.index)).collect();
+    let keys: Vec<String> = mine
+        .iter()
+        .map(|&i| {
+            let (e, class) = (&c.model.elements[c.classes[i].0], &c.classes[i].1);
+            element_key(&config_text, e, class, &plan[i].folder)
+        })
+        .collect();
+
+    let dir = if options.fresh { OutputDir::create(out)? } else { OutputDir::create_resuming(out)? };
+    let records = dir.records()?;
+    let kept = if dir.resumed() { keep_finished(&dir, &records, &mine, &plan, &keys)? } else { vec![None; mine.len()] };
+    layout::write_classification(&dir, source, &c.classifier, &c.classifier_name, &c.elements().collect::<Vec<_>>())?;
+    progress.start(mine.len());
+    let resumed = kept.iter().filter(|k| k.is_some()).count();
+    if resumed > 0 {
+        progress.resumed(resumed);
+    }
+    let outcomes: Vec<(ElementRecord, Option<StageTimes>)> = mine
         .par_iter()
-        .zip(&folders)
-        .map(|((element, class), folder)| {
+        .zip(keys)
+        .zip(kept)
+        .map(|((&i, key), kept)| {
+            let (element, class) = (&c.model.elements[c.classes[i].0], &c.classes[i].1);
+            if let Some(outcome) = kept {
+                progress
+                    .finished(element.name(), outcome.as_ref().map(|r| r.modules.len()).map_err(|f| f.stage.as_str()));
+                return (ElementRecord { key, outcome }, None);
+            }
+            let folder = &plan[i].folder;
             // A panic is a bug, but it stays with its element: the others finish.
             let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                 element_run(element, class, folder, &dir, config, progress, source)
@@ -179,59 +326,167 @@ pub fn run_model(input: &ModelInput, config: &Config, out: &Path, progress: &dyn
             if outcome.is_err() {
                 // No half-written folder: the report says what failed.
                 let _ = std::fs::remove_dir_all(dir.staging().join(element_folder(folder)));
-            } else {
+            }
+            let (outcome, times) = match outcome {
+                Ok((row, times)) => (Ok(row), Some(times)),
+                Err(f) => (Err(f), None),
+            };
+            let record = ElementRecord { key, outcome };
+            // Kept for a run that resumes this one; best effort.
+            let _ = write_json(&records.join(format!("{folder}.json")), &record);
+            if record.outcome.is_ok() {
                 crate::foundation::output::test_pause("element-written");
             }
-            let verdict = match &outcome {
-                Ok((row, _, _)) => Ok(row.modules.len()),
-                Err(f) => Err(f.stage.as_str()),
-            };
+            let verdict = record.outcome.as_ref().map(|r| r.modules.len()).map_err(|f| f.stage.as_str());
             progress.finished(element.name(), verdict);
-            outcome
+            (record, times)
         })
         .collect();
 
     let mut rows = Vec::new();
+    let mut failed = c.failed.clone();
     let mut times = Vec::new();
-    let mut meshes = Vec::new();
-    for o in outcomes {
-        match o {
-            Ok((row, t, m)) => {
-                times.push((row.name.clone(), t));
-                rows.push(row);
-                meshes.push(m);
+    for (record, t) in &outcomes {
+        match &record.outcome {
+            Ok(row) => {
+                if let Some(t) = t {
+                    times.push((row.name.clone(), *t));
+                }
+                rows.push(row.clone());
             }
-            Err(f) => failed.push(f),
+            Err(f) => failed.push(f.clone()),
         }
     }
-    let input_file = InputFile {
-        file: source.display().to_string(),
-        sha256: Sha256::digest(input.bytes).iter().map(|b| format!("{b:02x}")).collect(),
-        bytes: input.bytes.len(),
-        unit: format!("{:?}", input.unit).to_lowercase(),
-    };
-    let report = ModelReport::new(input_file, classifier_name, config.clone(), rows, failed);
+    let manifest = options.shard.map(|shard| ShardManifest {
+        swarmcast_version: env!("CARGO_PKG_VERSION").into(),
+        input: c.input.clone(),
+        classifier: c.classifier_name.clone(),
+        config_sha256: sha256_hex(config_text.as_bytes()),
+        config: config.clone(),
+        shard,
+        elements: plan.clone(),
+        model_failures: c.failed.clone(),
+        outcomes: mine.iter().copied().zip(outcomes.into_iter().map(|(r, _)| r)).collect(),
+    });
+    let mut run = finish_run(dir, c.input, c.classifier_name, config, rows, failed, manifest.as_ref(), times)?;
+    (run.resumed, run.computed) = (resumed, mine.len() - resumed);
+    Ok(run)
+}
+
+/// Of the elements `mine` (keys `keys`), those a killed run of the taken
+/// over folder finished: their outcome where its record has the same key
+/// (and, for a finished element, its folder is there). Everything else the
+/// folder holds is removed, so that it ends as a fresh run would write it.
+fn keep_finished(
+    dir: &OutputDir,
+    records: &Path,
+    mine: &[usize],
+    plan: &[PlannedElement],
+    keys: &[String],
+) -> Result<Vec<Option<std::result::Result<ElementRow, ElementFailure>>>> {
+    let staging = dir.staging();
+    let kept: Vec<Option<std::result::Result<ElementRow, ElementFailure>>> = mine
+        .iter()
+        .zip(keys)
+        .map(|(&i, key)| {
+            let folder = &plan[i].folder;
+            let text = std::fs::read_to_string(records.join(format!("{folder}.json"))).ok()?;
+            let record: ElementRecord = serde_json::from_str(&text).ok()?;
+            let folder_there = staging.join(element_folder(folder)).is_dir();
+            (record.key == *key && (record.outcome.is_err() || folder_there)).then_some(record.outcome)
+        })
+        .collect();
+    let keep: std::collections::BTreeSet<&str> = mine
+        .iter()
+        .zip(&kept)
+        .filter(|(_, k)| k.as_ref().is_some_and(|o| o.is_ok()))
+        .map(|(&i, _)| plan[i].folder.as_str())
+        .collect();
+    let io = |path: &Path, e| Error::io(path, e);
+    for entry in std::fs::read_dir(staging).map_err(|e| io(staging, e))? {
+        let entry = entry.map_err(|e| io(staging, e))?;
+        let path = entry.path();
+        if entry.file_name() == "elements" && path.is_dir() {
+            for e in std::fs::read_dir(&path).map_err(|e| io(&path, e))? {
+                let e = e.map_err(|e| io(&path, e))?;
+                if !e.file_name().to_str().is_some_and(|n| keep.contains(n)) {
+                    remove_any(&e.path())?;
+                }
+            }
+        } else {
+            remove_any(&path)?;
+        }
+    }
+    for entry in std::fs::read_dir(records).map_err(|e| io(records, e))? {
+        let path = entry.map_err(|e| io(records, e))?.path();
+        let folder = path.file_stem().and_then(|s| s.to_str()).unwrap_or("");
+        let ours = mine.iter().zip(&kept).any(|(&i, k)| k.is_some() && plan[i].folder == folder);
+        if !ours {
+            remove_any(&path)?;
+        }
+    }
+    Ok(kept)
+}
+
+fn remove_any(path: &Path) -> Result<()> {
+    let removed = if path.is_dir() { std::fs::remove_dir_all(path) } else { std::fs::remove_file(path) };
+    removed.map_err(|e| Error::io(path, e))
+}
+
+/// The model's files of a run folder whose element folders are in place:
+/// `report.json`, `report.md`, `model.glb` (from the modules' OBJ files,
+/// which hold every position to the bit), `report.html`, `swarmcast.toml`
+/// and, for a shard, `shard.json`; then the folder is committed. `run`,
+/// a resumed run and the merge of shards all end here, so they write the
+/// same bytes.
+#[allow(clippy::too_many_arguments)]
+pub fn finish_run(
+    dir: OutputDir,
+    input: InputFile,
+    classifier_name: String,
+    config: &Config,
+    rows: Vec<ElementRow>,
+    failed: Vec<ElementFailure>,
+    manifest: Option<&ShardManifest>,
+    times: Vec<(String, StageTimes)>,
+) -> Result<ModelRun> {
+    let report = ModelReport::new(input, classifier_name, config.clone(), rows, failed);
     let report_json = layout::to_json(&report);
     write_text(&dir.path(layout::MODEL_REPORT), &report_json)?;
     let markdown = report.markdown();
     write_text(&dir.path(layout::MODEL_REPORT_MD), &markdown)?;
+    let meshes: Vec<Vec<GlbMesh>> = report
+        .elements
+        .iter()
+        .map(|row| {
+            // `folder` is relative to the run folder (`elements/<name>`).
+            let modules = dir.path(&row.folder).join(layout::MODULES_DIR);
+            (0..row.modules.len())
+                .map(|id| read_written_obj(&modules.join(layout::module_obj_name(id))).map(|m| GlbMesh::from(&m)))
+                .collect()
+        })
+        .collect::<Result<_>>()?;
     let glb: Vec<(&ElementRow, &[GlbMesh])> = report.elements.iter().zip(meshes.iter().map(Vec::as_slice)).collect();
     let glb = model_glb(&glb)?;
+    drop(meshes);
     write_atomically(&dir.path(layout::MODEL_GLB), |w| w.write_all(&glb))?;
     write_report_html(dir.staging(), &report, &markdown, &glb)?;
     write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text()?)?;
+    if let Some(m) = manifest {
+        write_json(&dir.path(layout::SHARD_MANIFEST), m)?;
+    }
     let folder = dir.commit()?;
-    Ok(ModelRun { report, report_json, folder, times })
+    Ok(ModelRun { report, report_json, folder, times, resumed: 0, computed: 0 })
 }
 
 /// What one element's worker hands back.
-type Outcome = std::result::Result<(ElementRow, StageTimes, Vec<GlbMesh>), ElementFailure>;
+type Outcome = std::result::Result<(ElementRow, StageTimes), ElementFailure>;
 
 /// Every imported deflection names a printed-formwork element of the model
 /// and a file that exists (a misspelt name would silently fall back).
-fn check_imported(config: &Config, classes: &[(&Element, ElementClass)], source: &Path) -> Result<()> {
+fn check_imported(config: &Config, classified: &ClassifiedModel, source: &Path) -> Result<()> {
     for (name, imported) in &config.deflection.imported {
-        let problem = match classes.iter().find(|(e, _)| e.name() == name) {
+        let problem = match classified.elements().find(|(e, _)| e.name() == name) {
             None => format!("{} has no element called `{name}`", source.display()),
             Some((_, c)) if c.class == Class::Standard => {
                 format!("`{name}` is a standard element (divided by planes, no deflection)")
@@ -281,7 +536,7 @@ fn element_run(
         progress.stage(element, now);
     };
     let ctx = Ctx { on_stage: Some(&record) };
-    let result = (|| -> Result<(ElementRow, StageTimes, Vec<GlbMesh>)> {
+    let result = (|| -> Result<(ElementRow, StageTimes)> {
         let relative = element_folder(folder);
         let dir = out.staging().join(&relative);
         std::fs::create_dir_all(&dir).map_err(|e| Error::Io { path: dir.clone(), source: e })?;
@@ -295,7 +550,7 @@ fn element_run(
             layout::render_modules(&dir.join("modules.png"), &meshes, &title)?;
             let row = ElementRow::standard(name, class.class, class.probabilities, relative, &e);
             write_json(&dir.join(layout::ELEMENT_REPORT), &row)?;
-            Ok((row, e.times, meshes.iter().map(GlbMesh::from).collect()))
+            Ok((row, e.times))
         } else {
             let e = printed_element(element.mesh(), config, &ctx, name)?;
             record(name, "writing");
@@ -322,7 +577,7 @@ fn element_run(
                 steps_of_best: &m.run.steps,
             };
             write_json(&dir.join(layout::ELEMENT_REPORT), &detail)?;
-            Ok((row, m.times, meshes.iter().map(GlbMesh::from).collect()))
+            Ok((row, m.times))
         }
     })();
     result.map_err(|e| ElementFailure {

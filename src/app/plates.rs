@@ -17,7 +17,7 @@ use crate::stages::print::{PrinterParams, PRINT_FILE_SCALE};
 use rectangle_pack::{
     contains_smallest_box, pack_rects, volume_heuristic, GroupedRectsToPlace, RectToInsert, TargetBin,
 };
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -26,7 +26,7 @@ use std::path::Path;
 pub const PLATE_GAP_MM: f64 = 10.0;
 
 /// The plates written for a set of modules, for the reports.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlateReport {
     /// The printer's bed and build height, mm.
     pub bed_mm: [f64; 3],
@@ -37,7 +37,7 @@ pub struct PlateReport {
 }
 
 /// One plate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlateRow {
     /// Its 3MF file, relative to the print folder's parent.
     pub file: String,
@@ -46,7 +46,7 @@ pub struct PlateRow {
 }
 
 /// A part the bed cannot hold.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TooLarge {
     /// The part's name.
     pub part: String,

@@ -11,6 +11,7 @@ mod modularize;
 mod options;
 mod print;
 mod run;
+mod shards;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,10 @@ enum Command {
     /// The whole pipeline on every element of a model: classified model,
     /// modules, formwork shells, report.
     Run(run::RunArgs),
+    /// How `run --shard I/N` shares a model's elements among N shards, by estimated cost.
+    Plan(shards::PlanArgs),
+    /// Shard folders of one run into the folder the unsharded run writes.
+    Merge(shards::MergeArgs),
     /// `run` on the embedded sample model (the README's first command).
     Demo(run::DemoArgs),
     /// The configuration file of `run`: `--print-defaults` writes every parameter.
@@ -62,13 +67,15 @@ pub(crate) fn main() -> ExitCode {
     // `run` and `demo` take their settings from swarmcast.toml, the other
     // commands from options: each is advised in its own terms.
     let advise = match cli.command {
-        Command::Run(_) | Command::Demo(_) => swarmcast::app::advice::advice,
+        Command::Run(_) | Command::Demo(_) | Command::Plan(_) | Command::Merge(_) => swarmcast::app::advice::advice,
         _ => advice::advice,
     };
     let result = match cli.command {
         Command::Info(args) => info::run(&args),
         Command::Run(args) => run::run(&args),
         Command::Demo(args) => run::demo(&args),
+        Command::Plan(args) => shards::plan(&args),
+        Command::Merge(args) => shards::merge(&args),
         Command::Config(args) => run::config(&args),
         Command::Fixtures(args) => fixtures::run(&args),
         Command::Train(args) => train::run(&args),

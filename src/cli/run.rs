@@ -19,8 +19,9 @@ use std::process::ExitCode;
 use std::sync::Mutex;
 use std::time::Instant;
 use swarmcast::app::config::Config;
-use swarmcast::app::model::{run_model, ModelInput, ModelRun, Progress, RunStatus};
+use swarmcast::app::model::{run_model, ModelInput, ModelRun, Progress, RunOptions, RunStatus};
 use swarmcast::app::pipeline::StageTimes;
+use swarmcast::app::shards::ShardSpec;
 use swarmcast::foundation::mesh::io::{Format, Unit};
 
 /// Options shared by `run` and `demo`.
@@ -44,6 +45,11 @@ pub(crate) struct PipelineArgs {
     /// the outputs stay identical from run to run).
     #[arg(long)]
     timings: bool,
+    /// Compute every element again: ignore the elements a killed run of
+    /// the same --out finished (by default they are kept and only the rest
+    /// is computed).
+    #[arg(long)]
+    fresh: bool,
 }
 
 #[derive(Args)]
@@ -57,6 +63,17 @@ pub(crate) struct RunArgs {
     /// Length unit of the model file.
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
+    /// Run only shard I of N (counted from 0), writing a shard folder for
+    /// `swarmcast merge`. Without it, a Slurm array task
+    /// (SLURM_ARRAY_TASK_ID) or a Kubernetes Indexed Job pod
+    /// (JOB_COMPLETION_INDEX, with --shards) runs its own shard.
+    #[arg(long, value_name = "I/N", value_parser = ShardSpec::parse)]
+    shard: Option<ShardSpec>,
+    /// The number of shards where the scheduler does not tell it
+    /// (Kubernetes' JOB_COMPLETION_INDEX); with Slurm it replaces
+    /// SLURM_ARRAY_TASK_COUNT.
+    #[arg(long, value_name = "N", conflicts_with = "shard", value_parser = clap::value_parser!(u32).range(1..))]
+    shards: Option<u32>,
     #[command(flatten)]
     common: PipelineArgs,
 }
@@ -88,7 +105,15 @@ pub(crate) fn run(args: &RunArgs) -> Result<ExitCode> {
     let (model, out) = (args.model.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
     let bytes = std::fs::read(model).with_context(|| format!("{}: cannot read", model.display()))?;
     let input = ModelInput { source: model.clone(), bytes: &bytes, format: Format::of(model)?, unit: args.unit };
-    pipeline(&input, &config, out, &args.common)
+    let shard = match args.shard {
+        Some(s) => Some(s),
+        None => ShardSpec::from_env(|k| std::env::var(k).ok(), args.shards.map(|n| n as usize))
+            .map_err(|e| anyhow::anyhow!("the shard of this array task: {e}"))?,
+    };
+    if shard.is_none() && args.shards.is_some() {
+        anyhow::bail!("--shards N needs JOB_COMPLETION_INDEX or SLURM_ARRAY_TASK_ID in the environment; give --shard I/N to run one shard by hand");
+    }
+    pipeline(&input, &config, out, &args.common, shard)
 }
 
 pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
@@ -99,7 +124,7 @@ pub(crate) fn demo(args: &DemoArgs) -> Result<ExitCode> {
         format: Format::Obj,
         unit: Unit::M,
     };
-    pipeline(&input, &config, &args.out, &args.common)
+    pipeline(&input, &config, &args.out, &args.common, None)
 }
 
 /// The configuration, or `None` after `--print-config` printed it.
@@ -109,31 +134,54 @@ fn load(args: &PipelineArgs) -> Result<Option<Config>> {
     args.config.load(options)
 }
 
-fn pipeline(input: &ModelInput, config: &Config, out: &Path, args: &PipelineArgs) -> Result<ExitCode> {
+fn pipeline(
+    input: &ModelInput,
+    config: &Config,
+    out: &Path,
+    args: &PipelineArgs,
+    shard: Option<ShardSpec>,
+) -> Result<ExitCode> {
     let start = Instant::now();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()
         .context("starting the worker threads")?;
     let progress = Bars::new(args.quiet || args.json);
-    let done = pool.install(|| run_model(input, config, out, &progress))?;
+    let options = RunOptions { shard, fresh: args.fresh };
+    let done = pool.install(|| run_model(input, config, out, &progress, &options))?;
     progress.clear();
     if args.json {
         print!("{}", done.report_json);
     } else if !args.quiet {
+        if let Some(s) = shard {
+            println!(
+                "shard {}/{} ({} elements of the model's)",
+                s.index,
+                s.count,
+                done.report.elements.len() + done.report.failed.len()
+            );
+        }
         summary(&done, start.elapsed().as_secs_f64());
+        if done.resumed > 0 {
+            println!("resumed: {} elements kept from an interrupted run, {} computed", done.resumed, done.computed);
+        }
     }
     if args.timings {
         print_timings(&done.times);
     }
-    Ok(match done.status() {
+    Ok(exit_code(&done))
+}
+
+/// The exit code of a written run (see the module docs).
+pub(crate) fn exit_code(done: &ModelRun) -> ExitCode {
+    match done.status() {
         RunStatus::Complete => ExitCode::SUCCESS,
         RunStatus::Flagged => ExitCode::from(3),
         RunStatus::ElementFailed => ExitCode::from(4),
-    })
+    }
 }
 
-fn summary(done: &ModelRun, seconds: f64) {
+pub(crate) fn summary(done: &ModelRun, seconds: f64) {
     let report = &done.report;
     println!("{}: {} elements", report.input.file, report.elements.len() + report.failed.len());
     for e in &report.elements {
@@ -199,6 +247,7 @@ struct Bars {
     multi: MultiProgress,
     overall: ProgressBar,
     lines: Mutex<BTreeMap<String, ProgressBar>>,
+    quiet: bool,
 }
 
 impl Bars {
@@ -211,7 +260,7 @@ impl Bars {
                 .expect("a valid template")
                 .progress_chars("=> "),
         );
-        Bars { multi, overall, lines: Mutex::new(BTreeMap::new()) }
+        Bars { multi, overall, lines: Mutex::new(BTreeMap::new()), quiet: hidden }
     }
 
     fn clear(&self) {
@@ -233,6 +282,16 @@ impl Progress for Bars {
             bar
         });
         line.set_message(format!("{element}: {stage}"));
+    }
+
+    fn resumed(&self, elements: usize) {
+        if !self.quiet {
+            self.multi.suspend(|| {
+                eprintln!(
+                    "resuming: {elements} elements an interrupted run finished are kept (--fresh computes them again)"
+                )
+            });
+        }
     }
 
     fn finished(&self, element: &str, outcome: std::result::Result<usize, &str>) {

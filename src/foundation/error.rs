@@ -146,6 +146,12 @@ pub enum Error {
         /// What is wrong, naming the element where it concerns one.
         problem: FieldImportProblem,
     },
+    /// Shard folders that do not make one run.
+    #[error("cannot merge: {detail}")]
+    Merge {
+        /// Which folders and what differs.
+        detail: String,
+    },
     /// No element of a model file could be read.
     #[error("{}: no element could be read:\n  {}", path.display(), elements.join("\n  "))]
     NoReadableElements {

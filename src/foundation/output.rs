@@ -20,6 +20,11 @@
 //! a readable owner, those older than 24 hours), after moving an earlier
 //! output that was left aside back into place if `<target>` is missing.
 //!
+//! [`OutputDir::create_resuming`] instead takes over the newest such
+//! working folder that holds resume records ([`OutputDir::records`], kept
+//! beside the output, never in it), so a killed run can be continued; the
+//! records are dropped when the folder is committed.
+//!
 //! An existing folder is only replaced if swarmcast made it (it holds
 //! [`OutputDir::MARKER`]), so nothing a user put there is lost.
 //!
@@ -79,6 +84,8 @@ pub struct OutputDir {
     target: PathBuf,
     /// The working folder is gone or no longer ours to remove.
     done: bool,
+    /// Taken over from a killed run.
+    resumed: bool,
 }
 
 impl OutputDir {
@@ -89,6 +96,19 @@ impl OutputDir {
     /// not an earlier swarmcast output folder (or an empty folder). Working
     /// folders that a killed run left beside `target` are removed first.
     pub fn create(target: &Path) -> Result<OutputDir> {
+        OutputDir::start(target, false)
+    }
+
+    /// As [`OutputDir::create`], but a working folder that a killed run of
+    /// the same target left is taken over with what it holds (the newest
+    /// one that has resume records, [`OutputDir::records`]) instead of
+    /// being removed ([`OutputDir::resumed`] tells whether one was).
+    pub fn create_resuming(target: &Path) -> Result<OutputDir> {
+        OutputDir::start(target, true)
+    }
+
+    fn start(target: &Path, resume: bool) -> Result<OutputDir> {
+        let adopted = if resume { adopt_leftover(target) } else { None };
         clean_leftovers(target);
         if target.exists() {
             let problem = if !target.is_dir() {
@@ -102,12 +122,37 @@ impl OutputDir {
                 return Err(Error::Output { path: target.into(), problem });
             }
         }
+        if let Some(work) = adopted {
+            return Ok(OutputDir {
+                staging: work.join(CONTENT),
+                work,
+                target: target.to_path_buf(),
+                done: false,
+                resumed: true,
+            });
+        }
         let parent = parent_of(target);
         std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
         let work = make_work_dir(target, STAGING)?;
-        let dir = OutputDir { staging: work.join(CONTENT), work, target: target.to_path_buf(), done: false };
+        let dir =
+            OutputDir { staging: work.join(CONTENT), work, target: target.to_path_buf(), done: false, resumed: false };
         make_output_dir(&dir.staging).map_err(|e| Error::io(&dir.staging, e))?;
         test_pause("staging-created");
+        Ok(dir)
+    }
+
+    /// Whether this folder was taken over from a killed run (its files are
+    /// that run's until replaced).
+    pub fn resumed(&self) -> bool {
+        self.resumed
+    }
+
+    /// Where a run keeps records of finished work for a later run to
+    /// resume from: in the working folder, beside the output, so they are
+    /// never part of it, and gone with the working folder on commit.
+    pub fn records(&self) -> Result<PathBuf> {
+        let dir = self.work.join(RECORDS);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         Ok(dir)
     }
 
@@ -135,6 +180,12 @@ impl OutputDir {
 
     /// Moves the assembled folder into place, replacing an earlier output.
     pub fn commit(mut self) -> Result<PathBuf> {
+        // From here the working folder may come to hold the earlier output
+        // (the exchange): without records, no later run takes it over.
+        let records = self.work.join(RECORDS);
+        if records.exists() {
+            std::fs::remove_dir_all(&records).map_err(|e| Error::io(&records, e))?;
+        }
         let marker = self.path(Self::MARKER);
         std::fs::write(&marker, b"written by swarmcast; this folder is replaced by the next run\n")
             .map_err(|e| Error::io(&marker, e))?;
@@ -196,6 +247,7 @@ const OLD: &str = "swarmcast-old-";
 const OWNER: &str = "owner";
 const CONTENT: &str = "out";
 const DISCARD: &str = "removing";
+const RECORDS: &str = "resume";
 /// How old a working folder without a readable owner must be to be removed.
 const UNOWNED_AGE: Duration = Duration::from_secs(24 * 3600);
 
@@ -280,6 +332,29 @@ fn clean_leftovers(target: &Path) {
     for (_, dir) in dead {
         let _ = remove_work_dir(&dir);
     }
+}
+
+/// Takes over the newest working folder beside `target` whose owner is
+/// gone and that holds resume records and an output being assembled: it
+/// gets this process as its owner. `None` if there is none (or it cannot
+/// be taken: the run then starts afresh).
+fn adopt_leftover(target: &Path) -> Option<PathBuf> {
+    let prefix = work_prefix(target, STAGING);
+    let modified = |d: &Path| d.metadata().and_then(|m| m.modified()).ok();
+    let newest = std::fs::read_dir(parent_of(target))
+        .ok()?
+        .flatten()
+        .filter(|e| e.file_name().to_str().is_some_and(|n| n.len() > prefix.len() && n.starts_with(&prefix)))
+        .map(|e| e.path())
+        .filter(|d| d.join(RECORDS).is_dir() && d.join(CONTENT).is_dir() && owner_gone(d))
+        .max_by_key(|d| modified(&d.join(RECORDS)))?;
+    let pid = std::process::id();
+    let start = process_start(pid).ok().flatten().map_or_else(|| "-".to_string(), |s| s.to_string());
+    let owner = newest.join(OWNER);
+    let temp = newest.join(".owner.tmp");
+    std::fs::write(&temp, format!("{pid} {start}\n")).ok()?;
+    std::fs::rename(&temp, &owner).ok()?;
+    Some(newest)
 }
 
 /// Whether the process that made a working folder is gone.

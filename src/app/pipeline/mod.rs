@@ -26,7 +26,9 @@ mod report;
 mod standard;
 
 pub use deflection::{deflection_field, AnalysisFigures, Deflection};
-pub use modules::{ElementRow, FormworkRow, ModuleFigures, ModuleRow, PartRow, PartitionRow, PrintRow, RunRow, Totals};
+pub use modules::{
+    ElementRow, FormworkRow, Method, ModuleFigures, ModuleRow, PartRow, PartitionRow, PrintRow, RunRow, Totals,
+};
 pub use report::{ElementFailure, InputFile, ModelReport};
 pub use standard::{divide_standard, piece_figures, Division};
 

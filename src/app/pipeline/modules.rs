@@ -9,10 +9,10 @@ use crate::stages::cut::report::{ModuleMeasures, PartitionCheck};
 use crate::stages::cut::{CheckLevel, InterfaceFallback};
 use crate::stages::print::{fast_estimate, CastFigures, PourFace, PrintedModule};
 use glam::DVec3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A module's figures from its exact mesh.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ModuleFigures {
     /// Volume, m³.
     pub volume_m3: f64,
@@ -36,7 +36,7 @@ impl ModuleFigures {
 }
 
 /// The print model's figures of one module's formwork.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PrintRow {
     /// Rotations about x, then y, then z that put the module in print orientation, degrees.
     pub euler_xyz_deg: [f64; 3],
@@ -82,7 +82,7 @@ pub struct PrintRow {
 }
 
 /// A module's formwork in parts.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FormworkRow {
     /// The parts release the module (none: the one-piece shell is lost formwork).
     pub demouldable: bool,
@@ -107,7 +107,7 @@ pub struct FormworkRow {
 }
 
 /// One part of a module's formwork.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PartRow {
     /// Its STL (millimetres, on the plate in its print orientation),
     /// relative to the print folder.
@@ -194,7 +194,7 @@ impl PrintRow {
 }
 
 /// One module of the table.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModuleRow {
     /// Id within its element (file `module_<id>`).
     pub id: usize,
@@ -291,7 +291,7 @@ impl ModuleRow {
 }
 
 /// Sums over modules.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Totals {
     /// Modules.
     pub modules: usize,
@@ -344,7 +344,7 @@ impl Totals {
 }
 
 /// The partition check of an element.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PartitionRow {
     /// Element volume, m³.
     pub volume_m3: f64,
@@ -394,7 +394,7 @@ impl From<&PartitionCheck> for PartitionRow {
 }
 
 /// How the agents ran.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RunRow {
     /// Voxels of the element.
     pub voxels: usize,
@@ -441,8 +441,29 @@ impl RunRow {
     }
 }
 
+/// How an element was split.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Method {
+    /// A standard element, by planes.
+    #[serde(rename = "plane division")]
+    PlaneDivision,
+    /// Printed formwork, by agent pairs.
+    #[serde(rename = "agents")]
+    Agents,
+}
+
+impl Method {
+    /// As the report writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::PlaneDivision => "plane division",
+            Method::Agents => "agents",
+        }
+    }
+}
+
 /// One element of the report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ElementRow {
     /// Element name.
     pub name: String,
@@ -451,7 +472,7 @@ pub struct ElementRow {
     /// Class probabilities.
     pub probabilities: ClassProbabilities,
     /// `plane division` (standard) or `agents` (printed formwork).
-    pub method: &'static str,
+    pub method: Method,
     /// Its folder under `elements/`.
     pub folder: String,
     /// Bays along its box axes (plane division).
@@ -483,7 +504,7 @@ impl ElementRow {
             name: name.into(),
             class,
             probabilities,
-            method: "plane division",
+            method: Method::PlaneDivision,
             folder,
             bays: Some(e.division.bays),
             run: None,
@@ -508,7 +529,7 @@ impl ElementRow {
             name: name.into(),
             class,
             probabilities,
-            method: "agents",
+            method: Method::Agents,
             folder,
             bays: None,
             run: Some(RunRow::of(&e.modules)),

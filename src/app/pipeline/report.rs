@@ -8,11 +8,11 @@ use crate::stages::classify::Class;
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::CheckLevel;
 use crate::stages::print::PourKind;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 
 /// The input file.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InputFile {
     /// As given.
     pub file: String,
@@ -25,7 +25,7 @@ pub struct InputFile {
 }
 
 /// An element that did not finish, and why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ElementFailure {
     /// Element name.
     pub name: String,
@@ -121,7 +121,7 @@ impl ModelReport {
                 p.standard,
                 p.combinatorial,
                 p.custom,
-                e.method,
+                e.method.name(),
                 e.modules.len()
             );
         }

@@ -95,6 +95,42 @@ pub fn holdout_elements(seed: u64, count: usize) -> Result<Vec<(String, Mesh)>> 
         .collect()
 }
 
+/// A building's worth of elements that no parameter was tuned on:
+/// `standard` elements of the standard families and `printed` of the
+/// printed ones, from their holdout ranges, drawn from `seed`, the printed
+/// ones spread evenly among the standard ones, named
+/// `<family>_<seed>_<i>` (what the shard tests and `examples/building`
+/// use).
+pub fn building_elements(seed: u64, standard: usize, printed: usize) -> Result<Vec<(String, Mesh)>> {
+    use rand::SeedableRng;
+    let mut rng = rand::rngs::StdRng::seed_from_u64(seed);
+    let of = |class: ShapeClass| -> Vec<(ShapeClass, &'static str)> {
+        FAMILIES
+            .iter()
+            .filter(|(c, _)| (*c == ShapeClass::Standard) == (class == ShapeClass::Standard))
+            .flat_map(|(c, names)| names.iter().map(move |n| (*c, *n)))
+            .collect()
+    };
+    let (standard_families, printed_families) = (of(ShapeClass::Standard), of(ShapeClass::Custom));
+    let count = standard + printed;
+    let (mut s, mut p) = (0, 0);
+    (0..count)
+        .map(|i| {
+            // Printed element k sits at about (k + ½) · count / printed.
+            let printed_here = p < printed && (i + 1) * printed >= (2 * p + 1) * count / 2;
+            let (class, family) = if printed_here || s == standard {
+                p += 1;
+                printed_families[(p - 1) % printed_families.len()]
+            } else {
+                s += 1;
+                standard_families[(s - 1) % standard_families.len()]
+            };
+            let g = generate(class, family, &mut rng, ParamRange::Holdout)?;
+            Ok((format!("{family}_{seed}_{i:03}"), g.mesh))
+        })
+        .collect()
+}
+
 /// One random element of family `family`, randomly rotated in space.
 pub fn generate(class: ShapeClass, family: &'static str, rng: &mut impl Rng, range: ParamRange) -> Result<Generated> {
     let mut d = Draw { rng, range };

@@ -162,7 +162,18 @@ impl Solid {
     /// Convex hull of a point set (empty for fewer than four non-coplanar points).
     pub fn hull_of_points(points: &[DVec3]) -> Result<Solid> {
         let flat: Vec<f64> = points.iter().flat_map(|p| p.to_array()).collect();
-        Solid::checked(ffi::solid_hull_of_points(&flat).map_err(engine("hull of points"))?, "hull of points")
+        let hull =
+            Solid::checked(ffi::solid_hull_of_points(&flat).map_err(engine("hull of points"))?, "hull of points")?;
+        if hull.is_empty() {
+            return Ok(hull);
+        }
+        // Manifold 3.0 groups the hull's coplanar faces with the read of
+        // uninitialised memory that `from_mesh` avoids, so the hull's mesh
+        // (its order, the faces later booleans merge) depended on what the
+        // process had allocated before: an element's run differed with the
+        // elements run beside it. Rebuilt from its mesh in canonical order,
+        // the hull depends on the points alone.
+        Solid::from_mesh(&hull.to_mesh()?.canonical(), "hull of points")
     }
 
     /// A deep copy.

@@ -33,10 +33,10 @@ use super::{AgentParams, Limits};
 use crate::foundation::error::{Error, Infeasibility, Result};
 use crate::stages::cluster::{geodesic_clusters, VoxelGraph, UNREACHED};
 use crate::stages::voxel::Voxelization;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// The lower bound on the module count and where it comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct CountBound {
     /// ⌈mass / max mass⌉.
     pub by_mass: usize,

@@ -38,10 +38,10 @@ use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_pa
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// How the module count came about.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Negotiation {
     /// Whether the count adapted (`modules = "auto"`).
     pub adaptive: bool,

@@ -4,10 +4,10 @@ use super::{element_features, model_input, Class, FeatureParams, Features, Gauss
 use crate::foundation::mbb::OrientedBox;
 use crate::foundation::mesh::Model;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Probability of each class.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ClassProbabilities {
     /// P(standard).
     pub standard: f64,

@@ -18,13 +18,13 @@ use crate::foundation::mesh::{touching_pairs, Mesh};
 use glam::{DVec3, IVec3};
 use rayon::prelude::*;
 use rustc_hash::FxHashMap as HashMap;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Radius of the mean normal a face is compared with, voxels.
 pub const NEIGHBOURHOOD: f64 = 2.5;
 
 /// The measures of one joint.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct JointMeasures {
     /// The two modules, lower id first.
     pub modules: [usize; 2],

@@ -702,7 +702,7 @@ pub struct Placement<'a> {
 
 /// How strictly a planar cut is placed ([`PlacementChecks`] without its
 /// cells).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CheckLevel {
     /// No vertex placed: the modules are the element's intersections with

@@ -243,7 +243,7 @@ fn survives_single_precision(mesh: &Mesh) -> bool {
 const EXACT: f64 = 1e-9;
 
 /// Why an element was cut with other interfaces than asked.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct InterfaceFallback {
     /// The interface asked for.
     pub from: Interface,

@@ -5,10 +5,10 @@ use super::CutElement;
 use crate::foundation::error::Result;
 use crate::foundation::mesh::Mesh;
 use crate::foundation::solid::{BooleanOp, Solid};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// A neighbouring module and the area of the interface shared with it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Neighbour {
     /// The neighbour's id.
     pub id: usize,

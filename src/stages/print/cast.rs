@@ -56,7 +56,7 @@ impl Default for CastParams {
 }
 
 /// How the module is poured.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PourKind {
     /// Through a planar face of the module (a joint or a flat outer face).
@@ -67,7 +67,7 @@ pub enum PourKind {
 }
 
 /// The pour face of a module in its cast orientation.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct PourFace {
     /// A module face or a cut.
     pub kind: PourKind,
@@ -83,7 +83,7 @@ pub struct PourFace {
 
 /// One cast orientation with its figures: the exact print model's for the
 /// orientations placed, as reported.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CastFigures {
     /// Up in the module's own coordinates.
     pub up: [f64; 3],

@@ -8,7 +8,7 @@ mod obj;
 mod ply;
 mod stl;
 
-pub use obj::{write_mtl, write_obj, ObjGroup};
+pub use obj::{read_written_obj, write_mtl, write_obj, ObjGroup};
 pub use ply::write_ply;
 pub use stl::write_stl;
 

@@ -236,3 +236,44 @@ pub fn write_mtl(path: &Path, materials: &[(&str, [f32; 3])]) -> crate::foundati
         Ok(())
     })
 }
+
+/// Reads back an OBJ of one group that [`write_obj`] wrote: its positions
+/// to the bit (they were written in Rust's shortest round-trip form) and
+/// its triangles in order, nothing welded or repaired. For files of
+/// swarmcast's own output only (a run's modules, merged or resumed); any
+/// other line than a comment, `o`, `usemtl`, `mtllib`, `v` and `f` with
+/// three indices is an error naming the line.
+pub fn read_written_obj(path: &Path) -> Result<Mesh> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let mut mesh = Mesh::default();
+    for (n, line) in text.lines().enumerate() {
+        let bad = || Error::Io {
+            path: path.into(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("line {}: `{line}` is not a line swarmcast writes", n + 1),
+            ),
+        };
+        let mut words = line.split_ascii_whitespace();
+        match words.next() {
+            Some("v") => {
+                let xyz: Vec<f64> = words.map(str::parse).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+                let [x, y, z] = xyz[..] else { return Err(bad()) };
+                mesh.positions.push(DVec3::new(x, y, z));
+            }
+            Some("f") => {
+                let abc: Vec<u32> = words.map(str::parse).collect::<std::result::Result<_, _>>().map_err(|_| bad())?;
+                let [a, b, c] = abc[..] else { return Err(bad()) };
+                let n = mesh.positions.len() as u32;
+                if [a, b, c].iter().any(|&i| i == 0 || i > n) {
+                    return Err(bad());
+                }
+                mesh.triangles.push([a - 1, b - 1, c - 1]);
+            }
+            None | Some("o" | "usemtl" | "mtllib") => {}
+            Some(w) if w.starts_with('#') => {}
+            Some(_) => return Err(bad()),
+        }
+    }
+    Ok(mesh)
+}
