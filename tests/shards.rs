@@ -52,8 +52,9 @@ fn assert_written(o: &Output, what: &str) {
     assert!(matches!(o.status.code(), Some(0 | 3 | 4)), "{what}: {}\n{}", o.status, text(o));
 }
 
+static BUILDING: OnceLock<Building> = OnceLock::new();
+
 fn building() -> &'static Building {
-    static BUILDING: OnceLock<Building> = OnceLock::new();
     BUILDING.get_or_init(|| {
         let dir = scratch("shards_building");
         let mut elements = building_elements(4040, 36, 4).unwrap();
@@ -87,6 +88,23 @@ fn building() -> &'static Building {
     })
 }
 
+/// Each test holds one; the last of the three to end (passed or not)
+/// removes the building's folder, which the shared `OnceLock` never drops.
+struct Finished;
+
+impl Drop for Finished {
+    fn drop(&mut self) {
+        static DONE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        if DONE.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1 == 3
+            && std::env::var_os("SWARMCAST_DUMP").is_none()
+        {
+            if let Some(b) = BUILDING.get() {
+                let _ = std::fs::remove_dir_all(&b.dir.dir);
+            }
+        }
+    }
+}
+
 fn text_of(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -111,6 +129,7 @@ fn merge(shards: &[&Path], out: &Path) -> Output {
 
 #[test]
 fn four_shard_processes_merge_into_the_unsharded_run_and_other_shards_are_refused() {
+    let _finished = Finished;
     let b = building();
     let shards: Vec<PathBuf> = (0..4).map(|i| b.dir.path(&format!("shard_{i}"))).collect();
     // Four processes at once, each one thread, as four array tasks would run.
@@ -170,6 +189,7 @@ fn four_shard_processes_merge_into_the_unsharded_run_and_other_shards_are_refuse
 
 #[test]
 fn a_killed_run_resumes_with_only_the_unfinished_elements_and_ends_identical() {
+    let _finished = Finished;
     let b = building();
     let out = b.dir.path("killed");
     // Killed once at least one element is written (every worker pauses
@@ -257,6 +277,7 @@ fn a_killed_run_resumes_with_only_the_unfinished_elements_and_ends_identical() {
 /// as one job array, the shard of each task from its environment.
 #[test]
 fn a_slurm_array_runs_the_shards_and_they_merge_into_the_unsharded_run() {
+    let _finished = Finished;
     let b = building();
     let state = b.dir.path("slurm");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/slurm-local");
