@@ -46,7 +46,9 @@ pub fn read_manifest(dir: &Path) -> Result<ShardManifest> {
 /// there exactly once.
 pub fn merge_shards(shards: &[PathBuf], out: &Path) -> Result<ModelRun> {
     let manifests: Vec<ShardManifest> = shards.iter().map(|d| read_manifest(d)).collect::<Result<_>>()?;
-    let (first, first_dir) = (&manifests[0], &shards[0]);
+    let (Some(first), Some(first_dir)) = (manifests.first(), shards.first()) else {
+        return Err(refused("no shard folders given".into()));
+    };
     let count = first.shard.count;
     let mut by_index: Vec<Option<usize>> = vec![None; count];
     for (m, dir) in manifests.iter().zip(shards) {
@@ -72,6 +74,13 @@ pub fn merge_shards(shards: &[PathBuf], out: &Path) -> Result<ModelRun> {
         }
         if m.shard.count != count {
             return Err(differs("different shard counts", &count.to_string(), &m.shard.count.to_string()));
+        }
+        if m.shard.index >= count {
+            return Err(refused(format!(
+                "{}: shard {}/{count} is not a shard of {count}",
+                dir.display(),
+                m.shard.index
+            )));
         }
         if m.elements != first.elements || m.model_failures != first.model_failures || m.input != first.input {
             return Err(differs("different element lists", "one", "another"));

@@ -78,7 +78,7 @@ impl Demoulding {
 const FLANGE_BELOW_OPENING_M: f64 = 0.001;
 
 /// Pieces lighter than this are slivers of the cuts, m³ (a cubic millimetre).
-const SLIVER_M3: f64 = 1e-9;
+pub(crate) const SLIVER_M3: f64 = 1e-9;
 
 /// The parts of `shell` (opened, print coordinates, not welded) around
 /// `module` (print coordinates); `module_offset` grows the module by a

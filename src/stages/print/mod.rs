@@ -284,6 +284,23 @@ fn parts_of(module: &Mesh, chosen: &PrintedModule, params: &PrintParams) -> Resu
     demould(&chosen.cavity, &Solid::from_mesh(&chosen.unwelded_shell, "formwork shell")?, offset, params)
 }
 
+/// `shell` without the slivers its opening cut can leave beside it (pieces
+/// under [`demould::SLIVER_M3`]: seen as two tetrahedra of 0.3 and 0.1 mm³
+/// beside a shell module's formwork), so the printed shell is one piece.
+fn without_slivers(shell: Solid) -> Result<Solid> {
+    if shell.component_count()? <= 1 {
+        return Ok(shell);
+    }
+    let mut kept: Option<Solid> = None;
+    for piece in shell.components()?.into_iter().filter(|c| c.volume() >= demould::SLIVER_M3) {
+        kept = Some(match kept {
+            Some(k) => k.union(&piece, "formwork shell without slivers")?,
+            None => piece,
+        });
+    }
+    Ok(kept.unwrap_or(shell))
+}
+
 /// `module` cast with `up` up, its formwork `closed` placed with its floor
 /// on the plate and opened over the pour face, with its supports and path.
 pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) -> Result<PrintedModule> {
@@ -301,9 +318,12 @@ pub fn cast_in(module: &Mesh, closed: &Mesh, up: DVec3, params: &PrintParams) ->
         Some(_) => (top - 2.0 * cast::ON_PLANE, cast::ON_PLANE),
         None => (top - params.shell.opening_depth(), 0.05 * params.shell.opening_depth()),
     };
-    let shell =
-        opened(&Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?, cut, slack)?
-            .to_mesh()?;
+    let shell = without_slivers(opened(
+        &Solid::from_mesh(&closed.map_positions(|p| map.transform_point3(p)), "formwork shell")?,
+        cut,
+        slack,
+    )?)?
+    .to_mesh()?;
     // The offset surface is within a voxel of the wall: put its lowest point on the plate exactly.
     let floor = shell.bounds().map_or(0.0, |s| s.min.z);
     let unwelded_shell = shell.map_positions(|p| p - DVec3::new(0.0, 0.0, floor));
