@@ -265,10 +265,8 @@ fn make_work_dir(target: &Path, kind: &str) -> Result<PathBuf> {
         .tempdir_in(parent)
         .map_err(|e| Error::io(parent, e))?
         .keep();
-    let pid = std::process::id();
-    let start = process_start(pid).ok().flatten().map_or_else(|| "-".to_string(), |s| s.to_string());
     let owner = dir.join(OWNER);
-    if let Err(e) = std::fs::write(&owner, format!("{pid} {start}\n")) {
+    if let Err(e) = std::fs::write(&owner, owner_line()) {
         let _ = std::fs::remove_dir_all(&dir);
         return Err(Error::io(&owner, e));
     }
@@ -334,6 +332,14 @@ fn clean_leftovers(target: &Path) {
     }
 }
 
+/// This process as an owner file says it: `<pid> <start>` (`-` where the
+/// start time cannot be read).
+fn owner_line() -> String {
+    let pid = std::process::id();
+    let start = process_start(pid).ok().flatten().map_or_else(|| "-".to_string(), |s| s.to_string());
+    format!("{pid} {start}\n")
+}
+
 /// Takes over the newest working folder beside `target` whose owner is
 /// gone and that holds resume records and an output being assembled: it
 /// gets this process as its owner. `None` if there is none (or it cannot
@@ -348,11 +354,9 @@ fn adopt_leftover(target: &Path) -> Option<PathBuf> {
         .map(|e| e.path())
         .filter(|d| d.join(RECORDS).is_dir() && d.join(CONTENT).is_dir() && owner_gone(d))
         .max_by_key(|d| modified(&d.join(RECORDS)))?;
-    let pid = std::process::id();
-    let start = process_start(pid).ok().flatten().map_or_else(|| "-".to_string(), |s| s.to_string());
     let owner = newest.join(OWNER);
     let temp = newest.join(".owner.tmp");
-    std::fs::write(&temp, format!("{pid} {start}\n")).ok()?;
+    std::fs::write(&temp, owner_line()).ok()?;
     std::fs::rename(&temp, &owner).ok()?;
     Some(newest)
 }
