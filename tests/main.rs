@@ -4,6 +4,7 @@
 mod common;
 
 mod agents;
+mod bim;
 mod bvh;
 mod classify;
 mod cli;

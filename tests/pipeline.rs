@@ -99,6 +99,7 @@ fn demo_runs_the_whole_pipeline_and_writes_a_checkable_folder() {
         "viewer.js",
         "model.js",
         "model.glb",
+        "model.ifc",
         "swarmcast.toml",
     ] {
         assert!(one.join(f).is_file(), "{f} missing");

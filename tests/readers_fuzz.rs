@@ -143,6 +143,7 @@ fn check_mesh(case: &Case) -> Result<(), String> {
                     Format::Obj => "not a text OBJ file",
                     Format::Stl => "not an STL file swarmcast can read",
                     Format::Ply => "not a PLY file",
+                    Format::Ifc => "not a",
                 };
                 if !message.contains(wording) {
                     return Err(format!("random bytes, but the message does not say '{wording}': {message}"));
@@ -152,6 +153,7 @@ fn check_mesh(case: &Case) -> Result<(), String> {
                     Format::Obj => message.contains("byte ") || message.contains("UTF-16"),
                     Format::Stl => message.contains("bytes 80–83") || message.contains("too short"),
                     Format::Ply => message.contains("does not start with the line 'ply'"),
+                    Format::Ifc => message.contains("byte ") || message.contains("ISO-10303-21"),
                 };
                 if !located {
                     return Err(format!("random bytes, but the message does not say where: {message}"));
@@ -753,7 +755,7 @@ fn many_separate_shells_are_a_defect_not_a_quadratic_table() {
     let message = model_from_raw(&path, raw, &HygieneParams::default()).unwrap_err().to_string();
     assert!(message.contains("20000 separate closed surfaces, more than the 10000"), "{message}");
     // At the limit, nesting 10 000 shells takes seconds, not a 10 000² table.
-    let raw = vec![swarmcast::foundation::mesh::io::RawElement { name: "t".into(), mesh: tetrahedra(10_000) }];
+    let raw = vec![swarmcast::foundation::mesh::io::RawElement::new("t", tetrahedra(10_000))];
     let model = model_from_raw(&path, raw, &HygieneParams::default()).unwrap();
     assert_eq!(model.elements[0].mesh().piece_count(), 10_000);
     assert!(start.elapsed() < Duration::from_secs(60), "{:?}", start.elapsed());
@@ -774,7 +776,7 @@ fn an_element_far_from_the_origin_welds_in_linear_time() {
     let start = Instant::now();
     let model = model_from_raw(
         Path::new("far.stl"),
-        vec![swarmcast::foundation::mesh::io::RawElement { name: "far".into(), mesh: stl }],
+        vec![swarmcast::foundation::mesh::io::RawElement::new("far", stl)],
         &HygieneParams::default(),
     )
     .unwrap();

@@ -44,10 +44,13 @@ pub struct ClassifyOutput {
     pub json: String,
     /// The folder.
     pub folder: PathBuf,
+    /// Elements of an IFC model whose geometry could not be read (not
+    /// classified), each with its class, GlobalId and the reason.
+    pub unreadable: Vec<String>,
 }
 
 /// Classifies every element of `model` (nothing is written unless every
-/// element could be classified).
+/// readable element could be classified).
 pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> Result<ClassifyOutput> {
     config.apply_limits();
     let (classifier, classifier_name) = load_classifier(config)?;
@@ -67,7 +70,8 @@ pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> R
     let refs: Vec<_> = classes.iter().map(|(e, c)| (*e, c)).collect();
     let json = layout::write_classification(&dir, &model.source, &classifier, &classifier_name, &refs)?;
     let folder = dir.commit()?;
-    Ok(ClassifyOutput { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder })
+    let unreadable = model.unreadable.iter().map(|(_, m)| m.clone()).collect();
+    Ok(ClassifyOutput { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder, unreadable })
 }
 
 /// `deflection.json` of `analyse`.
@@ -449,9 +453,27 @@ pub struct ElementInfo {
     pub repair_counts: Option<Repairs>,
     /// Every defect, in words.
     pub defects: Vec<String>,
+    /// Where it came from in a BIM model (IFC input).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bim: Option<crate::foundation::mesh::BimIdentity>,
 }
 
 fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
+    if let Some(reason) = &raw.unreadable {
+        return ElementInfo {
+            name: raw.name,
+            triangles: 0,
+            volume_m3: None,
+            surface_area_m2: None,
+            bbox_min: None,
+            bbox_max: None,
+            closed: false,
+            repairs: Vec::new(),
+            repair_counts: None,
+            defects: vec![reason.clone()],
+            bim: raw.bim,
+        };
+    }
     let bounds = raw.mesh.positions.iter().all(|p| p.is_finite()).then(|| raw.mesh.bounds()).flatten();
     let n = raw.mesh.positions.len();
     let indices_valid = raw.mesh.triangles.iter().flatten().all(|&i| (i as usize) < n);
@@ -468,6 +490,7 @@ fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
             repairs: element.repairs().describe(),
             repair_counts: Some(*element.repairs()),
             defects: Vec::new(),
+            bim: raw.bim,
         },
         Err(failure) => ElementInfo {
             name: raw.name,
@@ -482,6 +505,7 @@ fn describe(raw: RawElement, hygiene: &HygieneParams) -> ElementInfo {
             repairs: Vec::new(),
             repair_counts: None,
             defects: failure.defects.iter().map(|d| d.to_string()).collect(),
+            bim: raw.bim,
         },
     }
 }

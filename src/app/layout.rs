@@ -4,7 +4,8 @@
 //!
 //! A run folder (`swarmcast run`):
 //! - `report.json`, `report.md`, `swarmcast.toml` ([`MODEL_REPORT`] …),
-//!   `model.glb` ([`MODEL_GLB`], [`crate::app::glb`]) and `report.html`
+//!   `model.glb` ([`MODEL_GLB`], [`crate::app::glb`]), `model.ifc`
+//!   ([`MODEL_IFC`], [`crate::app::ifc`]) and `report.html`
 //!   with `viewer.js` and `model.js` ([`REPORT_HTML`], [`crate::app::html`]);
 //! - the classification ([`write_classification`]): `classification.json`,
 //!   `classified_model.obj` + `.mtl`, `classified_model.png`,
@@ -60,6 +61,8 @@ pub const PRINT_DIR: &str = "print";
 pub const PLATES_DIR: &str = "plates";
 /// The whole model as glTF, in a run folder.
 pub const MODEL_GLB: &str = "model.glb";
+/// The whole model back as IFC4, in a run folder.
+pub const MODEL_IFC: &str = "model.ifc";
 /// The report to explore in a browser.
 pub const REPORT_HTML: &str = "report.html";
 /// three.js and the viewer beside it, one classic script.

@@ -6,7 +6,7 @@
 //! [`model`] (a whole model: [`model::run_model`]), [`commands`] (the
 //! single-stage commands), [`layout`] (every file and folder name and the
 //! shared writers), [`plates`] (3MF build plates), [`glb`] (`model.glb`),
-//! [`html`] (`report.html`), [`shards`] (a run in shards), [`merge`]
+//! [`html`] (`report.html`), [`ifc`] (`model.ifc`), [`shards`] (a run in shards), [`merge`]
 //! (their folders into one), [`advice`] (errors worded in `swarmcast.toml`
 //! terms).
 //!
@@ -17,6 +17,7 @@ pub mod commands;
 pub mod config;
 pub mod glb;
 pub mod html;
+pub mod ifc;
 pub mod layout;
 pub mod merge;
 pub mod model;

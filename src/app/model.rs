@@ -31,8 +31,8 @@ use crate::app::pipeline::{
 use crate::app::plates;
 use crate::app::shards::{assign, element_cost, sha256_hex, ElementRecord, PlannedElement, ShardManifest, ShardSpec};
 use crate::foundation::error::{Error, Result};
-use crate::foundation::mesh::io::{read_raw_bytes, read_written_obj, Format, Unit};
-use crate::foundation::mesh::{prepare_element, Element, HygieneParams, Model};
+use crate::foundation::mesh::io::{read_raw_bytes, read_written_obj, unreadable_message, Format, Unit};
+use crate::foundation::mesh::{prepare_element, Element, HygieneParams, Mesh, Model};
 use crate::foundation::output::{write_atomically, OutputDir};
 use crate::stages::agents::{convergence_plot, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
@@ -192,21 +192,31 @@ pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedM
     let mut failed = Vec::new();
     let mut elements = Vec::new();
     for r in raw {
-        match prepare_element(&r.name, r.mesh, &HygieneParams::default()) {
-            Ok(e) => elements.push(e),
-            Err(d) => failed.push(ElementFailure {
-                name: d.element.clone(),
-                stage: "reading".into(),
-                error: format!("{}: {d}", source.display()),
-                infeasible: false,
-            }),
+        let failure = |error: String| ElementFailure {
+            name: r.name.clone(),
+            stage: "reading".into(),
+            error: format!("{}: {error}", source.display()),
+            infeasible: false,
+            bim: r.bim.clone().map(Box::new),
+        };
+        if let Some(reason) = &r.unreadable {
+            failed.push(failure(unreadable_message(&r, reason)));
+            continue;
+        }
+        let bim = r.bim.clone();
+        match prepare_element(&r.name, r.mesh.clone(), &HygieneParams::default()) {
+            Ok(e) => elements.push(e.with_bim(bim)),
+            Err(d) => failed.push(failure(match &r.bim {
+                Some(b) => format!("{} ({} {}): {}", r.name, b.ifc_class, b.global_id, d.defects_text()),
+                None => d.to_string(),
+            })),
         }
     }
     if elements.is_empty() {
         let elements = failed.iter().map(|f| f.error.clone()).collect();
         return Err(Error::NoReadableElements { path: source.clone(), elements });
     }
-    let model = Model { source: source.clone(), elements };
+    let model = Model { source: source.clone(), elements, unreadable: Vec::new() };
     let mut classes = Vec::new();
     for (i, (e, c)) in
         model.elements.iter().zip(classify_model(&model, &classifier.model, &config.classify.features)).enumerate()
@@ -218,6 +228,7 @@ pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedM
                 stage: "classifying".into(),
                 error: format!("{}: {err}", source.display()),
                 infeasible: false,
+                bim: e.bim().cloned().map(Box::new),
             }),
         }
     }
@@ -315,6 +326,7 @@ pub fn run_model(
                     name: element.name().into(),
                     stage: "internal error".into(),
                     infeasible: false,
+                    bim: element.bim().cloned().map(Box::new),
                     error: format!(
                         "{}: {}: internal error (please report): {}",
                         source.display(),
@@ -455,20 +467,22 @@ pub fn finish_run(
     write_text(&dir.path(layout::MODEL_REPORT), &report_json)?;
     let markdown = report.markdown();
     write_text(&dir.path(layout::MODEL_REPORT_MD), &markdown)?;
-    let meshes: Vec<Vec<GlbMesh>> = report
+    let meshes: Vec<Vec<Mesh>> = report
         .elements
         .iter()
         .map(|row| {
             // `folder` is relative to the run folder (`elements/<name>`).
             let modules = dir.path(&row.folder).join(layout::MODULES_DIR);
-            (0..row.modules.len())
-                .map(|id| read_written_obj(&modules.join(layout::module_obj_name(id))).map(|m| GlbMesh::from(&m)))
-                .collect()
+            (0..row.modules.len()).map(|id| read_written_obj(&modules.join(layout::module_obj_name(id)))).collect()
         })
         .collect::<Result<_>>()?;
-    let glb: Vec<(&ElementRow, &[GlbMesh])> = report.elements.iter().zip(meshes.iter().map(Vec::as_slice)).collect();
-    let glb = model_glb(&glb)?;
+    write_text(&dir.path(layout::MODEL_IFC), &crate::app::ifc::model_ifc(&report, &meshes))?;
+    let glb_meshes: Vec<Vec<GlbMesh>> = meshes.iter().map(|e| e.iter().map(GlbMesh::from).collect()).collect();
     drop(meshes);
+    let glb: Vec<(&ElementRow, &[GlbMesh])> =
+        report.elements.iter().zip(glb_meshes.iter().map(Vec::as_slice)).collect();
+    let glb = model_glb(&glb)?;
+    drop(glb_meshes);
     write_atomically(&dir.path(layout::MODEL_GLB), |w| w.write_all(&glb))?;
     write_report_html(dir.staging(), &report, &markdown, &glb)?;
     write_text(&dir.path(layout::CONFIG_FILE), &config.to_toml_text()?)?;
@@ -548,7 +562,8 @@ fn element_run(
             let meshes = e.division.pieces.iter().map(|p| p.to_mesh()).collect::<Result<Vec<_>>>()?;
             layout::write_modules(&dir, &meshes)?;
             layout::render_modules(&dir.join("modules.png"), &meshes, &title)?;
-            let row = ElementRow::standard(name, class.class, class.probabilities, relative, &e);
+            let mut row = ElementRow::standard(name, class.class, class.probabilities, relative, &e);
+            row.bim = element.bim().cloned();
             write_json(&dir.join(layout::ELEMENT_REPORT), &row)?;
             Ok((row, e.times))
         } else {
@@ -568,6 +583,7 @@ fn element_run(
                 }
             }
             let mut row = ElementRow::printed(name, class.class, class.probabilities, relative, &e);
+            row.bim = element.bim().cloned();
             row.plates = Some(plates::write_plates(&print_dir, layout::PRINT_DIR, &parts, &config.print.printer)?);
             let detail = ElementDetail {
                 row: &row,
@@ -582,6 +598,7 @@ fn element_run(
     })();
     result.map_err(|e| ElementFailure {
         name: name.into(),
+        bim: element.bim().cloned().map(Box::new),
         infeasible: e.is_infeasible(),
         stage: stage.lock().expect("not poisoned").clone(),
         error: format!("{}: {name}: {}", source.display(), crate::app::advice::with_advice(&e)),

@@ -11,7 +11,8 @@ use swarmcast::stages::classify::{Class, CLASS_NAMES};
 
 #[derive(Args)]
 pub(crate) struct ClassifyArgs {
-    /// Building model (.obj, .stl or .ply); each OBJ object or group is one element.
+    /// Building model (.obj, .stl, .ply or .ifc); each OBJ object or group, or IFC
+    /// building element, is one element.
     #[arg(required_unless_present = "print_config")]
     model: Option<PathBuf>,
     /// Output folder (created; replaced only if swarmcast wrote it).
@@ -37,9 +38,15 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
     let Some(config) = args.config.load(options)? else { return Ok(ExitCode::SUCCESS) };
     let (model, out) = (args.model.as_ref().expect("clap requires it"), args.out.as_ref().expect("clap requires it"));
     let done = classify_file(model, args.unit, &config, out)?;
+    // Elements an IFC model holds but whose geometry could not be read:
+    // named, and the exit code says some elements failed (as `run`'s 4).
+    for u in &done.unreadable {
+        eprintln!("not read: {u}");
+    }
+    let exit = if done.unreadable.is_empty() { ExitCode::SUCCESS } else { ExitCode::from(4) };
     if args.json {
         println!("{}", done.json);
-        return Ok(ExitCode::SUCCESS);
+        return Ok(exit);
     }
     let elements = &done.elements;
     println!("{}: {} elements", model.display(), elements.len());
@@ -72,5 +79,5 @@ pub(crate) fn run(args: &ClassifyArgs) -> Result<ExitCode> {
         CLASS_NAMES[2],
         done.folder.display()
     );
-    Ok(ExitCode::SUCCESS)
+    Ok(exit)
 }

@@ -1,4 +1,4 @@
-//! `swarmcast info`: what is in a mesh file, element by element.
+//! `swarmcast info`: what is in a mesh or IFC file, element by element.
 
 use anyhow::Result;
 use clap::Args;
@@ -9,9 +9,10 @@ use swarmcast::foundation::mesh::io::Unit;
 
 #[derive(Args)]
 pub(crate) struct InfoArgs {
-    /// Mesh file (.obj, .stl or .ply); each OBJ object or group is one element.
+    /// Mesh file (.obj, .stl or .ply; each OBJ object or group is one element) or IFC
+    /// model (.ifc; each building element is one).
     mesh: PathBuf,
-    /// Length unit of the file.
+    /// Length unit of a mesh file (IFC files carry their own).
     #[arg(long, value_enum, default_value_t = Unit::M)]
     unit: Unit,
     /// Print JSON instead of a table.
@@ -31,7 +32,10 @@ pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
         .elements
         .iter()
         .filter(|e| !e.defects.is_empty())
-        .map(|e| format!("{}: {}", e.name, e.defects.join("; ")))
+        .map(|e| match &e.bim {
+            Some(b) => format!("{} ({} {}): {}", e.name, b.ifc_class, b.global_id, e.defects.join("; ")),
+            None => format!("{}: {}", e.name, e.defects.join("; ")),
+        })
         .collect();
     if bad.is_empty() {
         return Ok(ExitCode::SUCCESS);
@@ -53,7 +57,11 @@ fn print_table(report: &InfoReport) {
     );
     let fmt3 = |p: Option<[f64; 3]>| p.map_or("-".into(), |p| format!("({:.3}, {:.3}, {:.3})", p[0], p[1], p[2]));
     for e in &report.elements {
-        let notes = if e.defects.is_empty() { e.repairs.join(", ") } else { e.defects.join("; ") };
+        let mut notes = if e.defects.is_empty() { e.repairs.join(", ") } else { e.defects.join("; ") };
+        if let Some(b) = &e.bim {
+            let storey = b.storey.as_deref().map(|s| format!(", {s}")).unwrap_or_default();
+            notes = format!("[{} {}{storey}] {notes}", b.ifc_class, b.global_id);
+        }
         println!(
             "{:<34} {:>9} {:>11} {:>10}  {:<40} {:<6} {}",
             e.name,

@@ -71,7 +71,7 @@ pub(crate) fn absolute(path: &Path) -> PathBuf {
 /// The element a single-element command works on, and where it writes.
 #[derive(Args)]
 pub(crate) struct ElementArgs {
-    /// Building model (.obj, .stl or .ply).
+    /// Building model (.obj, .stl, .ply or .ifc).
     #[arg(required_unless_present = "print_config")]
     mesh: Option<PathBuf>,
     /// Name of the element.

@@ -54,7 +54,8 @@ pub(crate) struct PipelineArgs {
 
 #[derive(Args)]
 pub(crate) struct RunArgs {
-    /// Building model (.obj, .stl or .ply); each OBJ object or group is one element.
+    /// Building model (.obj, .stl, .ply or .ifc); each OBJ object or group, or IFC
+    /// building element, is one element.
     #[arg(required_unless_present = "print_config")]
     model: Option<PathBuf>,
     /// Output folder (created; replaced only if swarmcast wrote it).

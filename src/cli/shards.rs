@@ -16,7 +16,7 @@ use swarmcast::foundation::mesh::io::{Format, Unit};
 
 #[derive(Args)]
 pub(crate) struct PlanArgs {
-    /// Building model (.obj, .stl or .ply), as given to `run`.
+    /// Building model (.obj, .stl, .ply or .ifc), as given to `run`.
     model: PathBuf,
     /// Shards to share the elements among.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]

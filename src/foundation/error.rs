@@ -755,10 +755,16 @@ pub struct ElementDefects {
     pub defects: Vec<MeshDefect>,
 }
 
+impl ElementDefects {
+    /// Its defects, `; `-separated.
+    pub fn defects_text(&self) -> String {
+        self.defects.iter().map(|d| d.to_string()).collect::<Vec<_>>().join("; ")
+    }
+}
+
 impl fmt::Display for ElementDefects {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let list: Vec<String> = self.defects.iter().map(|d| d.to_string()).collect();
-        write!(f, "{}: {}", self.element, list.join("; "))
+        write!(f, "{}: {}", self.element, self.defects_text())
     }
 }
 

@@ -2,6 +2,7 @@
 //! per element and per model, always sums of the rows they stand for.
 
 use super::{ModularizedElement, PrintedElement, StandardElement};
+use crate::foundation::mesh::BimIdentity;
 use crate::stages::agents::{Limits, Negotiation, StopReason};
 use crate::stages::classify::{Class, ClassProbabilities};
 use crate::stages::cut::joint_measures::JointMeasures;
@@ -487,6 +488,9 @@ pub struct ElementRow {
     pub totals: Totals,
     /// The build plates of its printed formwork (printed elements).
     pub plates: Option<crate::app::plates::PlateReport>,
+    /// Where it came from in a BIM model (IFC input).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bim: Option<BimIdentity>,
 }
 
 impl ElementRow {
@@ -512,6 +516,7 @@ impl ElementRow {
             modules,
             totals,
             plates: None,
+            bim: None,
         }
     }
 
@@ -537,6 +542,7 @@ impl ElementRow {
             modules,
             totals,
             plates: None,
+            bim: None,
         }
     }
 

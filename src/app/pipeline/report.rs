@@ -4,6 +4,7 @@
 
 use super::{ElementRow, Totals};
 use crate::app::config::Config;
+use crate::foundation::mesh::BimIdentity;
 use crate::stages::classify::Class;
 use crate::stages::cut::joint_measures::JointMeasures;
 use crate::stages::cut::CheckLevel;
@@ -36,6 +37,10 @@ pub struct ElementFailure {
     /// Whether the element cannot be split within the limits (checked
     /// before the agents run): the run is flagged (exit 3), not failed.
     pub infeasible: bool,
+    /// Where it came from in a BIM model (IFC input); boxed, as failures
+    /// travel in every element's `Result`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bim: Option<Box<BimIdentity>>,
 }
 
 /// The whole model's report.

@@ -113,7 +113,7 @@ pub fn prepare_element(name: &str, raw: Mesh, params: &HygieneParams) -> Result<
     if volume <= params.min_volume_rel * box_volume.max(diagonal.powi(3) * 1e-6) {
         return Err(fail(vec![MeshDefect::ZeroVolume { volume_m3: volume }]));
     }
-    Ok(Element { name: name.to_string(), mesh, repairs })
+    Ok(Element { name: name.to_string(), mesh, repairs, bim: None })
 }
 
 /// Defects that make every later step meaningless: non-finite or missing

@@ -145,12 +145,24 @@ impl Mesh {
     }
 }
 
+/// Where an element came from in a BIM model: what an IFC file says of it.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct BimIdentity {
+    /// Its `GlobalId` (22 characters).
+    pub global_id: String,
+    /// Its IFC class, as the file's schema names it (`IfcWall`).
+    pub ifc_class: String,
+    /// The storey (or other spatial structure) that contains it.
+    pub storey: Option<String>,
+}
+
 /// One building element: a name and a mesh that passed hygiene.
 #[derive(Debug, Clone)]
 pub struct Element {
     name: String,
     mesh: Mesh,
     repairs: Repairs,
+    bim: Option<BimIdentity>,
 }
 
 impl Element {
@@ -166,6 +178,15 @@ impl Element {
     pub fn repairs(&self) -> &Repairs {
         &self.repairs
     }
+    /// Its identity in the BIM model it was read from (IFC input).
+    pub fn bim(&self) -> Option<&BimIdentity> {
+        self.bim.as_ref()
+    }
+    /// The element with its BIM identity.
+    pub fn with_bim(mut self, bim: Option<BimIdentity>) -> Element {
+        self.bim = bim;
+        self
+    }
 }
 
 /// A building model: the elements of one file, in file order.
@@ -175,12 +196,22 @@ pub struct Model {
     pub source: std::path::PathBuf,
     /// Its elements.
     pub elements: Vec<Element>,
+    /// Elements of an IFC model whose geometry could not be read, as
+    /// (name, `<name> (<class> <GlobalId>): <reason>`); they are not in
+    /// `elements`.
+    pub unreadable: Vec<(String, String)>,
 }
 
 impl Model {
     /// The element called `name`, or an error naming the file and the
     /// elements it has.
     pub fn element(&self, name: &str) -> crate::Result<&Element> {
+        if let Some((_, message)) = self.unreadable.iter().find(|(n, _)| n == name) {
+            return Err(crate::Error::NoReadableElements {
+                path: self.source.clone(),
+                elements: vec![message.clone()],
+            });
+        }
         self.elements.iter().find(|e| e.name() == name).ok_or_else(|| crate::Error::UnknownElement {
             path: self.source.clone(),
             name: name.to_string(),

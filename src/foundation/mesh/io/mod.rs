@@ -1,9 +1,11 @@
 //! Reading and writing mesh files: OBJ (tobj), STL (binary and ASCII) and PLY
-//! (ASCII and binary little-endian, with extra per-vertex scalars).
+//! (ASCII and binary little-endian, with extra per-vertex scalars); reading
+//! IFC building models (ifc-lite).
 //!
 //! Reading gives raw named meshes in metres ([`read_raw`]); [`load_model`]
 //! adds hygiene. Every writer writes atomically (temporary file + rename).
 
+mod ifc;
 mod obj;
 mod ply;
 mod stl;
@@ -12,7 +14,7 @@ pub use obj::{read_written_obj, write_mtl, write_obj, ObjGroup};
 pub use ply::write_ply;
 pub use stl::write_stl;
 
-use super::{prepare_element, HygieneParams, Mesh, Model};
+use super::{prepare_element, BimIdentity, HygieneParams, Mesh, Model};
 use crate::foundation::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -50,6 +52,9 @@ pub enum Format {
     Stl,
     /// PLY; one element.
     Ply,
+    /// IFC (STEP); each building element with a representation is one
+    /// element. Its units are the file's own.
+    Ifc,
 }
 
 impl Format {
@@ -60,7 +65,8 @@ impl Format {
             Some("obj") => Ok(Format::Obj),
             Some("stl") => Ok(Format::Stl),
             Some("ply") => Ok(Format::Ply),
-            _ => Err(Error::parse(path, "unknown mesh format (expected .obj, .stl or .ply)")),
+            Some("ifc") => Ok(Format::Ifc),
+            _ => Err(Error::parse(path, "unknown model format (expected .obj, .stl, .ply or .ifc)")),
         }
     }
 }
@@ -72,6 +78,17 @@ pub struct RawElement {
     pub name: String,
     /// Its mesh, in metres.
     pub mesh: Mesh,
+    /// Where it came from in a BIM model (IFC input).
+    pub bim: Option<BimIdentity>,
+    /// Why its geometry could not be read (its mesh is then empty).
+    pub unreadable: Option<String>,
+}
+
+impl RawElement {
+    /// A mesh-file element: a name and its mesh.
+    pub fn new(name: impl Into<String>, mesh: Mesh) -> RawElement {
+        RawElement { name: name.into(), mesh, bim: None, unreadable: None }
+    }
 }
 
 /// Reads a PLY file's vertices and their scalar properties (faces, if any,
@@ -95,15 +112,17 @@ pub fn read_raw_bytes(path: &Path, bytes: &[u8], format: Format, unit: Unit) -> 
     let mut elements = match format {
         Format::Obj => obj::read(path, bytes)?,
         Format::Stl => stl::read(path, bytes, &stem)?,
-        Format::Ply => vec![RawElement { name: stem, mesh: ply::read(path, bytes)? }],
+        Format::Ply => vec![RawElement::new(stem, ply::read(path, bytes)?)],
+        Format::Ifc => ifc::read(path, bytes)?,
     };
-    let scale = unit.to_metres();
+    // IFC carries its own units; `unit` is for mesh files.
+    let scale = if format == Format::Ifc { 1.0 } else { unit.to_metres() };
     if scale != 1.0 {
         for e in &mut elements {
             e.mesh.positions.iter_mut().for_each(|p| *p *= scale);
         }
     }
-    if elements.iter().all(|e| e.mesh.triangles.is_empty()) {
+    if elements.iter().all(|e| e.mesh.triangles.is_empty() && e.unreadable.is_none()) {
         return Err(Error::NoElements { path: path.into() });
     }
     Ok(elements)
@@ -111,23 +130,48 @@ pub fn read_raw_bytes(path: &Path, bytes: &[u8], format: Format, unit: Unit) -> 
 
 /// Reads a model and runs hygiene on every element; fails, naming every
 /// defective element and all its defects, if any element is defective.
+/// Elements of an IFC model whose geometry cannot be read are not
+/// elements of the model; they are listed in [`Model::unreadable`].
 pub fn load_model(path: &Path, unit: Unit, hygiene: &HygieneParams) -> Result<Model> {
     model_from_raw(path, read_raw(path, unit)?, hygiene)
 }
 
 /// Runs hygiene on raw elements read from `path`.
 pub fn model_from_raw(path: &Path, raw: Vec<RawElement>, hygiene: &HygieneParams) -> Result<Model> {
-    let results: Vec<_> = raw.into_iter().map(|r| prepare_element(&r.name, r.mesh, hygiene)).collect();
     let mut elements = Vec::new();
     let mut failures = Vec::new();
-    for r in results {
-        match r {
-            Ok(e) => elements.push(e),
-            Err(d) => failures.push(d),
+    let mut unreadable = Vec::new();
+    for r in raw {
+        if let Some(reason) = &r.unreadable {
+            unreadable.push((r.name.clone(), unreadable_message(&r, reason)));
+            continue;
+        }
+        match prepare_element(&r.name, r.mesh, hygiene) {
+            Ok(e) => elements.push(e.with_bim(r.bim)),
+            Err(mut d) => {
+                if let Some(bim) = &r.bim {
+                    d.element = format!("{} ({} {})", d.element, bim.ifc_class, bim.global_id);
+                }
+                failures.push(d)
+            }
         }
     }
     if !failures.is_empty() {
         return Err(Error::InvalidElements { path: path.into(), elements: failures });
     }
-    Ok(Model { source: path.into(), elements })
+    if elements.is_empty() {
+        return Err(Error::NoReadableElements {
+            path: path.into(),
+            elements: unreadable.into_iter().map(|u| u.1).collect(),
+        });
+    }
+    Ok(Model { source: path.into(), elements, unreadable })
+}
+
+/// `<name> (<IFC class> <GlobalId>): <reason>`.
+pub fn unreadable_message(raw: &RawElement, reason: &str) -> String {
+    match &raw.bim {
+        Some(bim) => format!("{} ({} {}): {reason}", raw.name, bim.ifc_class, bim.global_id),
+        None => format!("{}: {reason}", raw.name),
+    }
 }

@@ -41,7 +41,7 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
             Some(&i) => elements[i].mesh.append(&mesh),
             None => {
                 by_name.insert(model.name.clone(), elements.len());
-                elements.push(RawElement { name: model.name, mesh });
+                elements.push(RawElement::new(model.name, mesh));
             }
         }
     }

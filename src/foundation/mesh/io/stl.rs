@@ -17,7 +17,7 @@ pub(super) fn read(path: &Path, bytes: &[u8], stem: &str) -> Result<Vec<RawEleme
     // u32 × 50 + 84 always fits a u64.
     let binary_size = declared.map(|n| (HEADER + 4) as u64 + u64::from(n) * RECORD as u64);
     if binary_size == Some(len) {
-        return Ok(vec![RawElement { name: stem.to_string(), mesh: read_binary(bytes) }]);
+        return Ok(vec![RawElement::new(stem, read_binary(bytes))]);
     }
     let text = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let starts_solid = text.trim_ascii_start().get(..5).is_some_and(|w| w.eq_ignore_ascii_case(b"solid"));
@@ -114,7 +114,7 @@ fn read_ascii(path: &Path, text: &str, stem: &str) -> Result<Vec<RawElement>> {
                 }
                 let name: Vec<&str> = words.collect();
                 let name = if name.is_empty() { stem.to_string() } else { name.join(" ") };
-                current = Some(RawElement { name, mesh: Mesh::default() });
+                current = Some(RawElement::new(name, Mesh::default()));
             }
             Some("vertex") => {
                 let values: Vec<f64> = words

@@ -1,0 +1,422 @@
+//! The model back to BIM, `model.ifc` (IFC4, STEP): what a BIM coordinator
+//! merges into the design model.
+//!
+//! Input: the run's report and each finished element's module meshes
+//! (model coordinates, metres) → project, site, building, the input's
+//! storeys; every element of the input (its `GlobalId` and class when the
+//! input was IFC; a proxy otherwise) with a property set of its production
+//! class; under each finished element (`IfcRelAggregates`) its modules as
+//! `IfcBuildingElementPart`s with their exact meshes
+//! (`IfcTriangulatedFaceSet`), quantities and figures; failed elements keep
+//! their identity and say why. Invariants: the same report and meshes give
+//! the same bytes (new GlobalIds are hashes of what they identify, the
+//! header has no clock); every part's geometry is its module's mesh, to
+//! the bit of the shortest decimal.
+
+use crate::app::pipeline::{ElementFailure, ElementRow, ModelReport, ModuleRow};
+use crate::foundation::mesh::{BimIdentity, Mesh};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fmt::Write;
+
+/// IFC4 building-element classes whose attributes are the nine every
+/// `IfcBuildingElement` has, written as themselves; any other class (an
+/// IFC2X3 `…StandardCase` aside) becomes an `IfcBuildingElementProxy`
+/// with the class as its `ObjectType`.
+const PLAIN_CLASSES: &[&str] = &[
+    "IfcWall",
+    "IfcSlab",
+    "IfcColumn",
+    "IfcBeam",
+    "IfcMember",
+    "IfcPlate",
+    "IfcFooting",
+    "IfcBuildingElementProxy",
+    "IfcCovering",
+    "IfcRoof",
+    "IfcStair",
+    "IfcRamp",
+    "IfcRailing",
+    "IfcChimney",
+    "IfcCurtainWall",
+    "IfcShadingDevice",
+];
+
+/// `model.ifc`'s text for `report`, with `meshes[e][m]` the mesh of
+/// module `m` of `report.elements[e]`.
+pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
+    let mut step = Step::default();
+    let seed = report.input.sha256.clone();
+    let guid = |parts: &[&str]| global_id(&seed, parts);
+
+    let origin = step.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
+    let world = step.add(format!("IFCAXIS2PLACEMENT3D(#{origin},$,$)"));
+    let context = step.add(format!("IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{world},$)"));
+    let body =
+        step.add(format!("IFCGEOMETRICREPRESENTATIONSUBCONTEXT('Body','Model',*,*,*,*,#{context},$,.MODEL_VIEW.,$)"));
+    let units = [
+        "IFCSIUNIT(*,.LENGTHUNIT.,$,.METRE.)",
+        "IFCSIUNIT(*,.AREAUNIT.,$,.SQUARE_METRE.)",
+        "IFCSIUNIT(*,.VOLUMEUNIT.,$,.CUBIC_METRE.)",
+        "IFCSIUNIT(*,.MASSUNIT.,.KILO.,.GRAM.)",
+        "IFCSIUNIT(*,.TIMEUNIT.,$,.SECOND.)",
+        "IFCSIUNIT(*,.PLANEANGLEUNIT.,$,.RADIAN.)",
+    ]
+    .map(|u| step.add(u.into()));
+    let units = step.add(format!("IFCUNITASSIGNMENT({})", refs(&units)));
+    let project_name = std::path::Path::new(&report.input.file)
+        .file_name()
+        .map_or_else(|| report.input.file.clone(), |n| n.to_string_lossy().into_owned());
+    let project = step.add(format!(
+        "IFCPROJECT('{}',$,{},'swarmcast production model',$,$,$,(#{context}),#{units})",
+        guid(&["project"]),
+        text(&project_name)
+    ));
+    let site_place = step.add(format!("IFCLOCALPLACEMENT($,#{world})"));
+    let site = step.add(format!("IFCSITE('{}',$,'Site',$,$,#{site_place},$,$,.ELEMENT.,$,$,$,$,$)", guid(&["site"])));
+    let building_place = step.add(format!("IFCLOCALPLACEMENT(#{site_place},#{world})"));
+    let building = step
+        .add(format!("IFCBUILDING('{}',$,'Building',$,$,#{building_place},$,$,.ELEMENT.,$,$,$)", guid(&["building"])));
+    step.aggregate(&guid(&["aggregates", "project"]), project, &[site]);
+    step.aggregate(&guid(&["aggregates", "site"]), site, &[building]);
+
+    // Storeys in the order elements first name them; elements without one
+    // (mesh input) go on a storey named after the file.
+    let bim_of = |row: &ElementRow| row.bim.clone();
+    let identities: Vec<Option<BimIdentity>> =
+        report.elements.iter().map(bim_of).chain(report.failed.iter().map(|f| f.bim.as_deref().cloned())).collect();
+    let mut storey_names: Vec<String> = Vec::new();
+    for b in &identities {
+        let name = b.as_ref().and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
+        if !storey_names.contains(&name) {
+            storey_names.push(name);
+        }
+    }
+    let mut storeys: BTreeMap<String, (u32, u32, Vec<u32>)> = BTreeMap::new();
+    let mut storey_ids = Vec::new();
+    for name in &storey_names {
+        let place = step.add(format!("IFCLOCALPLACEMENT(#{building_place},#{world})"));
+        let id = step.add(format!(
+            "IFCBUILDINGSTOREY('{}',$,{},$,$,#{place},$,$,.ELEMENT.,$)",
+            guid(&["storey", name]),
+            text(name)
+        ));
+        storey_ids.push(id);
+        storeys.insert(name.clone(), (id, place, Vec::new()));
+    }
+    step.aggregate(&guid(&["aggregates", "building"]), building, &storey_ids);
+
+    let mut element = |step: &mut Step, name: &str, bim: &Option<BimIdentity>| -> (u32, u32, String) {
+        let storey = bim.as_ref().and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
+        let (_, storey_place, members) = storeys.get_mut(&storey).expect("every storey was made");
+        let gid = bim.as_ref().map_or_else(|| guid(&["element", name]), |b| b.global_id.clone());
+        let (class, object_type) = ifc4_class(bim.as_ref().map(|b| b.ifc_class.as_str()));
+        let place = step.add(format!("IFCLOCALPLACEMENT(#{storey_place},#{world})"));
+        let predefined = if class == "IfcFooting" { ".NOTDEFINED." } else { "$" };
+        let id = step.add(format!(
+            "{}('{gid}',$,{},$,{},#{place},$,$,{predefined})",
+            class.to_ascii_uppercase(),
+            text(name),
+            object_type.map_or("$".into(), |t| text(&t))
+        ));
+        members.push(id);
+        (id, place, gid)
+    };
+
+    for (row, meshes) in report.elements.iter().zip(meshes) {
+        let (id, place, gid) = element(&mut step, &row.name, &row.bim);
+        let mut props = vec![
+            property_label("ProductionClass", row.class.name()),
+            property_label("Method", &crate::app::layout::to_json(&row.method).replace('"', "")),
+            property_real("ProbabilityStandard", row.probabilities.standard),
+            property_real("ProbabilityCombinatorial", row.probabilities.combinatorial),
+            property_real("ProbabilityCustom", row.probabilities.custom),
+            property_integer("Modules", row.modules.len()),
+            property_label("Folder", &row.folder),
+        ];
+        props.push(property_boolean("AllModulesWithinLimits", row.modules.iter().all(|m| m.figures.within_limits)));
+        step.property_set(&guid(&["pset", &gid]), &guid(&["pset rel", &gid]), "Swarmcast_Element", &props, &[id]);
+        let parts: Vec<u32> = row
+            .modules
+            .iter()
+            .zip(meshes)
+            .map(|(m, mesh)| module_part(&mut step, &guid, &gid, &row.name, m, mesh, place, body))
+            .collect();
+        if !parts.is_empty() {
+            step.aggregate(&guid(&["aggregates", &gid]), id, &parts);
+        }
+    }
+    for f in &report.failed {
+        let (id, _, gid) = element(&mut step, &f.name, &f.bim.as_deref().cloned());
+        let props = failure_properties(f);
+        step.property_set(&guid(&["pset", &gid]), &guid(&["pset rel", &gid]), "Swarmcast_Element", &props, &[id]);
+    }
+    for name in &storey_names {
+        let (id, _, members) = &storeys[name];
+        if !members.is_empty() {
+            let rel = guid(&["contained", name]);
+            step.add(format!("IFCRELCONTAINEDINSPATIALSTRUCTURE('{rel}',$,$,$,{},#{id})", refs(members)));
+        }
+    }
+    step.file(&project_name)
+}
+
+fn failure_properties(f: &ElementFailure) -> Vec<String> {
+    vec![
+        property_label("Status", if f.infeasible { "infeasible" } else { "failed" }),
+        property_label("FailedStage", &f.stage),
+        property_text("Error", &f.error),
+    ]
+}
+
+/// One module as an `IfcBuildingElementPart`: its mesh, quantities and
+/// figures.
+#[allow(clippy::too_many_arguments)]
+fn module_part(
+    step: &mut Step,
+    guid: &dyn Fn(&[&str]) -> String,
+    element_gid: &str,
+    element_name: &str,
+    m: &ModuleRow,
+    mesh: &Mesh,
+    element_place: u32,
+    body: u32,
+) -> u32 {
+    let id_text = m.id.to_string();
+    let gid = guid(&["module", element_gid, &id_text]);
+    let mut points = String::with_capacity(mesh.positions.len() * 48);
+    for (i, p) in mesh.positions.iter().enumerate() {
+        let sep = if i == 0 { "" } else { "," };
+        let _ = write!(points, "{sep}({},{},{})", real(p.x), real(p.y), real(p.z));
+    }
+    let coordinates = step.add(format!("IFCCARTESIANPOINTLIST3D(({points}))"));
+    let mut faces = String::with_capacity(mesh.triangles.len() * 24);
+    for (i, t) in mesh.triangles.iter().enumerate() {
+        let sep = if i == 0 { "" } else { "," };
+        let _ = write!(faces, "{sep}({},{},{})", t[0] + 1, t[1] + 1, t[2] + 1);
+    }
+    let face_set = step.add(format!("IFCTRIANGULATEDFACESET(#{coordinates},$,.T.,({faces}),$)"));
+    let representation = step.add(format!("IFCSHAPEREPRESENTATION(#{body},'Body','Tessellation',(#{face_set}))"));
+    let shape = step.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{representation}))"));
+    let place = step.add(format!("IFCLOCALPLACEMENT(#{element_place},#{})", step.world()));
+    let name = crate::app::glb::module_node_name(element_name, m.id);
+    let part = step.add(format!(
+        "IFCBUILDINGELEMENTPART('{gid}',$,{},$,'precast module',#{place},#{shape},{},.USERDEFINED.)",
+        text(&name),
+        text(&id_text)
+    ));
+    let f = &m.figures;
+    let quantities = [
+        format!("IFCQUANTITYVOLUME('NetVolume',$,$,{},$)", real(f.volume_m3)),
+        format!("IFCQUANTITYWEIGHT('GrossWeight',$,$,{},$)", real(f.mass_kg)),
+        format!("IFCQUANTITYLENGTH('Length',$,$,{},$)", real(f.dimensions_m[0])),
+        format!("IFCQUANTITYLENGTH('Width',$,$,{},$)", real(f.dimensions_m[1])),
+        format!("IFCQUANTITYLENGTH('Height',$,$,{},$)", real(f.dimensions_m[2])),
+    ]
+    .map(|q| step.add(q));
+    let qto = step.add(format!(
+        "IFCELEMENTQUANTITY('{}',$,'BaseQuantities',$,$,{})",
+        guid(&["qto", &gid]),
+        refs(&quantities)
+    ));
+    step.add(format!("IFCRELDEFINESBYPROPERTIES('{}',$,$,$,(#{part}),#{qto})", guid(&["qto rel", &gid])));
+
+    let mut props = vec![property_integer("ModuleId", m.id), property_boolean("WithinLimits", f.within_limits)];
+    if let Some(d) = m.deflection_mean {
+        props.push(property_real("DeflectionMean", d));
+    }
+    if let Some(p) = &m.print {
+        props.push(format!("IFCPROPERTYSINGLEVALUE('PrintPath',$,IFCLENGTHMEASURE({}),$)", real(p.print_path_m)));
+        props
+            .push(format!("IFCPROPERTYSINGLEVALUE('PrintTime',$,IFCTIMEMEASURE({}),$)", real(p.print_time_h * 3600.0)));
+        props.push(format!("IFCPROPERTYSINGLEVALUE('SupportPath',$,IFCLENGTHMEASURE({}),$)", real(p.support_path_m)));
+        props.push(format!(
+            "IFCPROPERTYSINGLEVALUE('SupportVolume',$,IFCVOLUMEMEASURE({}),$)",
+            real(p.support_volume_m3)
+        ));
+        props.push(format!("IFCPROPERTYSINGLEVALUE('FormworkMaterial',$,IFCMASSMEASURE({}),$)", real(p.material_kg)));
+    }
+    if let Some(e) = &m.print_error {
+        props.push(property_text("PrintError", e));
+    }
+    step.property_set(&guid(&["pset", &gid]), &guid(&["pset rel", &gid]), "Swarmcast_Module", &props, &[part]);
+    part
+}
+
+/// The IFC4 class an element is written as, and the `ObjectType` that
+/// keeps a class written as a proxy.
+fn ifc4_class(class: Option<&str>) -> (String, Option<String>) {
+    let Some(class) = class else { return ("IfcBuildingElementProxy".into(), None) };
+    let base = class.strip_suffix("StandardCase").or_else(|| class.strip_suffix("ElementedCase")).unwrap_or(class);
+    match PLAIN_CLASSES.iter().find(|c| c.eq_ignore_ascii_case(base)) {
+        Some(c) => (c.to_string(), None),
+        None => ("IfcBuildingElementProxy".into(), Some(class.to_string())),
+    }
+}
+
+/// STEP entities in order, numbered from 1.
+#[derive(Default)]
+struct Step {
+    lines: Vec<String>,
+}
+
+impl Step {
+    fn add(&mut self, entity: String) -> u32 {
+        self.lines.push(entity);
+        self.lines.len() as u32
+    }
+
+    /// The world placement (the second entity, made first).
+    fn world(&self) -> u32 {
+        2
+    }
+
+    fn aggregate(&mut self, gid: &str, whole: u32, parts: &[u32]) {
+        self.add(format!("IFCRELAGGREGATES('{gid}',$,$,$,#{whole},{})", refs(parts)));
+    }
+
+    fn property_set(&mut self, gid: &str, rel_gid: &str, name: &str, properties: &[String], objects: &[u32]) {
+        let ids: Vec<u32> = properties.iter().map(|p| self.add(p.clone())).collect();
+        let set = self.add(format!("IFCPROPERTYSET('{gid}',$,{},$,{})", text(name), refs(&ids)));
+        self.add(format!("IFCRELDEFINESBYPROPERTIES('{rel_gid}',$,$,$,{},#{set})", refs(objects)));
+    }
+
+    fn file(&self, name: &str) -> String {
+        let version = env!("CARGO_PKG_VERSION");
+        let mut out = String::new();
+        out.push_str("ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('ViewDefinition [ReferenceView]'),'2;1');\n");
+        // No clock in the header: the same run gives the same bytes.
+        let _ = writeln!(
+            out,
+            "FILE_NAME({},'1970-01-01T00:00:00',(''),(''),'swarmcast {version}','swarmcast {version}','');",
+            text(&format!("{name} (swarmcast production model)"))
+        );
+        out.push_str("FILE_SCHEMA(('IFC4'));\nENDSEC;\nDATA;\n");
+        for (i, line) in self.lines.iter().enumerate() {
+            let _ = writeln!(out, "#{}={line};", i + 1);
+        }
+        out.push_str("ENDSEC;\nEND-ISO-10303-21;\n");
+        out
+    }
+}
+
+fn refs(ids: &[u32]) -> String {
+    let list: Vec<String> = ids.iter().map(|i| format!("#{i}")).collect();
+    format!("({})", list.join(","))
+}
+
+fn property_label(name: &str, value: &str) -> String {
+    format!("IFCPROPERTYSINGLEVALUE({},$,IFCLABEL({}),$)", text(name), text(value))
+}
+
+fn property_text(name: &str, value: &str) -> String {
+    format!("IFCPROPERTYSINGLEVALUE({},$,IFCTEXT({}),$)", text(name), text(value))
+}
+
+fn property_real(name: &str, value: f64) -> String {
+    format!("IFCPROPERTYSINGLEVALUE({},$,IFCREAL({}),$)", text(name), real(value))
+}
+
+fn property_integer(name: &str, value: usize) -> String {
+    format!("IFCPROPERTYSINGLEVALUE({},$,IFCINTEGER({value}),$)", text(name))
+}
+
+fn property_boolean(name: &str, value: bool) -> String {
+    format!("IFCPROPERTYSINGLEVALUE({},$,IFCBOOLEAN({}),$)", text(name), if value { ".T." } else { ".F." })
+}
+
+/// A STEP real: the shortest decimal that reads back as `x`, with the
+/// point and the upper-case exponent STEP requires (non-finite: 0).
+pub fn real(x: f64) -> String {
+    if !x.is_finite() {
+        return "0.".into();
+    }
+    let s = format!("{x:?}");
+    match s.split_once('e') {
+        Some((mantissa, exponent)) => {
+            let point = if mantissa.contains('.') { "" } else { "." };
+            format!("{mantissa}{point}E{exponent}")
+        }
+        None if s.contains('.') => s,
+        None => format!("{s}."),
+    }
+}
+
+/// A STEP string: quoted, `'` doubled, `\` doubled, anything outside
+/// printable ASCII as `\X2\…\X0\` (UTF-16, hexadecimal).
+pub fn text(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('\'');
+    let mut wide = String::new();
+    let flush = |out: &mut String, wide: &mut String| {
+        if !wide.is_empty() {
+            out.push_str("\\X2\\");
+            out.push_str(wide);
+            out.push_str("\\X0\\");
+            wide.clear();
+        }
+    };
+    for c in s.chars() {
+        if (' '..='~').contains(&c) {
+            flush(&mut out, &mut wide);
+            match c {
+                '\'' => out.push_str("''"),
+                '\\' => out.push_str("\\\\"),
+                c => out.push(c),
+            }
+        } else {
+            let mut units = [0u16; 2];
+            for u in c.encode_utf16(&mut units) {
+                let _ = write!(wide, "{u:04X}");
+            }
+        }
+    }
+    flush(&mut out, &mut wide);
+    out.push('\'');
+    out
+}
+
+/// A GlobalId (IFC's 22-character base-64 form of 128 bits) that is the
+/// hash of the input file's SHA-256 and `parts`.
+pub fn global_id(seed: &str, parts: &[&str]) -> String {
+    let mut h = Sha256::new();
+    for part in std::iter::once(seed).chain(parts.iter().copied()) {
+        h.update((part.len() as u64).to_le_bytes());
+        h.update(part.as_bytes());
+    }
+    let digest = h.finalize();
+    let n = u128::from_be_bytes(digest[..16].try_into().expect("16 bytes"));
+    compress_guid(n)
+}
+
+/// IFC's compressed GUID: 2 bits, then 21 digits of 6 bits, in the
+/// alphabet `0-9A-Za-z_$`.
+pub fn compress_guid(n: u128) -> String {
+    const ALPHABET: &[u8; 64] = b"0123456789ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz_$";
+    let mut out = String::with_capacity(22);
+    out.push(ALPHABET[(n >> 126) as usize] as char);
+    for i in (0..21).rev() {
+        out.push(ALPHABET[((n >> (6 * i)) & 63) as usize] as char);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reals_strings_and_guids_are_valid_step() {
+        assert_eq!(real(1.0), "1.0");
+        assert_eq!(real(1e-5), "1.E-5");
+        assert_eq!(real(-2.5e20), "-2.5E20");
+        assert_eq!(real(0.1).parse::<f64>().unwrap(), 0.1);
+        assert_eq!(text("it's a\\b"), "'it''s a\\\\b'");
+        assert_eq!(text("Säule ∅"), "'S\\X2\\00E4\\X0\\ule \\X2\\2205\\X0\\'");
+        assert_eq!(compress_guid(0), "0000000000000000000000");
+        assert_eq!(compress_guid(u128::MAX), "3$$$$$$$$$$$$$$$$$$$$$");
+        let a = global_id("x", &["module", "a", "1"]);
+        assert_eq!(a.len(), 22);
+        assert_ne!(a, global_id("x", &["module", "a1", ""]));
+    }
+}
