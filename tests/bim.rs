@@ -221,8 +221,34 @@ fn an_ifc_element_that_cannot_be_read_is_named_by_globalid_and_the_rest_runs() {
     let written = reference(&out.join("model.ifc"));
     let wall = &written["products"][gid.as_str()];
     assert_eq!(wall["psets"]["Swarmcast_Element"]["Status"], "failed", "{wall}");
-    // The single-element commands name it too.
+    // `info` names it; `classify` names it, classifies the rest and writes
+    // their classes back as IFC.
     let o = swarmcast(&["info", file.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(text(&o).contains(&gid), "{}", text(&o));
+    let classified = dir.path("classified");
+    let o = swarmcast(&["classify", file.to_str().unwrap(), "--out", classified.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stderr).contains(&gid), "{}", text(&o));
+    let classes: Value =
+        serde_json::from_slice(&std::fs::read(classified.join("classification.json")).unwrap()).unwrap();
+    let written = reference(&classified.join("model.ifc"));
+    assert_eq!(written["errors"].as_array().unwrap().len(), 0, "{}", written["errors"]);
+    for c in classes["elements"].as_array().unwrap() {
+        let (_, e) = written["products"].as_object().unwrap().iter().find(|(_, p)| p["name"] == c["name"]).unwrap();
+        assert_eq!(e["psets"]["Swarmcast_Element"]["ProductionClass"], c["class"], "{e}");
+    }
+    assert_eq!(written["products"][gid.as_str()]["psets"]["Swarmcast_Element"]["Status"], "failed");
+}
+
+#[test]
+fn the_committed_ifc_fixture_is_what_its_generator_writes() {
+    let dir = scratch("bim_fixture");
+    let file = dir.path("sample.ifc");
+    make_model(&file, &[]);
+    let committed = std::fs::read(fixture("ifc/sample.ifc")).unwrap();
+    assert!(
+        std::fs::read(&file).unwrap() == committed,
+        "fixtures/ifc/sample.ifc differs from `python3 tests/bim/make_model.py fixtures/ifc/sample.ifc`"
+    );
 }

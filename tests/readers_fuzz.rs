@@ -1064,3 +1064,156 @@ fn the_classifier_loader_never_panics_on_mutated_files() {
     assert_eq!(problem, "samples[2].features.normal_deviation: NaN, expected a finite number");
     eprintln!("readers_fuzz: {ran} classifier files, no panic ({:.1?})", start.elapsed());
 }
+
+// ---------------------------------------------------------------------------
+// IFC models.
+
+/// STEP-aware mutations of an IFC file: a reference to another, a missing
+/// or the same entity; an entity's type replaced; a number made huge, zero,
+/// negative or not a number; a record dropped or repeated; a list emptied.
+fn mutate_step(rng: &mut ChaCha8Rng, text: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let records: Vec<usize> = (0..lines.len()).filter(|&i| lines[i].starts_with('#')).collect();
+    let count = records.len().max(1);
+    for _ in 0..rng.random_range(1..=3) {
+        let Some(&i) = records.choose(rng) else { break };
+        let own = lines[i].split('=').next().unwrap_or("#1").to_string();
+        match rng.random_range(0..8) {
+            0 | 1 => {
+                // Point one reference elsewhere: another record, a missing one, itself.
+                let refs: Vec<(usize, usize)> = lines[i]
+                    .match_indices('#')
+                    .skip(1)
+                    .map(|(at, _)| {
+                        let end = lines[i][at + 1..]
+                            .find(|c: char| !c.is_ascii_digit())
+                            .map_or(lines[i].len(), |e| at + 1 + e);
+                        (at, end)
+                    })
+                    .collect();
+                if let Some(&(at, end)) = refs.choose(rng) {
+                    let target = match rng.random_range(0..3) {
+                        0 => format!("#{}", rng.random_range(1..=count + 2)),
+                        1 => format!("#{}", rng.random_range(100_000..u32::MAX as u64)),
+                        _ => own.clone(),
+                    };
+                    lines[i].replace_range(at..end, &target);
+                }
+            }
+            2 => {
+                let types = [
+                    "IFCPOLYLINE",
+                    "IFCCARTESIANPOINT",
+                    "IFCEXTRUDEDAREASOLID",
+                    "IFCMAPPEDITEM",
+                    "IFCWALL",
+                    "IFCLOCALPLACEMENT",
+                    "IFCTRIANGULATEDFACESET",
+                    "IFCNOTATYPE",
+                ];
+                if let (Some(eq), Some(paren)) = (lines[i].find('='), lines[i].find('(')) {
+                    if eq < paren {
+                        lines[i].replace_range(eq + 1..paren, types.choose(rng).unwrap());
+                    }
+                }
+            }
+            3 | 4 => {
+                let spans = number_spans(lines[i].as_bytes());
+                if let Some(&(start, end)) = spans.choose(rng) {
+                    let value =
+                        ["1.E308", "0.", "-1.", "1.E-300", "-0.", "9999999999999999999", "1.#INF", "NAN", "1.E40"];
+                    lines[i].replace_range(start..end, value.choose(rng).unwrap());
+                }
+            }
+            5 => {
+                lines.remove(i);
+                break; // indices moved
+            }
+            6 => {
+                let copy = lines[i].clone();
+                lines.insert(i, copy);
+                break;
+            }
+            _ => {
+                if let (Some(open), Some(close)) = (lines[i].find("(("), lines[i].rfind("))")) {
+                    if open < close {
+                        lines[i].replace_range(open..close + 2, "()");
+                    }
+                }
+            }
+        }
+    }
+    let mut out = lines.join("\n");
+    out.push('\n');
+    out
+}
+
+/// Every error names the file; an element the reader cannot evaluate is
+/// still named with a reason; what reads goes through hygiene.
+fn check_ifc(case: &Case) -> Result<(), String> {
+    let path = Path::new("fuzz").join(&case.name);
+    let shown = path.display().to_string();
+    match read_raw_bytes(&path, &case.bytes, Format::Ifc, Unit::M) {
+        Err(e) => {
+            let message = e.to_string();
+            if !message.contains(&shown) {
+                return Err(format!("message does not name the file: {message:?}"));
+            }
+            Ok(())
+        }
+        Ok(raw) => {
+            for r in &raw {
+                if r.bim.is_none() {
+                    return Err(format!("element {} without its IFC identity", r.name));
+                }
+                if r.mesh.triangles.is_empty() && r.unreadable.as_deref().is_none_or(|u| u.trim().is_empty()) {
+                    return Err(format!("element {} has no geometry and no reason", r.name));
+                }
+            }
+            READ.fetch_add(1, Ordering::Relaxed);
+            let triangles: usize = raw.iter().map(|r| r.mesh.triangles.len()).sum();
+            if triangles <= HYGIENE_TRIANGLES {
+                match model_from_raw(&path, raw, &HygieneParams::default()) {
+                    Err(e) if !e.to_string().contains(&shown) => return Err(format!("hygiene message: {e}")),
+                    _ => {}
+                }
+            }
+            Ok(())
+        }
+    }
+}
+
+#[test]
+fn the_ifc_reader_never_panics_or_hangs_on_mutated_models() {
+    let start = Instant::now();
+    let mut rng = rng(4);
+    let sample = std::fs::read_to_string(fixture("ifc/sample.ifc")).unwrap();
+    let ifc2x3 = sample.replace("FILE_SCHEMA(('IFC4'))", "FILE_SCHEMA(('IFC2X3'))");
+    let seeds = [sample, ifc2x3];
+    let total = cases(1_500);
+    let mut n = 0;
+    let regressions = vec![
+        Case { name: "empty.ifc".into(), bytes: Vec::new(), random: false },
+        Case {
+            name: "header_only.ifc".into(),
+            bytes: b"ISO-10303-21;\nHEADER;\nENDSEC;\nDATA;\nENDSEC;\n".to_vec(),
+            random: false,
+        },
+    ];
+    let generated = std::iter::from_fn(move || {
+        if n >= total {
+            return None;
+        }
+        n += 1;
+        let seed = seeds.choose(&mut rng).unwrap();
+        let mut bytes = mutate_step(&mut rng, seed).into_bytes();
+        if rng.random_bool(0.2) {
+            let other = seed.as_bytes().to_vec();
+            mutate(&mut rng, &mut bytes, &other);
+        }
+        Some(Case { name: format!("case_{n}.ifc"), bytes, random: false })
+    });
+    let save = |c: &Case| (c.name.clone(), c.bytes.clone());
+    let ran = run_cases("ifc", regressions.into_iter().chain(generated).map(Arc::new), check_ifc, save);
+    eprintln!("readers_fuzz: {ran} IFC cases, no panic or hang ({:.1?})", start.elapsed());
+}

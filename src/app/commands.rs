@@ -14,16 +14,18 @@
 //! Each returns what it wrote, for the caller to show.
 
 use crate::app::config::{Auto, Config, ModuleCount};
-use crate::app::layout::{self, write_json};
+use crate::app::ifc::{model_ifc, IfcElement};
+use crate::app::layout::{self, write_json, write_text};
 use crate::app::model::load_classifier;
 use crate::app::pipeline::{
-    deflection_field, modularize_element, AnalysisFigures, Ctx, ModularizedElement, ModuleRow, PartitionRow, PrintRow,
-    RunRow, Totals,
+    deflection_field, modularize_element, AnalysisFigures, Ctx, ElementFailure, ModularizedElement, ModuleRow,
+    PartitionRow, PrintRow, RunRow, Totals,
 };
+use crate::app::shards::sha256_hex;
 use crate::foundation::error::MeshDefect;
 use crate::foundation::error::{Error, Result};
 use crate::foundation::grid::{write_vdb, GridFrame, GridRef};
-use crate::foundation::mesh::io::{load_model, read_raw, write_ply, RawElement, Unit};
+use crate::foundation::mesh::io::{load_model, read_raw, write_ply, Format, RawElement, Unit};
 use crate::foundation::mesh::{prepare_element, HygieneParams, Repairs, VertexScalar};
 use crate::foundation::output::OutputDir;
 use crate::stages::agents::{auto_modules, convergence_plot, snapshot_png, AgentParams, StepMetrics, VariantMetrics};
@@ -69,8 +71,30 @@ pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> R
     let dir = OutputDir::create(out)?;
     let refs: Vec<_> = classes.iter().map(|(e, c)| (*e, c)).collect();
     let json = layout::write_classification(&dir, &model.source, &classifier, &classifier_name, &refs)?;
+    if Format::of(&model.source)? == Format::Ifc {
+        // The classes back to the BIM model, under the input's GlobalIds.
+        let failures: Vec<ElementFailure> = model
+            .unreadable
+            .iter()
+            .map(|u| ElementFailure {
+                name: u.name.clone(),
+                stage: "reading".into(),
+                error: format!("{}: {}", model.source.display(), u.message),
+                infeasible: false,
+                bim: u.bim.clone().map(Box::new),
+            })
+            .collect();
+        let elements: Vec<IfcElement> = classes
+            .iter()
+            .map(|(e, c)| IfcElement::classified(e.name(), e.bim(), c.class, &c.probabilities))
+            .chain(failures.iter().map(IfcElement::failed))
+            .collect();
+        let bytes = std::fs::read(&model.source).map_err(|e| Error::io(&model.source, e))?;
+        let text = model_ifc(&model.source.display().to_string(), &sha256_hex(&bytes), &elements);
+        write_text(&dir.path(layout::MODEL_IFC), &text)?;
+    }
     let folder = dir.commit()?;
-    let unreadable = model.unreadable.iter().map(|(_, m)| m.clone()).collect();
+    let unreadable = model.unreadable.iter().map(|u| u.message.clone()).collect();
     Ok(ClassifyOutput { elements: classes.into_iter().map(|(_, c)| c).collect(), json, folder, unreadable })
 }
 

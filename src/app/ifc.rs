@@ -15,6 +15,7 @@
 
 use crate::app::pipeline::{ElementFailure, ElementRow, ModelReport, ModuleRow};
 use crate::foundation::mesh::{BimIdentity, Mesh};
+use crate::stages::classify::{Class, ClassProbabilities};
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::fmt::Write;
@@ -42,12 +43,78 @@ const PLAIN_CLASSES: &[&str] = &[
     "IfcShadingDevice",
 ];
 
-/// `model.ifc`'s text for `report`, with `meshes[e][m]` the mesh of
-/// module `m` of `report.elements[e]`.
-pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
+/// One element as `model.ifc` holds it.
+pub struct IfcElement<'a> {
+    /// Its name.
+    pub name: &'a str,
+    /// Its identity in the input (IFC input).
+    pub bim: Option<&'a BimIdentity>,
+    /// Its `Swarmcast_Element` properties, as STEP entities.
+    properties: Vec<String>,
+    /// Its modules' rows and meshes (none for a failed or only classified
+    /// element).
+    modules: Vec<(&'a ModuleRow, &'a Mesh)>,
+}
+
+impl<'a> IfcElement<'a> {
+    /// A finished element of a run: its class, method and modules.
+    pub fn finished(row: &'a ElementRow, meshes: &'a [Mesh]) -> IfcElement<'a> {
+        let mut element = IfcElement::classified(&row.name, row.bim.as_ref(), row.class, &row.probabilities);
+        element.properties.extend([
+            property_label("Method", &crate::app::layout::to_json(&row.method).replace('"', "")),
+            property_integer("Modules", row.modules.len()),
+            property_label("Folder", &row.folder),
+            property_boolean("AllModulesWithinLimits", row.modules.iter().all(|m| m.figures.within_limits)),
+        ]);
+        element.modules = row.modules.iter().zip(meshes).collect();
+        element
+    }
+
+    /// A classified element (`classify`, or the start of a finished one).
+    pub fn classified(
+        name: &'a str,
+        bim: Option<&'a BimIdentity>,
+        class: Class,
+        p: &ClassProbabilities,
+    ) -> IfcElement<'a> {
+        let properties = vec![
+            property_label("ProductionClass", class.name()),
+            property_real("ProbabilityStandard", p.standard),
+            property_real("ProbabilityCombinatorial", p.combinatorial),
+            property_real("ProbabilityCustom", p.custom),
+        ];
+        IfcElement { name, bim, properties, modules: Vec::new() }
+    }
+
+    /// An element that did not finish, and why.
+    pub fn failed(f: &'a ElementFailure) -> IfcElement<'a> {
+        let properties = vec![
+            property_label("Status", if f.infeasible { "infeasible" } else { "failed" }),
+            property_label("FailedStage", &f.stage),
+            property_text("Error", &f.error),
+        ];
+        IfcElement { name: &f.name, bim: f.bim.as_deref(), properties, modules: Vec::new() }
+    }
+}
+
+/// `model.ifc`'s text for a run's `report`, with `meshes[e][m]` the mesh
+/// of module `m` of `report.elements[e]`.
+pub fn run_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
+    let elements: Vec<IfcElement> = report
+        .elements
+        .iter()
+        .zip(meshes)
+        .map(|(row, m)| IfcElement::finished(row, m))
+        .chain(report.failed.iter().map(IfcElement::failed))
+        .collect();
+    model_ifc(&report.input.file, &report.input.sha256, &elements)
+}
+
+/// `model.ifc`'s text: `elements` of the input `file` (whose SHA-256 seeds
+/// the new GlobalIds).
+pub fn model_ifc(file: &str, sha256: &str, elements: &[IfcElement]) -> String {
     let mut step = Step::default();
-    let seed = report.input.sha256.clone();
-    let guid = |parts: &[&str]| global_id(&seed, parts);
+    let guid = |parts: &[&str]| global_id(sha256, parts);
 
     let origin = step.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
     let world = step.add(format!("IFCAXIS2PLACEMENT3D(#{origin},$,$)"));
@@ -64,9 +131,8 @@ pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
     ]
     .map(|u| step.add(u.into()));
     let units = step.add(format!("IFCUNITASSIGNMENT({})", refs(&units)));
-    let project_name = std::path::Path::new(&report.input.file)
-        .file_name()
-        .map_or_else(|| report.input.file.clone(), |n| n.to_string_lossy().into_owned());
+    let project_name =
+        std::path::Path::new(file).file_name().map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
     let project = step.add(format!(
         "IFCPROJECT('{}',$,{},'swarmcast production model',$,$,$,(#{context}),#{units})",
         guid(&["project"]),
@@ -82,12 +148,10 @@ pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
 
     // Storeys in the order elements first name them; elements without one
     // (mesh input) go on a storey named after the file.
-    let bim_of = |row: &ElementRow| row.bim.clone();
-    let identities: Vec<Option<BimIdentity>> =
-        report.elements.iter().map(bim_of).chain(report.failed.iter().map(|f| f.bim.as_deref().cloned())).collect();
+    let storey_of = |e: &IfcElement| e.bim.and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
     let mut storey_names: Vec<String> = Vec::new();
-    for b in &identities {
-        let name = b.as_ref().and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
+    for e in elements {
+        let name = storey_of(e);
         if !storey_names.contains(&name) {
             storey_names.push(name);
         }
@@ -106,50 +170,34 @@ pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
     }
     step.aggregate(&guid(&["aggregates", "building"]), building, &storey_ids);
 
-    let mut element = |step: &mut Step, name: &str, bim: &Option<BimIdentity>| -> (u32, u32, String) {
-        let storey = bim.as_ref().and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
-        let (_, storey_place, members) = storeys.get_mut(&storey).expect("every storey was made");
-        let gid = bim.as_ref().map_or_else(|| guid(&["element", name]), |b| b.global_id.clone());
-        let (class, object_type) = ifc4_class(bim.as_ref().map(|b| b.ifc_class.as_str()));
+    for e in elements {
+        let (_, storey_place, members) = storeys.get_mut(&storey_of(e)).expect("every storey was made");
+        let gid = e.bim.map_or_else(|| guid(&["element", e.name]), |b| b.global_id.clone());
+        let (class, object_type) = ifc4_class(e.bim.map(|b| b.ifc_class.as_str()));
         let place = step.add(format!("IFCLOCALPLACEMENT(#{storey_place},#{world})"));
         let predefined = if class == "IfcFooting" { ".NOTDEFINED." } else { "$" };
         let id = step.add(format!(
             "{}('{gid}',$,{},$,{},#{place},$,$,{predefined})",
             class.to_ascii_uppercase(),
-            text(name),
+            text(e.name),
             object_type.map_or("$".into(), |t| text(&t))
         ));
         members.push(id);
-        (id, place, gid)
-    };
-
-    for (row, meshes) in report.elements.iter().zip(meshes) {
-        let (id, place, gid) = element(&mut step, &row.name, &row.bim);
-        let mut props = vec![
-            property_label("ProductionClass", row.class.name()),
-            property_label("Method", &crate::app::layout::to_json(&row.method).replace('"', "")),
-            property_real("ProbabilityStandard", row.probabilities.standard),
-            property_real("ProbabilityCombinatorial", row.probabilities.combinatorial),
-            property_real("ProbabilityCustom", row.probabilities.custom),
-            property_integer("Modules", row.modules.len()),
-            property_label("Folder", &row.folder),
-        ];
-        props.push(property_boolean("AllModulesWithinLimits", row.modules.iter().all(|m| m.figures.within_limits)));
-        step.property_set(&guid(&["pset", &gid]), &guid(&["pset rel", &gid]), "Swarmcast_Element", &props, &[id]);
-        let parts: Vec<u32> = row
+        step.property_set(
+            &guid(&["pset", &gid]),
+            &guid(&["pset rel", &gid]),
+            "Swarmcast_Element",
+            &e.properties,
+            &[id],
+        );
+        let parts: Vec<u32> = e
             .modules
             .iter()
-            .zip(meshes)
-            .map(|(m, mesh)| module_part(&mut step, &guid, &gid, &row.name, m, mesh, place, body))
+            .map(|(m, mesh)| module_part(&mut step, &guid, &gid, e.name, m, mesh, place, body))
             .collect();
         if !parts.is_empty() {
             step.aggregate(&guid(&["aggregates", &gid]), id, &parts);
         }
-    }
-    for f in &report.failed {
-        let (id, _, gid) = element(&mut step, &f.name, &f.bim.as_deref().cloned());
-        let props = failure_properties(f);
-        step.property_set(&guid(&["pset", &gid]), &guid(&["pset rel", &gid]), "Swarmcast_Element", &props, &[id]);
     }
     for name in &storey_names {
         let (id, _, members) = &storeys[name];
@@ -159,14 +207,6 @@ pub fn model_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
         }
     }
     step.file(&project_name)
-}
-
-fn failure_properties(f: &ElementFailure) -> Vec<String> {
-    vec![
-        property_label("Status", if f.infeasible { "infeasible" } else { "failed" }),
-        property_label("FailedStage", &f.stage),
-        property_text("Error", &f.error),
-    ]
 }
 
 /// One module as an `IfcBuildingElementPart`: its mesh, quantities and

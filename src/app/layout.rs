@@ -9,7 +9,8 @@
 //!   with `viewer.js` and `model.js` ([`REPORT_HTML`], [`crate::app::html`]);
 //! - the classification ([`write_classification`]): `classification.json`,
 //!   `classified_model.obj` + `.mtl`, `classified_model.png`,
-//!   `feature_space.png`;
+//!   `feature_space.png` (and from `classify` on an IFC model, the classes
+//!   back as `model.ifc`);
 //! - per element `elements/<name>/` ([`element_folder`]): its modules
 //!   ([`write_modules`]: `modules/module_<id>.obj` and `.stl`,
 //!   `modules.ply`, `modules.png`), `grids.vdb` ([`write_grids`]),

@@ -476,7 +476,7 @@ pub fn finish_run(
             (0..row.modules.len()).map(|id| read_written_obj(&modules.join(layout::module_obj_name(id)))).collect()
         })
         .collect::<Result<_>>()?;
-    write_text(&dir.path(layout::MODEL_IFC), &crate::app::ifc::model_ifc(&report, &meshes))?;
+    write_text(&dir.path(layout::MODEL_IFC), &crate::app::ifc::run_ifc(&report, &meshes))?;
     let glb_meshes: Vec<Vec<GlbMesh>> = meshes.iter().map(|e| e.iter().map(GlbMesh::from).collect()).collect();
     drop(meshes);
     let glb: Vec<(&ElementRow, &[GlbMesh])> =

@@ -7,7 +7,12 @@ Millimetre units; site → building → two storeys, each placement nested in th
 one above. `--seed S` varies every size and position, turns the building
 about z by an angle that is no multiple of 90°, and picks the length unit
 (millimetre, metre or foot), so that readers are tried on models nobody
-tuned them on. Elements: two walls (rectangle extrusions, one turned 90°), a slab
+tuned them on.
+
+The file depends only on the arguments: GlobalIds come from the seed's
+random numbers and the header's time stamp is fixed (so the committed
+`fixtures/ifc/sample.ifc`, this script without arguments, can be checked
+against it). Elements: two walls (rectangle extrusions, one turned 90°), a slab
 (arbitrary closed profile) with an opening through `IfcRelVoidsElement`, a
 hollow beam (arbitrary profile with a void), a round column on the upper
 storey, a freeform proxy (an `IfcTriangulatedFaceSet`, by default a twisted
@@ -35,6 +40,8 @@ def main():
     schema = sys.argv[sys.argv.index("--schema") + 1] if "--schema" in sys.argv else "IFC4"
     seed = int(sys.argv[sys.argv.index("--seed") + 1]) if "--seed" in sys.argv else None
     rng = random.Random(seed)
+    guids = random.Random(f"guids {seed}")
+    ifcopenshell.guid.new = lambda: ifcopenshell.guid.compress(f"{guids.getrandbits(128):032x}")
 
     def vary(x, spread=0.3):
         """x, or with a seed x times a factor in [1 - spread, 1 + spread]."""
@@ -171,6 +178,9 @@ def main():
         text = f.createIfcTextLiteral("not a solid", axis((0, 0, 0)), "RIGHT")
         element("IfcWall", "Wall of text", ground, (0, 3000, 0), shape([text], "Annotation2D"))
 
+    f.header.file_name.time_stamp = "2026-01-01T00:00:00"
+    for history in f.by_type("IfcOwnerHistory"):
+        history.CreationDate = history.LastModifiedDate = 1767225600
     f.write(out)
 
 

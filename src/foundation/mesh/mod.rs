@@ -196,20 +196,30 @@ pub struct Model {
     pub source: std::path::PathBuf,
     /// Its elements.
     pub elements: Vec<Element>,
-    /// Elements of an IFC model whose geometry could not be read, as
-    /// (name, `<name> (<class> <GlobalId>): <reason>`); they are not in
-    /// `elements`.
-    pub unreadable: Vec<(String, String)>,
+    /// Elements of an IFC model whose geometry could not be read; they are
+    /// not in `elements`.
+    pub unreadable: Vec<UnreadableElement>,
+}
+
+/// An element of a model whose geometry could not be read.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UnreadableElement {
+    /// Its name.
+    pub name: String,
+    /// Its identity in the BIM model.
+    pub bim: Option<BimIdentity>,
+    /// `<name> (<class> <GlobalId>): <reason>`.
+    pub message: String,
 }
 
 impl Model {
     /// The element called `name`, or an error naming the file and the
     /// elements it has.
     pub fn element(&self, name: &str) -> crate::Result<&Element> {
-        if let Some((_, message)) = self.unreadable.iter().find(|(n, _)| n == name) {
+        if let Some(u) = self.unreadable.iter().find(|u| u.name == name) {
             return Err(crate::Error::NoReadableElements {
                 path: self.source.clone(),
-                elements: vec![message.clone()],
+                elements: vec![u.message.clone()],
             });
         }
         self.elements.iter().find(|e| e.name() == name).ok_or_else(|| crate::Error::UnknownElement {

@@ -14,8 +14,37 @@ use crate::foundation::mesh::{BimIdentity, Mesh};
 use glam::DVec3;
 use ifc_lite_core::{DecodedEntity, EntityDecoder, EntityScanner, IfcType};
 use ifc_lite_geometry::{void_index_from_content, GeometryRouter};
+use std::cell::{Cell, RefCell};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
+use std::sync::Once;
+
+thread_local! {
+    /// What ifc-lite's scanner reported on this thread (records it dropped).
+    static SCAN_REPORTS: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
+    /// Set while this thread evaluates an element's geometry: a panic there
+    /// is that element's failure, reported with it, not on stderr.
+    static EVALUATING: Cell<bool> = const { Cell::new(false) };
+}
+
+fn collect_scan_report(message: &str) {
+    SCAN_REPORTS.with(|r| r.borrow_mut().push(message.trim_start_matches("[ifc-lite] ").to_string()));
+}
+
+/// Routes ifc-lite's scan reports to [`SCAN_REPORTS`] (instead of stderr)
+/// and keeps the panic hook quiet for panics inside geometry evaluation.
+fn install_hooks() {
+    static INSTALL: Once = Once::new();
+    INSTALL.call_once(|| {
+        ifc_lite_core::set_report_sink(collect_scan_report);
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !EVALUATING.with(Cell::get) {
+                previous(info);
+            }
+        }));
+    });
+}
 
 pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
     let content = std::str::from_utf8(bytes).map_err(|e| {
@@ -24,6 +53,8 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
     if !content.trim_start().starts_with("ISO-10303-21") {
         return Err(Error::parse(path, "IFC: not a STEP file (it does not start with ISO-10303-21)"));
     }
+    install_hooks();
+    SCAN_REPORTS.with(|r| r.borrow_mut().clear());
     let mut decoder = EntityDecoder::new(content);
     // Positions relative to each element's centre (f64), so building-scale
     // coordinates keep their precision through the reader's f32 meshes.
@@ -53,9 +84,11 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
         let global_id = text(&entity, 0).unwrap_or_default();
         let ifc_class = entity.ifc_type.name().to_string();
         let name = unique_name(&mut names, text(&entity, 2).filter(|n| !n.trim().is_empty()), &ifc_class, &global_id);
+        EVALUATING.with(|e| e.set(true));
         let evaluated = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             router.process_element_with_voids(&entity, &mut decoder, &voids)
         }));
+        EVALUATING.with(|e| e.set(false));
         let (mesh, unreadable) = match evaluated {
             Ok(Ok(m)) if !m.indices.is_empty() => (to_mesh(&m), None),
             Ok(Ok(_)) => (Mesh::default(), Some(no_solid_reason(&entity, &mut decoder))),
@@ -66,6 +99,12 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
         };
         let storey = storeys.get(&entity.id).cloned();
         elements.push(RawElement { name, mesh, bim: Some(BimIdentity { global_id, ifc_class, storey }), unreadable });
+    }
+    // A record the scanner dropped (unterminated, an id out of range) means
+    // the elements above may be an incomplete view of the file.
+    let reports = SCAN_REPORTS.with(|r| std::mem::take(&mut *r.borrow_mut()));
+    if !reports.is_empty() {
+        return Err(Error::parse(path, format!("IFC: the file is malformed: {}", reports.join("; "))));
     }
     Ok(elements)
 }

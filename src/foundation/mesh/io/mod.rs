@@ -14,7 +14,7 @@ pub use obj::{read_written_obj, write_mtl, write_obj, ObjGroup};
 pub use ply::write_ply;
 pub use stl::write_stl;
 
-use super::{prepare_element, BimIdentity, HygieneParams, Mesh, Model};
+use super::{prepare_element, BimIdentity, HygieneParams, Mesh, Model, UnreadableElement};
 use crate::foundation::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -143,7 +143,11 @@ pub fn model_from_raw(path: &Path, raw: Vec<RawElement>, hygiene: &HygieneParams
     let mut unreadable = Vec::new();
     for r in raw {
         if let Some(reason) = &r.unreadable {
-            unreadable.push((r.name.clone(), unreadable_message(&r, reason)));
+            unreadable.push(UnreadableElement {
+                name: r.name.clone(),
+                bim: r.bim.clone(),
+                message: unreadable_message(&r, reason),
+            });
             continue;
         }
         match prepare_element(&r.name, r.mesh, hygiene) {
@@ -162,7 +166,7 @@ pub fn model_from_raw(path: &Path, raw: Vec<RawElement>, hygiene: &HygieneParams
     if elements.is_empty() {
         return Err(Error::NoReadableElements {
             path: path.into(),
-            elements: unreadable.into_iter().map(|u| u.1).collect(),
+            elements: unreadable.into_iter().map(|u| u.message).collect(),
         });
     }
     Ok(Model { source: path.into(), elements, unreadable })
