@@ -1,7 +1,8 @@
 //! BIM in and out: IFC models written by IfcOpenShell's own API
 //! (`tests/bim/make_model.py`: millimetres, nested placements, extrusions,
-//! an opening, a hollow profile, a round column, a triangulated freeform
-//! element, a mapped item) are read with every element's identity and
+//! a clipping by a half-space, an opening, a hollow profile, a round column,
+//! a triangulated freeform element, a mapped item) are read with every
+//! element's identity and
 //! IfcOpenShell's own volumes; `run` writes `model.ifc`, which IfcOpenShell
 //! validates and reads back (`tests/bim/reference.py`): every module an
 //! `IfcBuildingElementPart` under its element, with the report's volume and
@@ -43,10 +44,16 @@ fn rel(a: f64, b: f64) -> f64 {
 fn ifc_elements_are_read_with_their_identity_and_ifcopenshells_volumes() {
     let dir = scratch("bim_read");
     // The test model, and models of seeds nobody tuned on (other sizes,
-    // turned buildings, metres or feet).
-    for (schema, seed) in
-        [("IFC4", None), ("IFC2X3", None), ("IFC4", Some("1")), ("IFC4", Some("5")), ("IFC2X3", Some("9"))]
-    {
+    // turned buildings, metres or feet; 105 once gave a clipped wall a few
+    // f32 steps open).
+    for (schema, seed) in [
+        ("IFC4", None),
+        ("IFC2X3", None),
+        ("IFC4", Some("1")),
+        ("IFC4", Some("5")),
+        ("IFC2X3", Some("9")),
+        ("IFC2X3", Some("105")),
+    ] {
         let file = dir.path(&format!("model_{schema}_{}.ifc", seed.unwrap_or("test")));
         let mut args = vec!["--schema", schema];
         args.extend(seed.map(|s| ["--seed", s]).iter().flatten());
@@ -59,7 +66,7 @@ fn ifc_elements_are_read_with_their_identity_and_ifcopenshells_volumes() {
         let elements = info["elements"].as_array().unwrap();
         let products = expected["products"].as_object().unwrap();
         assert_eq!(elements.len(), products.len(), "{schema}: elements {info}");
-        assert_eq!(products.len(), 7, "{schema}");
+        assert_eq!(products.len(), 8, "{schema}");
         for e in elements {
             let bim = &e["bim"];
             let gid = bim["global_id"].as_str().unwrap();
@@ -125,7 +132,7 @@ fn run_writes_an_ifc_that_ifcopenshell_validates_with_every_module_under_its_ele
     let ifc = std::fs::read(first.join("model.ifc")).unwrap();
     assert!(ifc == std::fs::read(second.join("model.ifc")).unwrap(), "model.ifc differs between two runs");
 
-    let printed = check_model_ifc(&first, &input, 7);
+    let printed = check_model_ifc(&first, &input, 8);
     assert!(printed > 0, "no printed module in the test model's run");
 }
 
@@ -211,13 +218,13 @@ fn an_ifc_element_that_cannot_be_read_is_named_by_globalid_and_the_rest_runs() {
     let o = run(&dir, &file, &out, "2");
     assert_eq!(o.status.code(), Some(4), "{}", text(&o));
     let report: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(report["elements"].as_array().unwrap().len(), 7, "the other elements finish");
+    assert_eq!(report["elements"].as_array().unwrap().len(), 8, "the other elements finish");
     let failed = report["failed"].as_array().unwrap();
     assert_eq!(failed.len(), 1, "{report}");
     assert_eq!(failed[0]["bim"]["global_id"], gid.as_str());
     let error = failed[0]["error"].as_str().unwrap();
     assert!(error.contains(&gid) && error.contains("IfcTextLiteral") && error.contains("model.ifc"), "{error}");
-    check_model_ifc(&out, &input, 7);
+    check_model_ifc(&out, &input, 8);
     let written = reference(&out.join("model.ifc"));
     let wall = &written["products"][gid.as_str()];
     assert_eq!(wall["psets"]["Swarmcast_Element"]["Status"], "failed", "{wall}");

@@ -221,10 +221,11 @@ pub(crate) fn summary(done: &ModelRun, seconds: f64) {
         t.modules, t.volume_m3, t.mass_kg, p.modules, p.print_path_m, p.print_time_h, seconds
     );
     println!(
-        "wrote {} (open {} in a browser; module tables as text: {})",
+        "wrote {} (open {} in a browser; module tables as text: {}; for BIM: {})",
         done.folder.display(),
         done.folder.join("report.html").display(),
-        done.folder.join("report.md").display()
+        done.folder.join("report.md").display(),
+        done.folder.join("model.ifc").display()
     );
 }
 

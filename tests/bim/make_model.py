@@ -12,7 +12,8 @@ tuned them on.
 The file depends only on the arguments: GlobalIds come from the seed's
 random numbers and the header's time stamp is fixed (so the committed
 `fixtures/ifc/sample.ifc`, this script without arguments, can be checked
-against it). Elements: two walls (rectangle extrusions, one turned 90°), a slab
+against it). Elements: two walls (rectangle extrusions, one turned 90°), a gable wall
+(an extrusion clipped by an inclined half-space), a slab
 (arbitrary closed profile) with an opening through `IfcRelVoidsElement`, a
 hollow beam (arbitrary profile with a void), a round column on the upper
 storey, a freeform proxy (an `IfcTriangulatedFaceSet`, by default a twisted
@@ -128,6 +129,14 @@ def main():
     element("IfcWall", "Wall east", ground, (length, 0, 0),
             shape([extrusion(rectangle(depth, 1.25 * thick), height, origin=(depth / 2, -0.625 * thick, 0))],
                   "SweptSolid"), x=(0, 1, 0))
+
+    # Gable wall: a 3.6 m wall clipped by an inclined plane (an
+    # IfcBooleanClippingResult with a half-space), on the west side.
+    gable_height = vary(3400, 0.1)
+    full = extrusion(rectangle(depth, 1.25 * thick), gable_height, origin=(depth / 2, 0.625 * thick, 0))
+    slope = f.createIfcPlane(axis((depth / 2, 0, 0.75 * gable_height), z=(vary(0.35), 0, 1)))
+    clipped = f.createIfcBooleanClippingResult("DIFFERENCE", full, f.createIfcHalfSpaceSolid(slope, False))
+    element("IfcWall", "Gable wall", ground, (0, 0, 0), shape([clipped], "Clipping"), x=(0, 1, 0))
 
     # Slab: an L-shaped arbitrary profile, 250 mm thick, with a 1.2 × 0.8 m opening.
     slab_thick = vary(250, 0.2)

@@ -152,7 +152,7 @@ fn basic_defects(mesh: &Mesh, params: &HygieneParams) -> Vec<MeshDefect> {
 }
 
 /// Merges vertices within `tolerance` of an earlier vertex; returns how many.
-fn weld(mesh: &mut Mesh, tolerance: f64) -> usize {
+pub(crate) fn weld(mesh: &mut Mesh, tolerance: f64) -> usize {
     // A degenerate element (all vertices in one point) has no size to be
     // relative to: weld exact duplicates only, on a unit grid.
     let tolerance = if tolerance > 0.0 { tolerance } else { 0.0 };

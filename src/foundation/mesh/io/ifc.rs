@@ -10,6 +10,7 @@
 
 use super::RawElement;
 use crate::foundation::error::{Error, Result};
+use crate::foundation::mesh::hygiene::weld;
 use crate::foundation::mesh::{BimIdentity, Mesh};
 use glam::DVec3;
 use ifc_lite_core::{DecodedEntity, EntityDecoder, EntityScanner, IfcType};
@@ -164,9 +165,21 @@ fn no_solid_reason(element: &DecodedEntity, decoder: &mut EntityDecoder) -> Stri
 }
 
 /// The reader's mesh (f32 positions about an f64 origin, metres) as ours.
+/// A vertex the reader computed once per face (a clipped wall's corner,
+/// in a turned frame) can come out a few f32 steps apart on each: copies
+/// within 2⁻²⁰ of the element's radius about its origin (8 steps) are
+/// welded here, before hygiene's much finer weld.
 fn to_mesh(m: &ifc_lite_geometry::Mesh) -> Mesh {
     let origin = DVec3::from_array(m.origin);
-    let positions =
-        m.positions.chunks_exact(3).map(|p| origin + DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
-    Mesh::new(positions, m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect())
+    let local: Vec<DVec3> =
+        m.positions.chunks_exact(3).map(|p| DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)).collect();
+    let radius = local.iter().map(|p| p.abs().max_element()).fold(0.0, f64::max);
+    let mut mesh = Mesh::new(
+        local.into_iter().map(|p| origin + p).collect(),
+        m.indices.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect(),
+    );
+    if radius.is_finite() && radius > 0.0 {
+        weld(&mut mesh, radius * 2f64.powi(-20));
+    }
+    mesh
 }
