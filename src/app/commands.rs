@@ -15,7 +15,7 @@
 
 use crate::app::config::{Auto, Config, ModuleCount};
 use crate::app::ifc::{model_ifc, IfcElement};
-use crate::app::layout::{self, write_json, write_text};
+use crate::app::layout::{self, write_json};
 use crate::app::model::load_classifier;
 use crate::app::pipeline::{
     deflection_field, modularize_element, AnalysisFigures, Ctx, ElementFailure, ModularizedElement, ModuleRow,
@@ -27,7 +27,7 @@ use crate::foundation::error::{Error, Result};
 use crate::foundation::grid::{write_vdb, GridFrame, GridRef};
 use crate::foundation::mesh::io::{load_model, read_raw, write_ply, Format, RawElement, Unit};
 use crate::foundation::mesh::{prepare_element, HygieneParams, Repairs, VertexScalar};
-use crate::foundation::output::OutputDir;
+use crate::foundation::output::{write_atomically, OutputDir};
 use crate::stages::agents::{auto_modules, convergence_plot, snapshot_png, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, ElementClass};
 use crate::stages::cut::report::{add_deflection_means, measure, ModuleMeasures, PartitionCheck};
@@ -90,8 +90,8 @@ pub fn classify_file(model: &Path, unit: Unit, config: &Config, out: &Path) -> R
             .chain(failures.iter().map(IfcElement::failed))
             .collect();
         let bytes = std::fs::read(&model.source).map_err(|e| Error::io(&model.source, e))?;
-        let text = model_ifc(&model.source.display().to_string(), &sha256_hex(&bytes), &elements);
-        write_text(&dir.path(layout::MODEL_IFC), &text)?;
+        let (file, sha256) = (model.source.display().to_string(), sha256_hex(&bytes));
+        write_atomically(&dir.path(layout::MODEL_IFC), |w| model_ifc(w, &file, &sha256, &elements))?;
     }
     let folder = dir.commit()?;
     let unreadable = model.unreadable.iter().map(|u| u.message.clone()).collect();

@@ -97,9 +97,9 @@ impl<'a> IfcElement<'a> {
     }
 }
 
-/// `model.ifc`'s text for a run's `report`, with `meshes[e][m]` the mesh
-/// of module `m` of `report.elements[e]`.
-pub fn run_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
+/// `model.ifc` for a run's `report` onto `out`, with `meshes[e][m]` the
+/// mesh of module `m` of `report.elements[e]`.
+pub fn run_ifc(out: &mut dyn std::io::Write, report: &ModelReport, meshes: &[Vec<Mesh>]) -> std::io::Result<()> {
     let elements: Vec<IfcElement> = report
         .elements
         .iter()
@@ -107,14 +107,22 @@ pub fn run_ifc(report: &ModelReport, meshes: &[Vec<Mesh>]) -> String {
         .map(|(row, m)| IfcElement::finished(row, m))
         .chain(report.failed.iter().map(IfcElement::failed))
         .collect();
-    model_ifc(&report.input.file, &report.input.sha256, &elements)
+    model_ifc(out, &report.input.file, &report.input.sha256, &elements)
 }
 
-/// `model.ifc`'s text: `elements` of the input `file` (whose SHA-256 seeds
-/// the new GlobalIds).
-pub fn model_ifc(file: &str, sha256: &str, elements: &[IfcElement]) -> String {
-    let mut step = Step::default();
+/// `model.ifc` onto `out`: `elements` of the input `file` (whose SHA-256
+/// seeds the new GlobalIds). Written as it is made: a building's meshes
+/// are never held twice.
+pub fn model_ifc(
+    out: &mut dyn std::io::Write,
+    file: &str,
+    sha256: &str,
+    elements: &[IfcElement],
+) -> std::io::Result<()> {
     let guid = |parts: &[&str]| global_id(sha256, parts);
+    let project_name =
+        std::path::Path::new(file).file_name().map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
+    let mut step = Step::new(out, &project_name);
 
     let origin = step.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
     let world = step.add(format!("IFCAXIS2PLACEMENT3D(#{origin},$,$)"));
@@ -131,8 +139,6 @@ pub fn model_ifc(file: &str, sha256: &str, elements: &[IfcElement]) -> String {
     ]
     .map(|u| step.add(u.into()));
     let units = step.add(format!("IFCUNITASSIGNMENT({})", refs(&units)));
-    let project_name =
-        std::path::Path::new(file).file_name().map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
     let project = step.add(format!(
         "IFCPROJECT('{}',$,{},'swarmcast production model',$,$,$,(#{context}),#{units})",
         guid(&["project"]),
@@ -170,9 +176,16 @@ pub fn model_ifc(file: &str, sha256: &str, elements: &[IfcElement]) -> String {
     }
     step.aggregate(&guid(&["aggregates", "building"]), building, &storey_ids);
 
+    // An input GlobalId that is malformed or repeats (invalid IFC, but
+    // seen) is replaced, so every GlobalId written is valid and unique.
+    let mut used = std::collections::BTreeSet::new();
     for e in elements {
         let (_, storey_place, members) = storeys.get_mut(&storey_of(e)).expect("every storey was made");
-        let gid = e.bim.map_or_else(|| guid(&["element", e.name]), |b| b.global_id.clone());
+        let gid = match e.bim.map(|b| b.global_id.clone()) {
+            Some(g) if is_global_id(&g) && !used.contains(&g) => g,
+            _ => guid(&["element", e.name]),
+        };
+        used.insert(gid.clone());
         let (class, object_type) = ifc4_class(e.bim.map(|b| b.ifc_class.as_str()));
         let place = step.add(format!("IFCLOCALPLACEMENT(#{storey_place},#{world})"));
         let predefined = if class == "IfcFooting" { ".NOTDEFINED." } else { "$" };
@@ -206,7 +219,7 @@ pub fn model_ifc(file: &str, sha256: &str, elements: &[IfcElement]) -> String {
             step.add(format!("IFCRELCONTAINEDINSPATIALSTRUCTURE('{rel}',$,$,$,{},#{id})", refs(members)));
         }
     }
-    step.file(&project_name)
+    step.finish()
 }
 
 /// One module as an `IfcBuildingElementPart`: its mesh, quantities and
@@ -294,16 +307,35 @@ fn ifc4_class(class: Option<&str>) -> (String, Option<String>) {
     }
 }
 
-/// STEP entities in order, numbered from 1.
-#[derive(Default)]
-struct Step {
-    lines: Vec<String>,
+/// STEP entities written in order as they are made, numbered from 1; the
+/// first write error is kept and returned at the end.
+struct Step<'w> {
+    out: &'w mut dyn std::io::Write,
+    count: u32,
+    error: Option<std::io::Error>,
 }
 
-impl Step {
+impl<'w> Step<'w> {
+    /// Starts the file: its header and the data section.
+    fn new(out: &'w mut dyn std::io::Write, name: &str) -> Step<'w> {
+        let version = env!("CARGO_PKG_VERSION");
+        // No clock in the header: the same run gives the same bytes.
+        let header = format!(
+            "ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('ViewDefinition [ReferenceView]'),'2;1');\n\
+             FILE_NAME({},'1970-01-01T00:00:00',(''),(''),'swarmcast {version}','swarmcast {version}','');\n\
+             FILE_SCHEMA(('IFC4'));\nENDSEC;\nDATA;\n",
+            text(&format!("{name} (swarmcast production model)"))
+        );
+        let error = out.write_all(header.as_bytes()).err();
+        Step { out, count: 0, error }
+    }
+
     fn add(&mut self, entity: String) -> u32 {
-        self.lines.push(entity);
-        self.lines.len() as u32
+        self.count += 1;
+        if self.error.is_none() {
+            self.error = writeln!(self.out, "#{}={entity};", self.count).err();
+        }
+        self.count
     }
 
     /// The world placement (the second entity, made first).
@@ -321,22 +353,12 @@ impl Step {
         self.add(format!("IFCRELDEFINESBYPROPERTIES('{rel_gid}',$,$,$,{},#{set})", refs(objects)));
     }
 
-    fn file(&self, name: &str) -> String {
-        let version = env!("CARGO_PKG_VERSION");
-        let mut out = String::new();
-        out.push_str("ISO-10303-21;\nHEADER;\nFILE_DESCRIPTION(('ViewDefinition [ReferenceView]'),'2;1');\n");
-        // No clock in the header: the same run gives the same bytes.
-        let _ = writeln!(
-            out,
-            "FILE_NAME({},'1970-01-01T00:00:00',(''),(''),'swarmcast {version}','swarmcast {version}','');",
-            text(&format!("{name} (swarmcast production model)"))
-        );
-        out.push_str("FILE_SCHEMA(('IFC4'));\nENDSEC;\nDATA;\n");
-        for (i, line) in self.lines.iter().enumerate() {
-            let _ = writeln!(out, "#{}={line};", i + 1);
+    /// Ends the data section and the file.
+    fn finish(self) -> std::io::Result<()> {
+        match self.error {
+            Some(e) => Err(e),
+            None => self.out.write_all(b"ENDSEC;\nEND-ISO-10303-21;\n"),
         }
-        out.push_str("ENDSEC;\nEND-ISO-10303-21;\n");
-        out
     }
 }
 
@@ -429,6 +451,13 @@ pub fn global_id(seed: &str, parts: &[&str]) -> String {
     compress_guid(n)
 }
 
+/// 22 characters of IFC's GUID alphabet, the first one of `0`–`3`.
+fn is_global_id(g: &str) -> bool {
+    g.len() == 22
+        && g.bytes().all(|c| c.is_ascii_alphanumeric() || c == b'_' || c == b'$')
+        && matches!(g.as_bytes()[0], b'0'..=b'3')
+}
+
 /// IFC's compressed GUID: 2 bits, then 21 digits of 6 bits, in the
 /// alphabet `0-9A-Za-z_$`.
 pub fn compress_guid(n: u128) -> String {
@@ -458,5 +487,28 @@ mod tests {
         let a = global_id("x", &["module", "a", "1"]);
         assert_eq!(a.len(), 22);
         assert_ne!(a, global_id("x", &["module", "a1", ""]));
+        assert!(is_global_id(&a) && is_global_id("3$$$$$$$$$$$$$$$$$$$$$"));
+        assert!(!is_global_id("4000000000000000000000") && !is_global_id("short") && !is_global_id(""));
+    }
+
+    #[test]
+    fn a_repeated_or_malformed_input_globalid_is_replaced() {
+        let bim = |g: &str| BimIdentity { global_id: g.into(), ifc_class: "IfcWallStandardCase".into(), storey: None };
+        let (a, b, c) = (bim("2DI0Kcs6L2xRwwrSbmhRHf"), bim("2DI0Kcs6L2xRwwrSbmhRHf"), bim("not a guid"));
+        let p = ClassProbabilities { standard: 1.0, combinatorial: 0.0, custom: 0.0 };
+        let elements: Vec<IfcElement> = [("one", &a), ("two", &b), ("three", &c)]
+            .into_iter()
+            .map(|(name, bim)| IfcElement::classified(name, Some(bim), Class::Standard, &p))
+            .collect();
+        let mut out = Vec::new();
+        model_ifc(&mut out, "m.ifc", "seed", &elements).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        assert_eq!(text.matches("'2DI0Kcs6L2xRwwrSbmhRHf'").count(), 1, "{text}");
+        assert!(!text.contains("not a guid"));
+        // IFC2X3's standard case is written as the IFC4 class.
+        assert_eq!(text.matches("=IFCWALL('").count(), 3, "{text}");
+        let ids: Vec<&str> = text.lines().filter_map(|l| l.split('\'').nth(1)).filter(|g| is_global_id(g)).collect();
+        let unique: std::collections::BTreeSet<&&str> = ids.iter().collect();
+        assert_eq!(unique.len(), ids.len(), "every GlobalId once");
     }
 }

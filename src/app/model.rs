@@ -32,7 +32,7 @@ use crate::app::plates;
 use crate::app::shards::{assign, element_cost, sha256_hex, ElementRecord, PlannedElement, ShardManifest, ShardSpec};
 use crate::foundation::error::{Error, Result};
 use crate::foundation::mesh::io::{read_raw_bytes, read_written_obj, unreadable_message, Format, Unit};
-use crate::foundation::mesh::{prepare_element, Element, HygieneParams, Mesh, Model};
+use crate::foundation::mesh::{prepare_element, BimIdentity, Element, HygieneParams, Mesh, Model};
 use crate::foundation::output::{write_atomically, OutputDir};
 use crate::stages::agents::{convergence_plot, AgentParams, StepMetrics, VariantMetrics};
 use crate::stages::classify::{classify_model, shipped_model, Class, ElementClass, ModelFile};
@@ -192,24 +192,26 @@ pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedM
     let mut failed = Vec::new();
     let mut elements = Vec::new();
     for r in raw {
-        let failure = |error: String| ElementFailure {
+        let failure = |error: String, bim: Option<BimIdentity>| ElementFailure {
             name: r.name.clone(),
             stage: "reading".into(),
             error: format!("{}: {error}", source.display()),
             infeasible: false,
-            bim: r.bim.clone().map(Box::new),
+            bim: bim.map(Box::new),
         };
         if let Some(reason) = &r.unreadable {
-            failed.push(failure(unreadable_message(&r, reason)));
+            failed.push(failure(unreadable_message(&r, reason), r.bim.clone()));
             continue;
         }
-        let bim = r.bim.clone();
-        match prepare_element(&r.name, r.mesh.clone(), &HygieneParams::default()) {
-            Ok(e) => elements.push(e.with_bim(bim)),
-            Err(d) => failed.push(failure(match &r.bim {
-                Some(b) => format!("{} ({} {}): {}", r.name, b.ifc_class, b.global_id, d.defects_text()),
-                None => d.to_string(),
-            })),
+        match prepare_element(&r.name, r.mesh, &HygieneParams::default()) {
+            Ok(e) => elements.push(e.with_bim(r.bim)),
+            Err(d) => {
+                let message = match &r.bim {
+                    Some(b) => format!("{} ({} {}): {}", r.name, b.ifc_class, b.global_id, d.defects_text()),
+                    None => d.to_string(),
+                };
+                failed.push(failure(message, r.bim))
+            }
         }
     }
     if elements.is_empty() {
@@ -244,12 +246,13 @@ pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedM
 
 /// What a run's outcome of an element is kept under: SHA-256 of
 /// swarmcast's version, the configuration (`swarmcast.toml`'s text), and
-/// the element's name, folder, class and mesh (to the bit). Another
+/// the element's name, folder, class, BIM identity and mesh (to the bit). Another
 /// version, configuration or element gives another key, so nothing stale
 /// is resumed.
 pub fn element_key(config_text: &str, element: &Element, class: &ElementClass, folder: &str) -> String {
     let mut h = Sha256::new();
-    for part in [env!("CARGO_PKG_VERSION"), config_text, element.name(), folder, &layout::to_json(class)] {
+    let bim = layout::to_json(&element.bim());
+    for part in [env!("CARGO_PKG_VERSION"), config_text, element.name(), folder, &layout::to_json(class), &bim] {
         h.update((part.len() as u64).to_le_bytes());
         h.update(part.as_bytes());
     }
@@ -476,7 +479,7 @@ pub fn finish_run(
             (0..row.modules.len()).map(|id| read_written_obj(&modules.join(layout::module_obj_name(id)))).collect()
         })
         .collect::<Result<_>>()?;
-    write_text(&dir.path(layout::MODEL_IFC), &crate::app::ifc::run_ifc(&report, &meshes))?;
+    write_atomically(&dir.path(layout::MODEL_IFC), |w| crate::app::ifc::run_ifc(w, &report, &meshes))?;
     let glb_meshes: Vec<Vec<GlbMesh>> = meshes.iter().map(|e| e.iter().map(GlbMesh::from).collect()).collect();
     drop(meshes);
     let glb: Vec<(&ElementRow, &[GlbMesh])> =
