@@ -66,7 +66,7 @@ fn ifc_elements_are_read_with_their_identity_and_ifcopenshells_volumes() {
         let elements = info["elements"].as_array().unwrap();
         let products = expected["products"].as_object().unwrap();
         assert_eq!(elements.len(), products.len(), "{schema}: elements {info}");
-        assert_eq!(products.len(), 8, "{schema}");
+        assert_eq!(products.len(), 9, "{schema}");
         for e in elements {
             let bim = &e["bim"];
             let gid = bim["global_id"].as_str().unwrap();
@@ -132,7 +132,7 @@ fn run_writes_an_ifc_that_ifcopenshell_validates_with_every_module_under_its_ele
     let ifc = std::fs::read(first.join("model.ifc")).unwrap();
     assert!(ifc == std::fs::read(second.join("model.ifc")).unwrap(), "model.ifc differs between two runs");
 
-    let printed = check_model_ifc(&first, &input, 8);
+    let printed = check_model_ifc(&first, &input, 9);
     assert!(printed > 0, "no printed module in the test model's run");
 }
 
@@ -158,6 +158,8 @@ fn check_model_ifc(first: &Path, input: &Value, finished: usize) -> usize {
         assert_eq!(element["storey"], input["products"][gid]["storey"], "{gid}");
         let pset = &element["psets"]["Swarmcast_Element"];
         assert_eq!(pset["ProductionClass"], row["class"], "{gid}: {pset}");
+        assert_eq!(pset["Method"], row["method"], "{gid}: {pset}");
+        assert_eq!(element["name"], row["name"], "{gid}: a name (non-ASCII too) as the report has it");
         assert_eq!(pset["Modules"].as_u64().unwrap() as usize, row["modules"].as_array().unwrap().len());
         assert_eq!(pset["ProbabilityCustom"].as_f64(), row["probabilities"]["custom"].as_f64());
         let name = row["name"].as_str().unwrap();
@@ -218,13 +220,13 @@ fn an_ifc_element_that_cannot_be_read_is_named_by_globalid_and_the_rest_runs() {
     let o = run(&dir, &file, &out, "2");
     assert_eq!(o.status.code(), Some(4), "{}", text(&o));
     let report: Value = serde_json::from_slice(&std::fs::read(out.join("report.json")).unwrap()).unwrap();
-    assert_eq!(report["elements"].as_array().unwrap().len(), 8, "the other elements finish");
+    assert_eq!(report["elements"].as_array().unwrap().len(), 9, "the other elements finish");
     let failed = report["failed"].as_array().unwrap();
     assert_eq!(failed.len(), 1, "{report}");
     assert_eq!(failed[0]["bim"]["global_id"], gid.as_str());
     let error = failed[0]["error"].as_str().unwrap();
     assert!(error.contains(&gid) && error.contains("IfcTextLiteral") && error.contains("model.ifc"), "{error}");
-    check_model_ifc(&out, &input, 8);
+    check_model_ifc(&out, &input, 9);
     let written = reference(&out.join("model.ifc"));
     let wall = &written["products"][gid.as_str()];
     assert_eq!(wall["psets"]["Swarmcast_Element"]["Status"], "failed", "{wall}");

@@ -136,7 +136,7 @@ fn unsupported_inputs_say_why() {
         ("frac.ply", fractional.as_bytes(), "vertex index 1.5 is not a valid index"),
         ("twice.ply", twice.as_bytes(), "element 'vertex' has property 'x' twice"),
         ("a.ply", b"ply\nformat binary_big_endian 1.0\nend_header\n", "PLY format 'binary_big_endian' is not supported"),
-        ("a.3ds", b"whatever", "unknown mesh format (expected .obj, .stl or .ply)"),
+        ("a.3ds", b"whatever", "unknown model format (expected .obj, .stl, .ply or .ifc)"),
         ("short.stl", b"abc", "at 3 bytes it is too short for a binary STL"),
         ("v.ply", b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n0 0 0\n1 1\n", "PLY: vertex 1 of 2: file ends early"),
     ];

@@ -40,6 +40,9 @@ use swarmcast::stages::classify::ModelFile;
 /// Mesh cases that read, and of those the ones hygiene accepted.
 static READ: AtomicUsize = AtomicUsize::new(0);
 static ACCEPTED: AtomicUsize = AtomicUsize::new(0);
+/// IFC cases that read, and of those the elements with geometry.
+static IFC_READ: AtomicUsize = AtomicUsize::new(0);
+static IFC_ELEMENTS: AtomicUsize = AtomicUsize::new(0);
 
 /// Longest a single case may take before it counts as a hang.
 const CASE_TIME: Duration = Duration::from_secs(5);
@@ -1163,14 +1166,15 @@ fn check_ifc(case: &Case) -> Result<(), String> {
         }
         Ok(raw) => {
             for r in &raw {
-                if r.bim.is_none() {
+                if r.bim.is_none() && r.unreadable.is_none() {
                     return Err(format!("element {} without its IFC identity", r.name));
                 }
                 if r.mesh.triangles.is_empty() && r.unreadable.as_deref().is_none_or(|u| u.trim().is_empty()) {
                     return Err(format!("element {} has no geometry and no reason", r.name));
                 }
             }
-            READ.fetch_add(1, Ordering::Relaxed);
+            IFC_READ.fetch_add(1, Ordering::Relaxed);
+            IFC_ELEMENTS.fetch_add(raw.iter().filter(|r| !r.mesh.triangles.is_empty()).count(), Ordering::Relaxed);
             let triangles: usize = raw.iter().map(|r| r.mesh.triangles.len()).sum();
             if triangles <= HYGIENE_TRIANGLES {
                 match model_from_raw(&path, raw, &HygieneParams::default()) {
@@ -1215,5 +1219,11 @@ fn the_ifc_reader_never_panics_or_hangs_on_mutated_models() {
     });
     let save = |c: &Case| (c.name.clone(), c.bytes.clone());
     let ran = run_cases("ifc", regressions.into_iter().chain(generated).map(Arc::new), check_ifc, save);
-    eprintln!("readers_fuzz: {ran} IFC cases, no panic or hang ({:.1?})", start.elapsed());
+    let (read, elements) = (IFC_READ.load(Ordering::Relaxed), IFC_ELEMENTS.load(Ordering::Relaxed));
+    eprintln!(
+        "readers_fuzz: {ran} IFC cases ({read} read, {elements} elements with geometry), no panic or hang ({:.1?})",
+        start.elapsed()
+    );
+    // Mutations that reach the geometry, not only the parser's refusals.
+    assert!(read * 2 > ran && elements > 5 * read, "{read} of {ran} cases read, {elements} elements");
 }

@@ -33,6 +33,7 @@ const PLAIN_CLASSES: &[&str] = &[
     "IfcPlate",
     "IfcFooting",
     "IfcBuildingElementProxy",
+    "IfcBuildingElementPart",
     "IfcCovering",
     "IfcRoof",
     "IfcStair",
@@ -61,7 +62,7 @@ impl<'a> IfcElement<'a> {
     pub fn finished(row: &'a ElementRow, meshes: &'a [Mesh]) -> IfcElement<'a> {
         let mut element = IfcElement::classified(&row.name, row.bim.as_ref(), row.class, &row.probabilities);
         element.properties.extend([
-            property_label("Method", &crate::app::layout::to_json(&row.method).replace('"', "")),
+            property_label("Method", row.method.name()),
             property_integer("Modules", row.modules.len()),
             property_label("Folder", &row.folder),
             property_boolean("AllModulesWithinLimits", row.modules.iter().all(|m| m.figures.within_limits)),
@@ -152,40 +153,49 @@ pub fn model_ifc(
     step.aggregate(&guid(&["aggregates", "project"]), project, &[site]);
     step.aggregate(&guid(&["aggregates", "site"]), site, &[building]);
 
-    // Storeys in the order elements first name them; elements without one
-    // (mesh input) go on a storey named after the file.
-    let storey_of = |e: &IfcElement| e.bim.and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
-    let mut storey_names: Vec<String> = Vec::new();
-    for e in elements {
-        let name = storey_of(e);
-        if !storey_names.contains(&name) {
-            storey_names.push(name);
-        }
-    }
+    // Storeys in the order elements first name them, by the input's storey
+    // GlobalId (two buildings may both have a "Level 1"), else by name;
+    // elements without one (mesh input) go on a storey named after the file.
+    // An input GlobalId that is malformed or repeats (invalid IFC, but seen)
+    // is replaced, so every GlobalId written is valid and unique.
+    let mut used = std::collections::BTreeSet::new();
+    let fresh = |used: &mut std::collections::BTreeSet<String>, given: Option<&str>, parts: &[&str]| {
+        let gid = match given {
+            Some(g) if is_global_id(g) && !used.contains(g) => g.to_string(),
+            _ => (0..)
+                .map(|k: u32| guid(&[parts, &[k.to_string().as_str()]].concat()))
+                .find(|g| !used.contains(g))
+                .expect("an unused GlobalId"),
+        };
+        used.insert(gid.clone());
+        gid
+    };
+    let storey_key = |e: &IfcElement| {
+        e.bim
+            .and_then(|b| b.storey_global_id.clone().or_else(|| b.storey.clone()))
+            .unwrap_or_else(|| project_name.clone())
+    };
+    let mut storey_keys: Vec<String> = Vec::new();
     let mut storeys: BTreeMap<String, (u32, u32, Vec<u32>)> = BTreeMap::new();
     let mut storey_ids = Vec::new();
-    for name in &storey_names {
+    for e in elements {
+        let key = storey_key(e);
+        if storeys.contains_key(&key) {
+            continue;
+        }
+        let name = e.bim.and_then(|b| b.storey.clone()).unwrap_or_else(|| project_name.clone());
+        let gid = fresh(&mut used, e.bim.and_then(|b| b.storey_global_id.as_deref()), &["storey", &key]);
         let place = step.add(format!("IFCLOCALPLACEMENT(#{building_place},#{world})"));
-        let id = step.add(format!(
-            "IFCBUILDINGSTOREY('{}',$,{},$,$,#{place},$,$,.ELEMENT.,$)",
-            guid(&["storey", name]),
-            text(name)
-        ));
+        let id = step.add(format!("IFCBUILDINGSTOREY('{gid}',$,{},$,$,#{place},$,$,.ELEMENT.,$)", text(&name)));
         storey_ids.push(id);
-        storeys.insert(name.clone(), (id, place, Vec::new()));
+        storey_keys.push(key.clone());
+        storeys.insert(key, (id, place, Vec::new()));
     }
     step.aggregate(&guid(&["aggregates", "building"]), building, &storey_ids);
 
-    // An input GlobalId that is malformed or repeats (invalid IFC, but
-    // seen) is replaced, so every GlobalId written is valid and unique.
-    let mut used = std::collections::BTreeSet::new();
     for e in elements {
-        let (_, storey_place, members) = storeys.get_mut(&storey_of(e)).expect("every storey was made");
-        let gid = match e.bim.map(|b| b.global_id.clone()) {
-            Some(g) if is_global_id(&g) && !used.contains(&g) => g,
-            _ => guid(&["element", e.name]),
-        };
-        used.insert(gid.clone());
+        let (_, storey_place, members) = storeys.get_mut(&storey_key(e)).expect("every storey was made");
+        let gid = fresh(&mut used, e.bim.map(|b| b.global_id.as_str()), &["element", e.name]);
         let (class, object_type) = ifc4_class(e.bim.map(|b| b.ifc_class.as_str()));
         let place = step.add(format!("IFCLOCALPLACEMENT(#{storey_place},#{world})"));
         let predefined = if class == "IfcFooting" { ".NOTDEFINED." } else { "$" };
@@ -212,10 +222,10 @@ pub fn model_ifc(
             step.aggregate(&guid(&["aggregates", &gid]), id, &parts);
         }
     }
-    for name in &storey_names {
-        let (id, _, members) = &storeys[name];
+    for key in &storey_keys {
+        let (id, _, members) = &storeys[key];
         if !members.is_empty() {
-            let rel = guid(&["contained", name]);
+            let rel = guid(&["contained", key]);
             step.add(format!("IFCRELCONTAINEDINSPATIALSTRUCTURE('{rel}',$,$,$,{},#{id})", refs(members)));
         }
     }
@@ -405,7 +415,8 @@ pub fn real(x: f64) -> String {
 }
 
 /// A STEP string: quoted, `'` doubled, `\` doubled, anything outside
-/// printable ASCII as `\X2\…\X0\` (UTF-16, hexadecimal).
+/// printable ASCII as `\X2\…\X0\` (4 hexadecimal digits a character),
+/// beyond U+FFFF as `\X4\…\X0\` (8).
 pub fn text(s: &str) -> String {
     let mut out = String::with_capacity(s.len() + 2);
     out.push('\'');
@@ -426,11 +437,12 @@ pub fn text(s: &str) -> String {
                 '\\' => out.push_str("\\\\"),
                 c => out.push(c),
             }
+        } else if (c as u32) <= 0xFFFF {
+            let _ = write!(wide, "{:04X}", c as u32);
         } else {
-            let mut units = [0u16; 2];
-            for u in c.encode_utf16(&mut units) {
-                let _ = write!(wide, "{u:04X}");
-            }
+            // Beyond the basic plane: ISO 10303-21's \X4\ (8 hex digits).
+            flush(&mut out, &mut wide);
+            let _ = write!(out, "\\X4\\{:08X}\\X0\\", c as u32);
         }
     }
     flush(&mut out, &mut wide);
@@ -482,6 +494,7 @@ mod tests {
         assert_eq!(real(0.1).parse::<f64>().unwrap(), 0.1);
         assert_eq!(text("it's a\\b"), "'it''s a\\\\b'");
         assert_eq!(text("Säule ∅"), "'S\\X2\\00E4\\X0\\ule \\X2\\2205\\X0\\'");
+        assert_eq!(text("a😀"), "'a\\X4\\0001F600\\X0\\'");
         assert_eq!(compress_guid(0), "0000000000000000000000");
         assert_eq!(compress_guid(u128::MAX), "3$$$$$$$$$$$$$$$$$$$$$");
         let a = global_id("x", &["module", "a", "1"]);
@@ -493,7 +506,12 @@ mod tests {
 
     #[test]
     fn a_repeated_or_malformed_input_globalid_is_replaced() {
-        let bim = |g: &str| BimIdentity { global_id: g.into(), ifc_class: "IfcWallStandardCase".into(), storey: None };
+        let bim = |g: &str| BimIdentity {
+            global_id: g.into(),
+            ifc_class: "IfcWallStandardCase".into(),
+            storey: None,
+            storey_global_id: None,
+        };
         let (a, b, c) = (bim("2DI0Kcs6L2xRwwrSbmhRHf"), bim("2DI0Kcs6L2xRwwrSbmhRHf"), bim("not a guid"));
         let p = ClassProbabilities { standard: 1.0, combinatorial: 0.0, custom: 0.0 };
         let elements: Vec<IfcElement> = [("one", &a), ("two", &b), ("three", &c)]

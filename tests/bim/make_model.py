@@ -15,7 +15,7 @@ random numbers and the header's time stamp is fixed (so the committed
 against it). Elements: two walls (rectangle extrusions, one turned 90°), a gable wall
 (an extrusion clipped by an inclined half-space), a slab
 (arbitrary closed profile) with an opening through `IfcRelVoidsElement`, a
-hollow beam (arbitrary profile with a void), a round column on the upper
+pad footing, a hollow beam (arbitrary profile with a void), a round column on the upper
 storey, a freeform proxy (an `IfcTriangulatedFaceSet`, by default a twisted
 blob), and a member placed by an `IfcMappedItem`. `--unreadable` adds a wall
 whose body is a representation item no reader evaluates (an `IfcTextLiteral`)."""
@@ -114,8 +114,8 @@ def main():
         pts = [f.createIfcCartesianPoint([u(a), u(b)]) for a, b in points]
         return f.createIfcPolyline(pts + [pts[0]])
 
-    def element(ifc_class, name, storey, origin, representation, z=(0, 0, 1), x=(1, 0, 0)):
-        e = api.root.create_entity(f, ifc_class=ifc_class, name=name)
+    def element(ifc_class, name, storey, origin, representation, z=(0, 0, 1), x=(1, 0, 0), predefined=None):
+        e = api.root.create_entity(f, ifc_class=ifc_class, name=name, predefined_type=predefined)
         e.ObjectPlacement = placement(origin, storey.ObjectPlacement, z, x)
         e.Representation = representation
         api.spatial.assign_container(f, relating_structure=storey, products=[e])
@@ -163,7 +163,7 @@ def main():
 
     # Column: round, radius 200 mm, 3.0 m tall, on the upper storey.
     circle = f.createIfcCircleProfileDef("AREA", None, f.createIfcAxis2Placement2D(f.createIfcCartesianPoint([0.0, 0.0])), u(vary(200)))
-    element("IfcColumn", "Round column", upper, (0.8 * length, vary(1500, 0.2), 0),
+    element("IfcColumn", "Round column Ø400", upper, (0.8 * length, vary(1500, 0.2), 0),
             shape([extrusion(circle, vary(3000, 0.2))], "SweptSolid"))
 
     # Freeform: a twisted, bulging blob as a triangulated face set.
@@ -175,6 +175,10 @@ def main():
         tfs = f.createIfcTriangulatedFaceSet(coords, None, True, [[i + 1 for i in t] for t in faces], None)
     element("IfcBuildingElementProxy", "Freeform node", ground, (1500, 800, 0),
             shape([tfs], "Tessellation" if schema != "IFC2X3" else "Brep"))
+
+    # Footing under the round column: a 1.2 × 1.2 × 0.5 m pad.
+    element("IfcFooting", "Pad footing", ground, (0.8 * length, vary(1500, 0.2), -500),
+            shape([extrusion(rectangle(vary(1200), vary(1200)), 500)], "SweptSolid"), predefined="PAD_FOOTING")
 
     # Member: a mapped item of a 0.2 × 0.2 × 2.4 m post, moved by its operator.
     post = f.createIfcRepresentationMap(axis((0, 0, 0)), f.createIfcShapeRepresentation(

@@ -152,8 +152,12 @@ pub struct BimIdentity {
     pub global_id: String,
     /// Its IFC class, as the file's schema names it (`IfcWall`).
     pub ifc_class: String,
-    /// The storey (or other spatial structure) that contains it.
+    /// The storey (or other spatial structure) that contains it, directly
+    /// or through the element it is a part of.
     pub storey: Option<String>,
+    /// That storey's `GlobalId`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub storey_global_id: Option<String>,
 }
 
 /// One building element: a name and a mesh that passed hygiene.
