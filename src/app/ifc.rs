@@ -125,8 +125,7 @@ pub fn model_ifc(
         std::path::Path::new(file).file_name().map_or_else(|| file.to_string(), |n| n.to_string_lossy().into_owned());
     let mut step = Step::new(out, &project_name);
 
-    let origin = step.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
-    let world = step.add(format!("IFCAXIS2PLACEMENT3D(#{origin},$,$)"));
+    let world = step.world;
     let context = step.add(format!("IFCGEOMETRICREPRESENTATIONCONTEXT($,'Model',3,1.E-05,#{world},$)"));
     let body =
         step.add(format!("IFCGEOMETRICREPRESENTATIONSUBCONTEXT('Body','Model',*,*,*,*,#{context},$,.MODEL_VIEW.,$)"));
@@ -261,7 +260,7 @@ fn module_part(
     let face_set = step.add(format!("IFCTRIANGULATEDFACESET(#{coordinates},$,.T.,({faces}),$)"));
     let representation = step.add(format!("IFCSHAPEREPRESENTATION(#{body},'Body','Tessellation',(#{face_set}))"));
     let shape = step.add(format!("IFCPRODUCTDEFINITIONSHAPE($,$,(#{representation}))"));
-    let place = step.add(format!("IFCLOCALPLACEMENT(#{element_place},#{})", step.world()));
+    let place = step.add(format!("IFCLOCALPLACEMENT(#{element_place},#{})", step.world));
     let name = crate::app::glb::module_node_name(element_name, m.id);
     let part = step.add(format!(
         "IFCBUILDINGELEMENTPART('{gid}',$,{},$,'precast module',#{place},#{shape},{},.USERDEFINED.)",
@@ -323,10 +322,13 @@ struct Step<'w> {
     out: &'w mut dyn std::io::Write,
     count: u32,
     error: Option<std::io::Error>,
+    /// The world axis placement (made first), which every placement uses.
+    world: u32,
 }
 
 impl<'w> Step<'w> {
-    /// Starts the file: its header and the data section.
+    /// Starts the file: its header, the data section and the world
+    /// placement.
     fn new(out: &'w mut dyn std::io::Write, name: &str) -> Step<'w> {
         let version = env!("CARGO_PKG_VERSION");
         // No clock in the header: the same run gives the same bytes.
@@ -337,7 +339,10 @@ impl<'w> Step<'w> {
             text(&format!("{name} (swarmcast production model)"))
         );
         let error = out.write_all(header.as_bytes()).err();
-        Step { out, count: 0, error }
+        let mut step = Step { out, count: 0, error, world: 0 };
+        let origin = step.add("IFCCARTESIANPOINT((0.,0.,0.))".into());
+        step.world = step.add(format!("IFCAXIS2PLACEMENT3D(#{origin},$,$)"));
+        step
     }
 
     fn add(&mut self, entity: String) -> u32 {
@@ -346,11 +351,6 @@ impl<'w> Step<'w> {
             self.error = writeln!(self.out, "#{}={entity};", self.count).err();
         }
         self.count
-    }
-
-    /// The world placement (the second entity, made first).
-    fn world(&self) -> u32 {
-        2
     }
 
     fn aggregate(&mut self, gid: &str, whole: u32, parts: &[u32]) {

@@ -207,7 +207,7 @@ pub fn classify_input(input: &ModelInput, config: &Config) -> Result<ClassifiedM
             Ok(e) => elements.push(e.with_bim(r.bim)),
             Err(d) => {
                 let message = match &r.bim {
-                    Some(b) => format!("{} ({} {}): {}", r.name, b.ifc_class, b.global_id, d.defects_text()),
+                    Some(b) => format!("{}: {}", b.label(&r.name), d.defects_text()),
                     None => d.to_string(),
                 };
                 failed.push(failure(message, r.bim))

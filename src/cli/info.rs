@@ -33,7 +33,7 @@ pub(crate) fn run(args: &InfoArgs) -> Result<ExitCode> {
         .iter()
         .filter(|e| !e.defects.is_empty())
         .map(|e| match &e.bim {
-            Some(b) => format!("{} ({} {}): {}", e.name, b.ifc_class, b.global_id, e.defects.join("; ")),
+            Some(b) => format!("{}: {}", b.label(&e.name), e.defects.join("; ")),
             None => format!("{}: {}", e.name, e.defects.join("; ")),
         })
         .collect();

@@ -160,6 +160,14 @@ pub struct BimIdentity {
     pub storey_global_id: Option<String>,
 }
 
+impl BimIdentity {
+    /// `<name> (<class> <GlobalId>)`: how messages name an element of a
+    /// BIM model.
+    pub fn label(&self, name: &str) -> String {
+        format!("{name} ({} {})", self.ifc_class, self.global_id)
+    }
+}
+
 /// One building element: a name and a mesh that passed hygiene.
 #[derive(Debug, Clone)]
 pub struct Element {

@@ -2,11 +2,11 @@
 //! parser) and `ifc-lite-geometry` (extrusions, face sets, B-reps, mapped
 //! items, boolean clipping, openings through `IfcRelVoidsElement`).
 //!
-//! Every building element (a subtype of `IfcBuildingElement`, in IFC4X3
-//! `IfcBuiltElement`) with a representation becomes one element in world
-//! coordinates, metres, keeping its `GlobalId`, class and storey. One whose
-//! geometry cannot be evaluated is still returned, without triangles and
-//! with the reason, so callers can list it and go on.
+//! Every element of the `READ_CLASSES` (walls, slabs, columns, beams,
+//! members, plates, footings, proxies, parts, and their subtypes) becomes
+//! one element in world coordinates, metres, keeping its `GlobalId`, class
+//! and storey. One whose geometry cannot be evaluated is still returned,
+//! without triangles and with the reason, so callers can list it and go on.
 
 use super::RawElement;
 use crate::foundation::error::{Error, Result};
@@ -23,8 +23,8 @@ use std::sync::Once;
 thread_local! {
     /// What ifc-lite's scanner reported on this thread (records it dropped).
     static SCAN_REPORTS: RefCell<Vec<String>> = const { RefCell::new(Vec::new()) };
-    /// Set while this thread evaluates an element's geometry: a panic there
-    /// is that element's failure, reported with it, not on stderr.
+    /// Set while this thread reads an IFC file: a panic there is the file's
+    /// or an element's failure, reported with it, not on stderr.
     static EVALUATING: Cell<bool> = const { Cell::new(false) };
 }
 
@@ -74,7 +74,8 @@ pub(super) fn read(path: &Path, bytes: &[u8]) -> Result<Vec<RawElement>> {
     install_hooks();
     SCAN_REPORTS.with(|r| r.borrow_mut().clear());
     // The parser and the scan are ifc-lite's too: a panic there is the
-    // file's error, not the process's end.
+    // file's error, not the process's end. The flag (quiet panic hook)
+    // covers the whole read, each element's evaluation included.
     EVALUATING.with(|e| e.set(true));
     let read = std::panic::catch_unwind(|| read_elements(content));
     EVALUATING.with(|e| e.set(false));
@@ -159,7 +160,6 @@ fn read_elements(content: &str) -> Vec<RawElement> {
             elements.push(RawElement { name, mesh: Mesh::default(), bim, unreadable: Some(reason) });
             continue;
         }
-        EVALUATING.with(|e| e.set(true));
         let evaluated = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             router.process_element_with_voids(&entity, &mut decoder, &voids)
         }));
@@ -178,7 +178,6 @@ fn read_elements(content: &str) -> Vec<RawElement> {
                 )
             }
         };
-        EVALUATING.with(|e| e.set(false));
         elements.push(RawElement { name, mesh, bim, unreadable });
     }
     elements

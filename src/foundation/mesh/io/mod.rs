@@ -154,7 +154,7 @@ pub fn model_from_raw(path: &Path, raw: Vec<RawElement>, hygiene: &HygieneParams
             Ok(e) => elements.push(e.with_bim(r.bim)),
             Err(mut d) => {
                 if let Some(bim) = &r.bim {
-                    d.element = format!("{} ({} {})", d.element, bim.ifc_class, bim.global_id);
+                    d.element = bim.label(&d.element);
                 }
                 failures.push(d)
             }
@@ -175,7 +175,7 @@ pub fn model_from_raw(path: &Path, raw: Vec<RawElement>, hygiene: &HygieneParams
 /// `<name> (<IFC class> <GlobalId>): <reason>`.
 pub fn unreadable_message(raw: &RawElement, reason: &str) -> String {
     match &raw.bim {
-        Some(bim) => format!("{} ({} {}): {reason}", raw.name, bim.ifc_class, bim.global_id),
+        Some(bim) => format!("{}: {reason}", bim.label(&raw.name)),
         None => format!("{}: {reason}", raw.name),
     }
 }
