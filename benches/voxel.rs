@@ -13,6 +13,11 @@
 //!   intersections of the same element with the same (first-pass) cutters
 //!   alone, each cutter converted for Manifold in the same parallel task,
 //!   wall time; target: within 1.5×.
+//! - With `SWARMCAST_BENCH_CUTTERS=DIR`, the element and each mode's
+//!   first-pass cutters are written to `DIR/<mode>/` as OBJ, and
+//!   `benches/manifold_reference.py DIR` times the same 12 intersections
+//!   through the `manifold3d` Python package of the Manifold version we
+//!   build (`scripts/bench` prints the ratio; target: within 1.1×).
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
 use cpu_time::ProcessTime;
@@ -23,7 +28,7 @@ use std::path::Path;
 use std::time::Duration;
 use swarmcast::foundation::grid::mesh_to_level_set;
 use swarmcast::foundation::mbb::{minimum_bounding_box, MbbParams};
-use swarmcast::foundation::mesh::io::{load_model, Unit};
+use swarmcast::foundation::mesh::io::{load_model, write_obj, ObjGroup, Unit};
 use swarmcast::foundation::mesh::HygieneParams;
 use swarmcast::foundation::solid::Solid;
 use swarmcast::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
@@ -89,6 +94,9 @@ fn benches(c: &mut Criterion) {
             "extract bench ({mode}): {} cutter triangles",
             meshes.iter().map(|m| m.triangles.len()).sum::<usize>()
         );
+        if let Some(dir) = std::env::var_os("SWARMCAST_BENCH_CUTTERS") {
+            write_cutters(&Path::new(&dir).join(mode), column.mesh(), &meshes);
+        }
         g.bench_function(format!("{mode}_12_modules"), |b| {
             // The voxels move into the result; their copy is not timed.
             b.iter_batched(
@@ -147,6 +155,22 @@ fn benches(c: &mut Criterion) {
         })
     });
     g.finish();
+}
+
+/// The element and its cutters as OBJ files (full precision) for the
+/// reference script.
+fn write_cutters(
+    dir: &Path,
+    element: &swarmcast::foundation::mesh::Mesh,
+    cutters: &[swarmcast::foundation::mesh::Mesh],
+) {
+    std::fs::create_dir_all(dir).unwrap();
+    write_obj(&dir.join("element.obj"), &[ObjGroup { name: "element", mesh: element, material: None }], None).unwrap();
+    for (i, m) in cutters.iter().enumerate() {
+        let name = format!("cutter_{i:02}");
+        write_obj(&dir.join(format!("{name}.obj")), &[ObjGroup { name: &name, mesh: m, material: None }], None)
+            .unwrap();
+    }
 }
 
 criterion_group!(voxel, benches);

@@ -51,11 +51,6 @@ std::unique_ptr<SolidList> solid_decompose(const Solid& s) {
   return std::unique_ptr<SolidList>(new SolidList{s.m.Decompose()});
 }
 size_t solid_list_len(const SolidList& list) { return list.items.size(); }
-std::unique_ptr<SolidList> solid_list_new() { return std::unique_ptr<SolidList>(new SolidList{}); }
-void solid_list_push(SolidList& list, const Solid& s) { list.items.push_back(s.m); }
-std::unique_ptr<Solid> solid_compose(const SolidList& list) {
-  return std::unique_ptr<Solid>(new Solid{manifold::Manifold::Compose(list.items)});
-}
 std::unique_ptr<Solid> solid_list_get(const SolidList& list, size_t i) {
   if (i >= list.items.size()) throw std::out_of_range("component index out of range");
   return wrap(list.items[i]);
@@ -81,9 +76,6 @@ std::unique_ptr<Solid> solid_transform(const Solid& s, rust::Slice<const double>
 }
 
 std::unique_ptr<Solid> solid_hull(const Solid& s) { return wrap(s.m.Hull()); }
-std::unique_ptr<Solid> solid_set_tolerance(const Solid& s, double tolerance) {
-  return wrap(s.m.SetTolerance(tolerance));
-}
 
 std::unique_ptr<Solid> solid_hull_of_points(rust::Slice<const double> positions) {
   if (positions.size() % 3 != 0) throw std::invalid_argument("positions must have a length divisible by 3");

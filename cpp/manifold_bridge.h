@@ -1,4 +1,4 @@
-// Translation layer between swarmcast (Rust) and Manifold 3.0.
+// Translation layer between swarmcast (Rust) and Manifold 4.
 // No geometry logic lives here: each function forwards to one Manifold call,
 // copying flat slices in and out. See src/foundation/ffi/manifold.rs for the Rust side.
 #pragma once
@@ -18,7 +18,7 @@ struct Solid {
   manifold::Manifold m;
 };
 
-// The connected components of a solid.
+// The pieces of a solid, each with the voids it encloses.
 struct SolidList {
   std::vector<manifold::Manifold> items;
 };
@@ -43,17 +43,11 @@ size_t solid_num_components(const Solid& s);
 std::unique_ptr<SolidList> solid_decompose(const Solid& s);
 size_t solid_list_len(const SolidList& list);
 std::unique_ptr<Solid> solid_list_get(const SolidList& list, size_t i);
-std::unique_ptr<SolidList> solid_list_new();
-void solid_list_push(SolidList& list, const Solid& s);
-// Disjoint solids (or a shell and the voids inside it) as one, no boolean.
-std::unique_ptr<Solid> solid_compose(const SolidList& list);
 // op: 0 = union, 1 = difference (a - b), 2 = intersection.
 std::unique_ptr<Solid> solid_boolean(const Solid& a, const Solid& b, int32_t op);
 // `affine` is a row-major 3x4 matrix [R | t].
 std::unique_ptr<Solid> solid_transform(const Solid& s, rust::Slice<const double> affine);
 std::unique_ptr<Solid> solid_hull(const Solid& s);
-// A copy whose edges shorter than `tolerance` are collapsed.
-std::unique_ptr<Solid> solid_set_tolerance(const Solid& s, double tolerance);
 // Convex hull of points given as x, y, z triples.
 std::unique_ptr<Solid> solid_hull_of_points(rust::Slice<const double> positions);
 void solid_to_mesh(const Solid& s, rust::Vec<double>& positions, rust::Vec<uint32_t>& triangles);

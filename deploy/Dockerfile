@@ -5,13 +5,15 @@
 FROM debian:bookworm AS build
 RUN apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
       curl ca-certificates g++ cmake ninja-build pkg-config \
-      libopenvdb-dev libboost-dev nodejs npm >/dev/null
+      libtbb-dev libopenvdb-dev libboost-dev nodejs npm >/dev/null
 RUN curl -sSf https://sh.rustup.rs | sh -s -- -y --profile minimal --default-toolchain stable
 ENV PATH=/root/.cargo/bin:$PATH
 WORKDIR /src
 COPY . .
 # build.rs bundles report.html's viewer from web/'s npm packages.
 RUN cd web && npm ci --no-audit --no-fund --loglevel=error
+# build.rs builds Manifold from its source distribution on PyPI.
+RUN scripts/fetch-manifold
 RUN cargo build --release --locked --bin swarmcast
 
 FROM debian:bookworm-slim

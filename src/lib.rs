@@ -28,7 +28,3 @@ pub mod foundation;
 pub mod stages;
 
 pub use foundation::error::{Error, Result};
-
-// Links the Manifold static library that manifold-rs builds; our own bridge
-// (src/foundation/ffi/manifold.rs) calls into it.
-use manifold_rs as _;

@@ -327,9 +327,10 @@ fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
 fn retried_planar_shell() -> (Mesh, swarmcast::app::config::Config) {
     use rand::SeedableRng;
     use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
-    // (Seed 4264: the first, from 4242 on, whose planar placement is inexact
-    // since hulls are built in canonical order; 4252 was before.)
-    let mut rng = rand::rngs::StdRng::seed_from_u64(4264);
+    // (Seed 4250: the first, from 4242 on, whose planar placement is inexact
+    // with Manifold 4; 4264 was with Manifold 3.0's hulls in canonical
+    // order, 4252 before that.)
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4250);
     // With the default printer: the agents steer by `[print.printer]`, and
     // this clustering is the one whose first placement is inexact.
     let small = small_config(1, 1).replace("extrusion_width_m = 0.006\nlayer_height_m = 0.004\n", "");

@@ -131,3 +131,73 @@ fn a_void_belongs_to_the_piece_around_it() {
     assert!((parts[0].volume() - (1.0 - 0.008)).abs() < 1e-12, "the hollow box keeps its void: {}", parts[0].volume());
     assert!((parts[1].volume() - 0.125).abs() < 1e-12);
 }
+
+/// Manifold 3.0 grouped coplanar faces with a read of uninitialised memory
+/// whenever a triangle's first edge ran from a higher to a lower vertex
+/// index, so the same boolean could merge other faces (and output other
+/// triangles) depending on what the heap held before; `Solid::from_mesh`
+/// used to rotate every triangle to start at its smallest vertex. Manifold
+/// 4 does not need that: here every triangle starts at its largest vertex,
+/// the heap is filled with garbage between two runs of the same
+/// intersections of the twisted column with voxel-staircase cutters (many
+/// coplanar faces), and the modules come out bit-identical.
+#[test]
+fn booleans_are_identical_whatever_the_heap_held_and_however_triangles_start() {
+    use rand::{Rng, SeedableRng};
+    use swarmcast::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+    use swarmcast::stages::cut::{first_cutters, CutParams, Interface};
+    use swarmcast::stages::voxel::{voxelize, VoxelParams};
+
+    let model = load_model(&fixture("sample_model.obj"), Unit::M, &HygieneParams::default()).unwrap();
+    let column = model.element("custom_column_twisted_01").unwrap().mesh();
+    let v = voxelize(column, None, &VoxelParams { voxel_size: 0.04, ..Default::default() }).unwrap();
+    let graph = VoxelGraph::new(&v.coords, v.dims);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    let n = graph.len() as u32;
+    let sources: Vec<Vec<u32>> =
+        (0..6).map(|_| shortest_path(&graph, rng.random_range(0..n), rng.random_range(0..n)).unwrap()).collect();
+    let clustering = geodesic_clusters(&graph, &sources).unwrap();
+    let mut labels = clustering.labels.clone();
+    make_face_connected(&graph, &mut labels);
+    let distance: Vec<f32> = clustering.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    let params = CutParams { interface: Interface::Voxel, ..Default::default() };
+    let cutters = first_cutters(column, &v, &labels, &distance, 6, &params).unwrap();
+
+    let largest_first = |m: &Mesh| {
+        let triangles = m
+            .triangles
+            .iter()
+            .map(|t| {
+                let k = (0..3).max_by_key(|&k| t[k]).unwrap();
+                [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
+            })
+            .collect();
+        Mesh::new(m.positions.clone(), triangles)
+    };
+    let element = Solid::from_mesh(&largest_first(column), "column").unwrap();
+    let modules = || -> Vec<Mesh> {
+        cutters
+            .iter()
+            .map(|c| {
+                let cutter = Solid::from_mesh(&largest_first(c), "cutter").unwrap();
+                element.intersection(&cutter, "module").unwrap().to_mesh().unwrap()
+            })
+            .collect()
+    };
+    let first = modules();
+    // Freed blocks of many sizes, full of non-zero bytes and NaNs, for the
+    // next run's allocations to land on.
+    for size in (4..22).map(|b| 1usize << b) {
+        let garbage: Vec<Vec<u64>> =
+            (0..8).map(|i| vec![0x7ff8_dead_beef_0000 ^ (size as u64 * 31 + i); size / 8]).collect();
+        std::hint::black_box(&garbage);
+    }
+    let second = modules();
+    assert_eq!(first.len(), 6);
+    for (i, (a, b)) in first.iter().zip(&second).enumerate() {
+        assert!(a.triangles.len() > 12, "module {i} is cut by its staircase");
+        assert_eq!(a.triangles, b.triangles, "module {i}: triangles differ between runs");
+        let bits = |m: &Mesh| m.positions.iter().flat_map(|p| p.to_array().map(f64::to_bits)).collect::<Vec<_>>();
+        assert_eq!(bits(a), bits(b), "module {i}: positions differ between runs");
+    }
+}

@@ -885,6 +885,12 @@ pub enum ManifoldStatus {
     FaceIdWrongLength,
     /// An invalid construction.
     InvalidConstruction,
+    /// The result would exceed the engine's index range.
+    ResultTooLarge,
+    /// Smoothing tangents of the wrong length.
+    InvalidTangents,
+    /// The operation was cancelled.
+    Cancelled,
     /// A code this version does not know.
     Unknown(i32),
 }
@@ -906,6 +912,9 @@ impl ManifoldStatus {
             9 => RunIndexWrongLength,
             10 => FaceIdWrongLength,
             11 => InvalidConstruction,
+            12 => ResultTooLarge,
+            13 => InvalidTangents,
+            14 => Cancelled,
             other => Unknown(other),
         }
     }

@@ -113,6 +113,20 @@ impl TriangleBvh {
         best
     }
 
+    /// True when the ray meets the surface with `0 <= t <= t_max`: the same
+    /// answer as [`closest_hit`](Self::closest_hit)`.is_some()`, the
+    /// traversal ending at the first hit.
+    pub fn hits_within(&self, origin: DVec3, direction: DVec3, t_max: f64) -> bool {
+        let dir = direction.normalize();
+        !self.bvh.ray_traverse_miss(Self::f32_ray(origin, dir, t_max), |_, id| {
+            let triangle = self.bvh.primitive_indices[id];
+            match intersect(self.corners[triangle as usize], origin, dir) {
+                Some(t) if (0.0..=t_max).contains(&t) => 0.0,
+                _ => f32::INFINITY,
+            }
+        })
+    }
+
     /// Every surface crossing with `0 <= t <= t_max`, nearest first. A ray
     /// through an edge or vertex meets several triangles at the same point;
     /// such hits (within 1e-9 of the mesh size) count once, with the lowest

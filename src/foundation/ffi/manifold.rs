@@ -1,4 +1,4 @@
-//! cxx bridge to Manifold 3.0 (`cpp/manifold_bridge.h`).
+//! cxx bridge to Manifold 4 (`cpp/manifold_bridge.h`).
 #![allow(unsafe_code, missing_docs)]
 
 #[cxx::bridge(namespace = "swarmcast")]
@@ -31,13 +31,9 @@ pub(crate) mod ffi {
         fn solid_decompose(s: &Solid) -> Result<UniquePtr<SolidList>>;
         fn solid_list_len(list: &SolidList) -> Result<usize>;
         fn solid_list_get(list: &SolidList, i: usize) -> Result<UniquePtr<Solid>>;
-        fn solid_list_new() -> Result<UniquePtr<SolidList>>;
-        fn solid_list_push(list: Pin<&mut SolidList>, s: &Solid) -> Result<()>;
-        fn solid_compose(list: &SolidList) -> Result<UniquePtr<Solid>>;
         fn solid_boolean(a: &Solid, b: &Solid, op: i32) -> Result<UniquePtr<Solid>>;
         fn solid_transform(s: &Solid, affine: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_hull(s: &Solid) -> Result<UniquePtr<Solid>>;
-        fn solid_set_tolerance(s: &Solid, tolerance: f64) -> Result<UniquePtr<Solid>>;
         fn solid_hull_of_points(positions: &[f64]) -> Result<UniquePtr<Solid>>;
         fn solid_to_mesh(s: &Solid, positions: &mut Vec<f64>, triangles: &mut Vec<u32>) -> Result<()>;
         fn solid_slice(s: &Solid, z: f64, xy: &mut Vec<f64>, loop_lengths: &mut Vec<u32>) -> Result<()>;

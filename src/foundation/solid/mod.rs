@@ -55,20 +55,7 @@ impl Solid {
 
     /// A solid from a closed manifold mesh; `context` names it in errors.
     pub fn from_mesh(mesh: &Mesh, context: &str) -> Result<Solid> {
-        // Each triangle starts at its smallest vertex (winding kept): Manifold
-        // 3.0 records a triangle's area for its coplanar-face grouping only
-        // when its first edge runs from a lower to a higher vertex index, and
-        // otherwise reads uninitialised memory there, so that the faces it
-        // merges (and the triangles it outputs) change from run to run.
-        let triangles: Vec<u32> = mesh
-            .triangles
-            .iter()
-            .flat_map(|t| {
-                let k = (0..3).min_by_key(|&k| t[k]).expect("three corners");
-                [t[k], t[(k + 1) % 3], t[(k + 2) % 3]]
-            })
-            .collect();
-        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &triangles)
+        let inner = ffi::solid_from_mesh(&mesh.flat_positions(), &mesh.flat_triangles())
             .map_err(engine(&format!("{context}: solid from mesh")))?;
         let solid = Solid::checked(inner, context)?;
         if solid.is_empty() && !mesh.triangles.is_empty() {
@@ -148,12 +135,6 @@ impl Solid {
         Solid::checked(inner, "transform")
     }
 
-    /// A copy in which edges shorter than `tolerance` (metres) are collapsed,
-    /// so no two vertices are closer than a file format or slicer resolves.
-    pub fn simplified(&self, tolerance: f64) -> Result<Solid> {
-        Solid::checked(ffi::solid_set_tolerance(&self.inner, tolerance).map_err(engine("simplify"))?, "simplify")
-    }
-
     /// Convex hull.
     pub fn hull(&self) -> Result<Solid> {
         Solid::checked(ffi::solid_hull(&self.inner).map_err(engine("hull"))?, "hull")
@@ -162,18 +143,7 @@ impl Solid {
     /// Convex hull of a point set (empty for fewer than four non-coplanar points).
     pub fn hull_of_points(points: &[DVec3]) -> Result<Solid> {
         let flat: Vec<f64> = points.iter().flat_map(|p| p.to_array()).collect();
-        let hull =
-            Solid::checked(ffi::solid_hull_of_points(&flat).map_err(engine("hull of points"))?, "hull of points")?;
-        if hull.is_empty() {
-            return Ok(hull);
-        }
-        // Manifold 3.0 groups the hull's coplanar faces with the read of
-        // uninitialised memory that `from_mesh` avoids, so the hull's mesh
-        // (its order, the faces later booleans merge) depended on what the
-        // process had allocated before: an element's run differed with the
-        // elements run beside it. Rebuilt from its mesh in canonical order,
-        // the hull depends on the points alone.
-        Solid::from_mesh(&hull.to_mesh()?.canonical(), "hull of points")
+        Solid::checked(ffi::solid_hull_of_points(&flat).map_err(engine("hull of points"))?, "hull of points")
     }
 
     /// A deep copy.
@@ -201,58 +171,19 @@ impl Solid {
     pub fn triangle_count(&self) -> usize {
         ffi::solid_num_triangles(&self.inner).unwrap_or(0)
     }
-    /// Number of pieces of material (outer shells; voids inside a piece
-    /// belong to it).
+    /// Number of pieces of material (voids inside a piece belong to it).
     pub fn component_count(&self) -> Result<usize> {
-        if ffi::solid_num_components(&self.inner).map_err(engine("decompose"))? == 1 {
-            return Ok(1);
-        }
-        Ok(self.shells()?.iter().filter(|s| s.volume() > 0.0).count())
+        ffi::solid_num_components(&self.inner).map_err(engine("decompose"))
     }
 
-    /// Connected surface shells as solids: pieces positive, voids negative.
-    fn shells(&self) -> Result<Vec<Solid>> {
+    /// The pieces of material, each with the voids inside it (Manifold's
+    /// decomposition keeps them together), largest volume first (ties keep
+    /// Manifold's order).
+    pub fn components(&self) -> Result<Vec<Solid>> {
         let list = ffi::solid_decompose(&self.inner).map_err(engine("decompose"))?;
         let n = ffi::solid_list_len(&list).map_err(engine("decompose"))?;
-        (0..n)
+        let mut parts = (0..n)
             .map(|i| Solid::checked(ffi::solid_list_get(&list, i).map_err(engine("decompose"))?, "component"))
-            .collect()
-    }
-
-    /// The pieces of material, each with the voids inside it, largest
-    /// volume first (ties keep Manifold's order).
-    pub fn components(&self) -> Result<Vec<Solid>> {
-        let shells = self.shells()?;
-        if shells.len() == 1 {
-            return Ok(shells);
-        }
-        let (voids, pieces): (Vec<Solid>, Vec<Solid>) = shells.into_iter().partition(|s| s.volume() < 0.0);
-        let mut members: Vec<Vec<Solid>> = pieces.into_iter().map(|p| vec![p]).collect();
-        for void in voids {
-            // The smallest piece around one of the void's points holds it.
-            let probe = void.to_mesh()?.positions[0];
-            let mut holder = None;
-            for (i, m) in members.iter().enumerate() {
-                let inside = crate::foundation::bvh::TriangleBvh::new(&m[0].to_mesh()?).contains(probe)
-                    != crate::foundation::bvh::Containment::Outside;
-                if inside && holder.is_none_or(|h: usize| m[0].volume() < members[h][0].volume()) {
-                    holder = Some(i);
-                }
-            }
-            members[holder.unwrap_or(0)].push(void);
-        }
-        let mut parts = members
-            .into_iter()
-            .map(|m| {
-                if m.len() == 1 {
-                    return Ok(m.into_iter().next().expect("one"));
-                }
-                let mut list = ffi::solid_list_new().map_err(engine("compose"))?;
-                for s in &m {
-                    ffi::solid_list_push(list.pin_mut(), &s.inner).map_err(engine("compose"))?;
-                }
-                Solid::checked(ffi::solid_compose(&list).map_err(engine("compose"))?, "compose")
-            })
             .collect::<Result<Vec<_>>>()?;
         parts.sort_by(|a, b| b.volume().total_cmp(&a.volume()));
         Ok(parts)

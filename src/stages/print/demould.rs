@@ -138,6 +138,8 @@ pub fn demould(
             mould = mould.union(&f, "formwork with flanges")?;
         }
     }
+    // (cell, piece) in cell order, each cell's pieces largest first.
+    let mut pieces: Vec<(usize, Solid)> = Vec::new();
     for i in 0..k {
         let piece = if k == 1 {
             Some(mould.try_clone()?)
@@ -148,14 +150,39 @@ pub fn demould(
             }
         };
         let Some(piece) = piece else { continue };
-        for component in piece.components()? {
-            if component.volume() < SLIVER_M3 {
-                continue;
-            }
-            out.parts.push(printed_part(&out.parting, i, component, params)?);
-        }
+        pieces.extend(piece.components()?.into_iter().filter(|c| c.volume() >= SLIVER_M3).map(|c| (i, c)));
+    }
+    for (i, piece) in join_crumbs(pieces, CRUMB_FRACTION * mould.volume())? {
+        out.parts.push(printed_part(&out.parting, i, piece, params)?);
     }
     Ok(out)
+}
+
+/// Pieces under this fraction of the mould's volume are crumbs that a cell
+/// corner cuts off its part (seen: 8 mm³ beside a 90 mm module's parts,
+/// which PrusaSlicer refuses to print: nothing of it in the first layer).
+const CRUMB_FRACTION: f64 = 1e-3;
+
+/// Each piece under `crumb` m³ joined to the first larger piece it makes one
+/// piece with (they share a face across the parting plane); a crumb no
+/// piece takes stays a part of its own. The order of the rest is kept.
+fn join_crumbs(pieces: Vec<(usize, Solid)>, crumb: f64) -> Result<Vec<(usize, Solid)>> {
+    let (crumbs, mut kept): (Vec<_>, Vec<_>) = pieces.into_iter().partition(|(_, p)| p.volume() < crumb);
+    for (i, c) in crumbs {
+        let mut host = None;
+        for (h, (_, p)) in kept.iter().enumerate() {
+            let joined = p.union(&c, "a formwork part and a crumb beside it")?;
+            if joined.component_count()? == 1 {
+                host = Some((h, joined));
+                break;
+            }
+        }
+        match host {
+            Some((h, joined)) => kept[h].1 = joined,
+            None => kept.push((i, c)),
+        }
+    }
+    Ok(kept)
 }
 
 /// A right-handed frame with `n` as its third axis.

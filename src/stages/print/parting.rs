@@ -336,7 +336,7 @@ fn sample_contact(module: &Mesh, top_z: f64, directions: &[DVec3], params: &Form
             let (p, n) = (points[s], normals[s]);
             let mut mask: Mask = 0;
             for (k, d) in directions.iter().enumerate() {
-                if n.dot(*d) >= min_dot && bvh.closest_hit(p + n * lift, *d, reach).is_none() {
+                if n.dot(*d) >= min_dot && !bvh.hits_within(p + n * lift, *d, reach) {
                     mask |= bit(k);
                 }
             }
@@ -457,23 +457,33 @@ fn grow(
     max_parts: usize,
     tiny: f64,
 ) -> (f64, Vec<usize>, Vec<f64>) {
+    let total = samples.total();
     while failing > tiny && dirs.len() < max_parts {
-        let tries: Vec<(f64, usize, f64)> = (0..candidates.len())
-            .into_par_iter()
-            .filter(|k| !dirs.contains(k))
-            .map(|k| {
-                let mut d = dirs.clone();
-                d.push(k);
-                let mut o = offsets.clone();
-                o.push(f64::INFINITY);
-                let (b, f) = sweep(samples, &d, candidates, &o, d.len() - 1);
-                (f, k, b)
-            })
-            .collect();
+        let bounds = new_cell_bounds(samples, &dirs, candidates, &offsets);
+        // Candidates in index order, the first that beats the best so far
+        // by more than `tiny` taking its place; one whose bound cannot beat
+        // the best when its chunk starts is not swept (the best only falls).
+        let margin = 1e-10 * total;
+        let order: Vec<usize> = (0..candidates.len()).filter(|k| !dirs.contains(k)).collect();
         let mut add: Option<(f64, usize, f64)> = None;
-        for t in tries {
-            if add.is_none_or(|(best, _, _)| t.0 < best - tiny) {
-                add = Some(t);
+        for chunk in order.chunks(GROW_CHUNK) {
+            let beat = add.map(|(best, _, _)| best - tiny);
+            let tries: Vec<(f64, usize, f64)> = chunk
+                .par_iter()
+                .filter(|&&k| beat.is_none_or(|b| bounds[k] - margin < b))
+                .map(|&k| {
+                    let mut d = dirs.clone();
+                    d.push(k);
+                    let mut o = offsets.clone();
+                    o.push(f64::INFINITY);
+                    let (b, f) = sweep(samples, &d, candidates, &o, d.len() - 1);
+                    (f, k, b)
+                })
+                .collect();
+            for t in tries {
+                if add.is_none_or(|(best, _, _)| t.0 < best - tiny) {
+                    add = Some(t);
+                }
             }
         }
         let Some((f, k, b)) = add else { break };
@@ -494,6 +504,31 @@ fn grow(
         }
     }
     (failing, dirs, offsets)
+}
+
+/// Candidates swept together in [`grow`]: between chunks the best so far
+/// prunes the rest.
+const GROW_CHUNK: usize = 8;
+
+/// For each candidate k, a lower bound on the failing area once a new cell
+/// of k joins `dirs` (their offsets fixed), whatever its offset: what fails
+/// in the other cells, less what k could take of it.
+fn new_cell_bounds(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64]) -> Vec<f64> {
+    let directions: Vec<DVec3> = dirs.iter().map(|&k| candidates[k]).collect();
+    let mut failing = 0.0;
+    let mut gain = vec![0.0; candidates.len()];
+    for ((p, w), mask) in samples.points.iter().zip(&samples.weights).zip(&samples.masks) {
+        if mask & bit(dirs[cell_of(*p, &directions, offsets)]) != 0 {
+            continue;
+        }
+        failing += w;
+        for (k, g) in gain.iter_mut().enumerate() {
+            if mask & bit(k) != 0 {
+                *g += w;
+            }
+        }
+    }
+    gain.into_iter().map(|g| failing - g).collect()
 }
 
 fn covered(samples: &Samples, bits: Mask) -> f64 {
@@ -534,7 +569,9 @@ fn occupied(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[
 fn sweep(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64], idx: usize) -> (f64, f64) {
     let own = candidates[dirs[idx]];
     let mut base = 0.0;
-    let mut events: Vec<(f64, f64)> = Vec::with_capacity(samples.points.len());
+    // (β, weight change, sample): the sample index keeps equal β in sample
+    // order, so the sums below run alike whatever sort is used.
+    let mut events: Vec<(f64, f64, u32)> = Vec::with_capacity(samples.points.len());
     for ((p, w), mask) in samples.points.iter().zip(&samples.weights).zip(&samples.masks) {
         let mut other = None;
         let mut top = f64::NEG_INFINITY;
@@ -553,10 +590,10 @@ fn sweep(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64
             base += w;
         }
         if fails_own != fails_other {
-            events.push((own.dot(*p) - top, if fails_own { *w } else { -*w }));
+            events.push((own.dot(*p) - top, if fails_own { *w } else { -*w }, events.len() as u32));
         }
     }
-    events.sort_by(|a, b| b.0.total_cmp(&a.0));
+    events.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.2.cmp(&b.2)));
     let mut area = base;
     // (area, interval below, interval above)
     let mut best = (base, events.first().map_or(f64::NEG_INFINITY, |e| e.0), f64::INFINITY);
