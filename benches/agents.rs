@@ -2,10 +2,13 @@
 //! (the fixture's curved wall at 0.025 m, 12 modules), as a tenth of the
 //! difference between a run of ten steps and a run of none (start, pairing
 //! and the first evaluation), both measured here.
-//! - `agents/start_238k_voxels_24_agents` and `agents/ten_steps_…`.
+//! - `agents/start_238k_voxels_24_agents` and `agents/ten_steps_…`; the
+//!   same ten steps with every step clustered from scratch
+//!   (`…_full_reclustering`), beside them.
 //! - `agents/default_run_curved_wall`: a whole default run (0.05 m voxels,
 //!   K from `auto_modules`, one variant) on the largest printed fixture
-//!   element, to its equilibrium.
+//!   element, to its equilibrium; and clustered from scratch every step
+//!   (`…_full_reclustering`).
 
 #![allow(missing_docs)] // criterion_group! generates an undocumented pub fn
 
@@ -26,9 +29,12 @@ fn agent_step(c: &mut Criterion) {
     println!("agents bench: {} voxels, 24 agents", v.coords.len());
     let mut g = c.benchmark_group("agents");
     g.sample_size(10);
-    for steps in [0, 10] {
-        let params = AgentParams { modules: 12, max_steps: steps, ..Default::default() };
-        let name = if steps == 0 { "start_238k_voxels_24_agents" } else { "ten_steps_238k_voxels_24_agents" };
+    for (steps, full_reclustering, name) in [
+        (0, false, "start_238k_voxels_24_agents"),
+        (10, false, "ten_steps_238k_voxels_24_agents"),
+        (10, true, "ten_steps_238k_voxels_24_agents_full_reclustering"),
+    ] {
+        let params = AgentParams { modules: 12, max_steps: steps, full_reclustering, ..Default::default() };
         g.bench_function(name, |b| b.iter(|| modularize(&v, None, &params, "wall").unwrap()));
     }
     let v = voxelize(element.mesh(), Some(&mbb), &VoxelParams { voxel_size: 0.05, ..Default::default() }).unwrap();
@@ -43,6 +49,10 @@ fn agent_step(c: &mut Criterion) {
         run.settled_step
     );
     g.bench_function("default_run_curved_wall", |b| b.iter(|| modularize(&v, None, &params, "wall").unwrap()));
+    let full = AgentParams { full_reclustering: true, ..params };
+    g.bench_function("default_run_curved_wall_full_reclustering", |b| {
+        b.iter(|| modularize(&v, None, &full, "wall").unwrap())
+    });
     g.finish();
 }
 

@@ -2,7 +2,7 @@
 //! and what a default run does on the fixture elements.
 
 use glam::{DVec3, IVec3};
-use swarmcast::stages::agents::{auto_modules, modularize, modularize_from, AgentParams, Limits, Steering};
+use swarmcast::stages::agents::{count_lower_bound, modularize, modularize_from, AgentParams, Limits, Steering};
 use swarmcast::stages::voxel::{voxelize, VoxelParams, Voxelization};
 
 fn fixture_voxels(name: &str, voxel: f64) -> Voxelization {
@@ -109,20 +109,19 @@ pub const PRINTED: [&str; 6] = [
     "custom_node_branching_01",
 ];
 
-/// A default run on every printed fixture element ends with every module
-/// within its limits, all but one at rest, each one face-connected cluster.
+/// A default run on every printed fixture element ends at rest with every
+/// module within its limits, each one face-connected cluster.
 #[test]
 fn default_runs_on_the_fixture_elements() {
-    // Every element ends within its limits; one may still be moving at the
-    // step limit (with Manifold 4's hulls the shell at 0.05 m keeps trading
-    // voxels within its limits to step 300: the negotiation's sensitivity
-    // to the last bits of its measures, issue #19).
-    let mut restless = Vec::new();
+    // As the pipeline runs them (`modules = "auto"`): from the lower bound,
+    // the count adapting. (A fixed count, even auto_modules', may leave the
+    // shell trading voxels at its limits to the step limit: issue #19.)
     for name in PRINTED {
         let v = fixture_voxels(name, 0.05);
-        let mut params = AgentParams::default();
-        params.modules = auto_modules(&v, &params.limits, params.density_kg_m3);
+        let mut params = AgentParams { adapt: true, ..Default::default() };
+        params.modules = count_lower_bound(&v, &params.limits, params.density_kg_m3).modules();
         let run = modularize(&v, None, &params, name).unwrap();
+        params.modules = run.modules.len();
         let last = run.steps.last().unwrap();
         eprintln!(
             "{name}: {} voxels, K {}, {:?} at step {}, violations {} (at step 0: {}), fast print path {:.0} m (at step 0: {:.0} m)",
@@ -140,11 +139,8 @@ fn default_runs_on_the_fixture_elements() {
             eprintln!("   module {i}: {:.0} kg, {:.2} m", m.mass_kg, m.dimension_m);
         }
         assert!(last.violations == 0, "{name}: {:?} with {} violations", run.stop_reason, last.violations);
-        if run.converged {
-            assert!(run.settled_step + params.rest_steps == run.steps.len());
-        } else {
-            restless.push(name);
-        }
+        assert!(run.converged, "{name}: not at rest at the step limit");
+        assert!(run.settled_step + params.rest_steps == run.steps.len());
         let graph = swarmcast::stages::cluster::VoxelGraph::new(&v.coords, v.dims);
         let mut labels = run.labels.clone();
         assert_eq!(
@@ -154,7 +150,6 @@ fn default_runs_on_the_fixture_elements() {
         );
         assert!(labels.iter().all(|&l| l >= 0 && (l as usize) < params.modules));
     }
-    assert!(restless.len() <= 1, "not at rest at the step limit: {restless:?}");
 }
 
 /// Exact modules from the agents on every printed fixture element, against
@@ -207,6 +202,7 @@ fn agent_modules_are_exact_partitions_within_limits_and_beat_the_baseline() {
                 None,
                 params.density_kg_m3,
                 &params.print,
+                None,
                 None,
             )
             .iter()

@@ -322,15 +322,16 @@ fn shear_keys_need_planar_joints_and_a_key_with_a_top() {
     assert!(check("[cut]\ninterface = \"planar\"\n[cut.keys]\nenabled = true\n").is_ok());
 }
 
-/// The holdout shell of seed 4242 (as in the test below), whose first
+/// The holdout shell of seed 4255 (from the family the test below uses), whose first
 /// planar placement is not exact: its cut is placed again.
 fn retried_planar_shell() -> (Mesh, swarmcast::app::config::Config) {
     use rand::SeedableRng;
     use swarmcast::foundation::shapes::families::{generate, ParamRange, ShapeClass};
-    // (Seed 4250: the first, from 4242 on, whose planar placement is inexact
-    // with Manifold 4; 4264 was with Manifold 3.0's hulls in canonical
+    // (Seed 4255: the first, from 4250 on, whose planar placement is
+    // inexact since ties between clusters go to the lower id; 4250 was
+    // before, with Manifold 4; 4264 with Manifold 3.0's hulls in canonical
     // order, 4252 before that.)
-    let mut rng = rand::rngs::StdRng::seed_from_u64(4250);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(4255);
     // With the default printer: the agents steer by `[print.printer]`, and
     // this clustering is the one whose first placement is inexact.
     let small = small_config(1, 1).replace("extrusion_width_m = 0.006\nlayer_height_m = 0.004\n", "");

@@ -139,6 +139,40 @@ fn an_adaptive_run_is_the_same_at_any_thread_count() {
     assert!(one == two, "adaptive runs differ between 1 and 2 threads");
 }
 
+/// The agents' clusters are updated each step from what the moved agents
+/// change (paths of pairs that moved, the clusters those paths held,
+/// modules that gained or lost voxels): the whole run — every step's
+/// figures, the trajectory, splits and merges, the final modules — is the
+/// one clustering from scratch at every step gives, also with ties broken
+/// another way and with a deflection field.
+#[test]
+fn updating_the_clusters_each_step_gives_the_run_clustering_from_scratch_gives() {
+    let (name, mesh) = &unseen(91, &[(ShapeClass::Custom, "shell")])[0];
+    let voxels = voxelize_element(mesh, &VoxelParams::default()).unwrap();
+    let field: Vec<f32> = voxels.coords.iter().map(|c| ((c.x as f32) * 0.3 + (c.y as f32) * 0.2).sin()).collect();
+    for (tie_order, with_field) in [(0, false), (3, true)] {
+        let params = AgentParams {
+            modules: 4,
+            adapt: true,
+            tie_order,
+            limits: Limits { max_dimension_m: 1.2, max_mass_kg: 900.0, ..Limits::default() },
+            ..AgentParams::default()
+        };
+        let field = with_field.then_some(field.as_slice());
+        let run = |full_reclustering: bool| {
+            let params = AgentParams { full_reclustering, snapshot_every: 5, ..params };
+            modularize(&voxels, field, &params, name).unwrap()
+        };
+        let (updated, full) = (run(false), run(true));
+        // Run's equality covers labels, distances, every step's figures,
+        // the trajectory and the snapshots.
+        assert!(updated == full, "{name}, tie order {tie_order}: the runs differ");
+        let steps = updated.steps.len();
+        eprintln!("{name}, tie order {tie_order}: {steps} steps, {:?}, identical", updated.negotiation);
+        assert!(steps > 20, "{name}: only {steps} steps");
+    }
+}
+
 /// An element thicker than the dimension limit is refused before the
 /// agents run, in its row of the report, with exit code 3; the other
 /// elements finish.

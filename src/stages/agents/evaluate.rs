@@ -134,7 +134,10 @@ fn hull_candidates(coords: &[IVec3]) -> Vec<IVec3> {
 }
 
 /// The states of `clusters` modules of `labels` (one per voxel of `graph`);
-/// `thin` marks the voxels thin by the cut, when measured.
+/// `thin` marks the voxels thin by the cut, when measured. With `which`,
+/// only the modules it marks (the others' states are defaults): a module's
+/// state depends on its own voxels alone, so the modules a step left as
+/// they were keep theirs.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate(
     graph: &VoxelGraph,
@@ -145,12 +148,16 @@ pub fn evaluate(
     density: f64,
     print: &PrintParams,
     thin: Option<&[bool]>,
+    which: Option<&[bool]>,
 ) -> Vec<ModuleState> {
     let mut members: Vec<Vec<IVec3>> = vec![Vec::new(); clusters];
     let mut sums = vec![[0.0f64; 4]; clusters];
     let mut thin_voxels = vec![0usize; clusters];
     for (v, &l) in labels.iter().enumerate() {
         let Ok(l) = usize::try_from(l) else { continue };
+        if which.is_some_and(|w| !w[l]) {
+            continue;
+        }
         members[l].push(graph.coord(v as u32));
         thin_voxels[l] += usize::from(thin.is_some_and(|t| t[v]));
         if let Some(f) = field {

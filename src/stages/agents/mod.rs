@@ -144,6 +144,11 @@ pub struct AgentParams {
     /// Keep the clusters of every this many steps, the start and the end
     /// in [`Run::snapshots`] (0: none).
     pub snapshot_every: usize,
+    /// Cluster every step from scratch instead of updating what the moved
+    /// agents change (the same result, slower; for the benchmark and the
+    /// test that hold them equal). Not in a config file.
+    #[serde(skip)]
+    pub full_reclustering: bool,
 }
 
 impl Default for AgentParams {
@@ -166,6 +171,7 @@ impl Default for AgentParams {
             tie_order: 0,
             print: PrintParams::default(),
             snapshot_every: 0,
+            full_reclustering: false,
         }
     }
 }

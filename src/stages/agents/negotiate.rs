@@ -34,7 +34,7 @@ use super::steer::Agents;
 use super::{evaluate, AgentParams, Run, StepMetrics, StopReason};
 use crate::foundation::error::{ClusteringProblem, Error, Result};
 use crate::foundation::mbb::principal_axes_box;
-use crate::stages::cluster::{geodesic_clusters, make_face_connected, shortest_path, VoxelGraph};
+use crate::stages::cluster::{make_face_connected, shortest_path, Clusters, VoxelGraph};
 use crate::stages::voxel::Voxelization;
 use glam::DVec3;
 use rayon::prelude::*;
@@ -76,9 +76,12 @@ pub struct Negotiation {
 /// Everything one step computes from the agents' positions.
 #[derive(Clone)]
 struct Snapshot {
+    /// Each pair's shortest path, from its first agent's voxel to its
+    /// second's.
+    paths: Vec<Vec<u32>>,
+    /// The clusters of the paths, kept to be updated.
+    clusters: Clusters,
     labels: Vec<i32>,
-    /// Chamfer distance (10 per voxel step) to the cluster's path.
-    distance: Vec<u32>,
     states: Vec<ModuleState>,
 }
 
@@ -96,46 +99,105 @@ struct Element<'a> {
 impl Element<'_> {
     /// The clusters of the pairs' paths (`at`: agent voxels) and the modules.
     fn snapshot(&self, at: &[u32]) -> Result<Snapshot> {
-        let (graph, voxels) = (self.graph, self.voxels);
-        let paths: Vec<Option<Vec<u32>>> =
-            at.par_chunks(2).map(|pair| shortest_path(graph, pair[0], pair[1])).collect();
-        let mut used = vec![false; graph.len()];
-        let mut sources = Vec::with_capacity(paths.len());
-        for path in paths {
-            let path = path.ok_or_else(|| Error::Clustering {
-                element: self.name.into(),
-                problem: ClusteringProblem::PairNotConnected { voxel_size_m: voxels.frame.voxel_size },
-            })?;
-            // A voxel claimed by an earlier pair's path stays that pair's. A
-            // pair whose whole path is claimed keeps its first voxel as a
-            // nominal source (the clustering wants one), but the earlier pair
-            // wins it: the cluster is empty this step, which counts as
-            // undersized and pushes the pair's agents apart.
-            let mut fresh: Vec<u32> = path.iter().copied().filter(|&v| !used[v as usize]).collect();
-            if fresh.is_empty() {
-                fresh.push(path[0]);
-            }
-            fresh.iter().for_each(|&v| used[v as usize] = true);
-            sources.push(fresh);
+        let paths = self.paths(at, None)?;
+        let clusters = Clusters::new(self.graph, &self.sources(&paths))?;
+        let labels = self.reached(&clusters)?;
+        let states = self.evaluate(&labels, paths.len(), None);
+        Ok(Snapshot { paths, clusters, labels, states })
+    }
+
+    /// `snap` moved on to the agent voxels `at` (as many pairs): only the
+    /// paths of pairs whose agents changed voxel are searched again, the
+    /// clusters are updated, and only modules that gained or lost a voxel
+    /// are evaluated again — the same snapshot as [`Element::snapshot`]
+    /// makes (unless `full_reclustering`).
+    fn advance(&self, snap: &mut Snapshot, at: &[u32]) -> Result<()> {
+        if self.params.full_reclustering || at.len() != 2 * snap.paths.len() {
+            *snap = self.snapshot(at)?;
+            return Ok(());
         }
-        let clustering = geodesic_clusters(graph, &sources)?;
-        let labels = clustering.labels;
+        snap.paths = self.paths(at, Some(&snap.paths))?;
+        snap.clusters.update(self.graph, &self.sources(&snap.paths))?;
+        let labels = self.reached(&snap.clusters)?;
+        let mut changed = vec![false; snap.states.len()];
+        for (&new, &old) in labels.iter().zip(&snap.labels) {
+            if new != old {
+                (changed[new as usize], changed[old as usize]) = (true, true);
+            }
+        }
+        let fresh = self.evaluate(&labels, snap.states.len(), Some(&changed));
+        for ((state, fresh), _) in snap.states.iter_mut().zip(fresh).zip(&changed).filter(|(_, &c)| c) {
+            *state = fresh;
+        }
+        snap.labels = labels;
+        Ok(())
+    }
+
+    /// Each pair's shortest path between its agents' voxels `at`, kept from
+    /// `previous` where they are its ends.
+    fn paths(&self, at: &[u32], previous: Option<&[Vec<u32>]>) -> Result<Vec<Vec<u32>>> {
+        let graph = self.graph;
+        let kept = |p: usize| {
+            previous
+                .and_then(|paths| paths.get(p))
+                .filter(|path| path.first() == Some(&at[2 * p]) && path.last() == Some(&at[2 * p + 1]))
+        };
+        let paths: Vec<Option<Vec<u32>>> = at
+            .par_chunks(2)
+            .enumerate()
+            .map(|(p, pair)| kept(p).cloned().or_else(|| shortest_path(graph, pair[0], pair[1])))
+            .collect();
+        paths
+            .into_iter()
+            .map(|path| {
+                path.ok_or_else(|| Error::Clustering {
+                    element: self.name.into(),
+                    problem: ClusteringProblem::PairNotConnected { voxel_size_m: self.voxels.frame.voxel_size },
+                })
+            })
+            .collect()
+    }
+
+    /// The source set of each pair's cluster.
+    fn sources(&self, paths: &[Vec<u32>]) -> Vec<Vec<u32>> {
+        let mut used = vec![false; self.graph.len()];
+        paths
+            .iter()
+            .map(|path| {
+                // A voxel claimed by an earlier pair's path stays that pair's. A
+                // pair whose whole path is claimed keeps its first voxel as a
+                // nominal source (the clustering wants one), but the earlier pair
+                // wins it: the cluster is empty this step, which counts as
+                // undersized and pushes the pair's agents apart.
+                let mut fresh: Vec<u32> = path.iter().copied().filter(|&v| !used[v as usize]).collect();
+                if fresh.is_empty() {
+                    fresh.push(path[0]);
+                }
+                fresh.iter().for_each(|&v| used[v as usize] = true);
+                fresh
+            })
+            .collect()
+    }
+
+    /// The labels of `clusters`, every voxel reached.
+    fn reached(&self, clusters: &Clusters) -> Result<Vec<i32>> {
+        let labels = clusters.labels(self.graph);
         if labels.iter().any(|&l| l < 0) {
             return Err(Error::Clustering {
                 element: self.name.into(),
                 problem: ClusteringProblem::Unreached {
                     voxels: labels.iter().filter(|&&l| l < 0).count(),
-                    voxel_size_m: voxels.frame.voxel_size,
+                    voxel_size_m: self.voxels.frame.voxel_size,
                 },
             });
         }
-        let states = self.evaluate(&labels, sources.len());
-        Ok(Snapshot { labels, distance: clustering.distance, states })
+        Ok(labels)
     }
 
-    fn evaluate(&self, labels: &[i32], modules: usize) -> Vec<ModuleState> {
+    /// The modules' states under `labels` (only those `which` marks).
+    fn evaluate(&self, labels: &[i32], modules: usize, which: Option<&[bool]>) -> Vec<ModuleState> {
         let p = self.params;
-        let thin = (p.steering.thinness_weight > 0.0).then(|| self.thin_test.thin(labels));
+        let thin = (p.steering.thinness_weight > 0.0).then(|| self.thin_test.thin_in(labels, which));
         evaluate(
             self.graph,
             &self.voxels.frame,
@@ -145,6 +207,7 @@ impl Element<'_> {
             p.density_kg_m3,
             &p.print,
             thin.as_deref(),
+            which,
         )
     }
 
@@ -235,8 +298,17 @@ fn best_merge(e: &Element, snap: &Snapshot, pairs: &[(usize, usize)]) -> Option<
             let union = e.members(&snap.labels, i, Some(j));
             let mut labels = vec![-1; snap.labels.len()];
             union.iter().for_each(|&v| labels[v as usize] = 0);
-            let state =
-                evaluate(e.graph, &e.voxels.frame, &labels, 1, None, e.params.density_kg_m3, &e.params.print, None);
+            let state = evaluate(
+                e.graph,
+                &e.voxels.frame,
+                &labels,
+                1,
+                None,
+                e.params.density_kg_m3,
+                &e.params.print,
+                None,
+                None,
+            );
             let ratio = (mass / limits.max_mass_kg).max(state[0].dimension_m / limits.max_dimension_m);
             (ratio <= headroom).then_some(ratio)
         })
@@ -325,7 +397,7 @@ pub(super) fn negotiate(
             // alone: when no agent changed voxel (sub-voxel moves near
             // rest), they stand.
             if s.at != before {
-                s.snap = e.snapshot(&s.at)?;
+                e.advance(&mut s.snap, &s.at)?;
             }
             trajectory.push(s.positions.clone());
             let step = steps.len();
@@ -473,7 +545,7 @@ fn finish(
             break;
         }
     }
-    let mut states = e.evaluate(&labels, modules);
+    let mut states = e.evaluate(&labels, modules, None);
     let element_thickness = local_thickness(graph, None, THICKNESS_CAP);
     let module_thickness = local_thickness(graph, Some(&labels), THICKNESS_CAP);
     let mut least = vec![u8::MAX; modules];
@@ -491,7 +563,7 @@ fn finish(
     if params.snapshot_every > 0 && snapshots.last().is_none_or(|k| k.0 != steps.len()) {
         snapshots.push((steps.len(), labels.clone()));
     }
-    let distance = s.snap.distance.iter().map(|&d| d as f32 / 10.0).collect();
+    let distance = s.snap.clusters.clustering(graph).distance.iter().map(|&d| d as f32 / 10.0).collect();
     Ok(Run {
         labels,
         distance,

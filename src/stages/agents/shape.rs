@@ -103,15 +103,26 @@ impl ThinTest {
 
     /// Per voxel whether it is thin by the cut under `labels`.
     pub fn thin(&self, labels: &[i32]) -> Vec<bool> {
+        self.thin_in(labels, None)
+    }
+
+    /// [`ThinTest::thin`] for the voxels of the modules `which` marks
+    /// (all with `None`); false elsewhere. A voxel's answer depends on its
+    /// own module's voxels alone.
+    pub fn thin_in(&self, labels: &[i32], which: Option<&[bool]>) -> Vec<bool> {
+        let wanted = |v: usize| which.is_none_or(|w| usize::try_from(labels[v]).is_ok_and(|l| w[l]));
         let pure: Vec<bool> = self
             .up
             .par_iter()
             .enumerate()
-            .map(|(v, b)| b.is_some_and(|b| b.iter().all(|&u| labels[u as usize] == labels[v])))
+            .map(|(v, b)| wanted(v) && b.is_some_and(|b| b.iter().all(|&u| labels[u as usize] == labels[v])))
             .collect();
         (0..labels.len())
             .into_par_iter()
             .map(|v| {
+                if !wanted(v) {
+                    return false;
+                }
                 let covered = pure[v]
                     || self.down[v]
                         .iter()

@@ -10,7 +10,14 @@
 //! 17 for face, edge and corner steps (≈ 1, √2, √3 × 10; it over-estimates
 //! straight-line distance by at most ~13 %). Integer weights let a bucket
 //! queue (Dial's algorithm) replace a heap: every voxel is settled once, in
-//! order of distance, ties by insertion order, so results are deterministic.
+//! order of distance.
+//!
+//! Ties: where two source sets are equally near, the lower cluster id wins
+//! (or the lower of a seeded rank, [`VoxelGraph::with_tie_order`]), and a
+//! voxel several sets hold as a source is the lowest's. The clustering is
+//! then a function of the graph and the sources alone, not of the order the
+//! search visits voxels in — which is what lets [`Clusters::update`] redo
+//! only what moved sources can change and still give the full result.
 //!
 //! Invariant: every voxel's cluster is that of the neighbour it was reached
 //! from, so each cluster is one 26-connected region containing its sources
@@ -51,6 +58,11 @@ pub struct VoxelGraph {
 
 /// The step index of a source voxel, reached by no step.
 const SEED: u8 = 26;
+
+/// A queue entry's flag: relax every step from the cell, not only the
+/// steps its predecessor left ([`pruned_steps`]) — for the cells an update
+/// settles again, whose predecessor it did not settle.
+const RESEED: u32 = 1 << 31;
 
 /// The 26 neighbour steps with chamfer weights 10, 14, 17.
 fn steps() -> Vec<(IVec3, u8)> {
@@ -103,7 +115,10 @@ impl VoxelGraph {
     pub fn new(coords: &[IVec3], dims: UVec3) -> Self {
         let padded = dims.as_i64vec3() + 2;
         let cell = |c: IVec3| ((c.x as i64 + 1) * padded.y + (c.y as i64 + 1)) * padded.z + (c.z as i64 + 1);
-        let mut index = vec![NO_VOXEL; (padded.x * padded.y * padded.z) as usize];
+        let cells = (padded.x * padded.y * padded.z) as usize;
+        // Queue entries keep one bit of a cell index as a flag (`RESEED`).
+        assert!(cells < RESEED as usize, "a voxel box of {cells} cells");
+        let mut index = vec![NO_VOXEL; cells];
         let cell_of: Vec<u32> = coords.iter().map(|&c| cell(c) as u32).collect();
         for (id, &k) in cell_of.iter().enumerate() {
             index[k as usize] = id as u32;
@@ -191,6 +206,7 @@ pub struct Clustering {
 /// A search that stops early (a path) touches a small part of a large
 /// graph; its state is kept per thread and only the cells it reached are
 /// reset, so a short path costs what it explores, not the graph's size.
+#[derive(Clone)]
 struct Search {
     /// The graph it was set up for ([`VoxelGraph::key`]).
     graph: u64,
@@ -213,6 +229,14 @@ impl Search {
             via: vec![SEED; cells],
             reached: keep_reached.then(Vec::new),
         }
+    }
+    /// Back to unreached, every cell (the memory kept).
+    fn restart(&mut self, graph: &VoxelGraph) {
+        for (d, &id) in self.dist.iter_mut().zip(&graph.index) {
+            *d = if id == NO_VOXEL { 0 } else { UNREACHED };
+        }
+        self.label.fill(-1);
+        self.via.fill(SEED);
     }
     /// Back to unreached, the cells this search reached only.
     fn reset(&mut self) {
@@ -253,12 +277,29 @@ fn tie_rank(seed: u64, u: usize, k: u8) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Dial's algorithm from every source voxel at once, into `search`
-/// (unreached on entry). Stops when the voxel `stop_at` is settled.
+/// The rank of cluster `label` in a tie between clusters: the lower wins
+/// (the label itself in the natural order).
+fn label_rank(tie_seed: u64, label: i32) -> u64 {
+    if tie_seed == 0 {
+        label as u64
+    } else {
+        tie_rank(tie_seed, label as usize, SEED)
+    }
+}
+
+/// Dial's algorithm into `search`: from the source voxels `seeds` (label
+/// per voxel; where a voxel comes twice, the lower label holds it), and
+/// from the cells `reseed` (sorted by distance, already at it), each
+/// settled again with every step relaxed when the search reaches its
+/// distance. Only improvements are taken — a shorter distance, or at the
+/// same distance a cluster of lower rank — so on a search that already
+/// holds distances it settles what those improve, and on an unreached one
+/// everything. Stops when the voxel `stop_at` is settled.
 fn multi_source(
     graph: &VoxelGraph,
     search: &mut Search,
     seeds: impl Iterator<Item = (u32, i32)>,
+    reseed: &[(u32, u32)],
     stop_at: Option<u32>,
 ) {
     let Search { label, dist, via, reached, .. } = search;
@@ -270,25 +311,40 @@ fn multi_source(
     let stop_at = stop_at.map(|v| graph.cell_of[v as usize]);
     let mut pending = 0usize;
     for (v, l) in seeds {
-        let c = graph.cell_of[v as usize];
-        if dist[c as usize] != 0 {
-            if let Some(r) = reached.as_mut() {
-                r.push(c);
+        let c = graph.cell_of[v as usize] as usize;
+        if dist[c] != 0 || l < label[c] {
+            if let (Some(r), UNREACHED) = (reached.as_mut(), dist[c]) {
+                r.push(c as u32);
             }
-            (dist[c as usize], label[c as usize], via[c as usize]) = (0, l, SEED);
-            buckets[0].push(c);
+            (dist[c], label[c], via[c]) = (0, l, SEED);
+            buckets[0].push(c as u32);
             pending += 1;
         }
     }
+    let mut reseed = reseed.iter().peekable();
     let mut current = 0u32;
-    while pending > 0 {
+    loop {
+        if pending == 0 {
+            // Nothing queued: on to the next cell to settle again, if any.
+            match reseed.peek() {
+                Some(&&(d, _)) => current = current.max(d),
+                None => break,
+            }
+        }
         let slot = current as usize % RING;
+        while let Some(&(_, c)) = reseed.next_if(|&&(d, _)| d == current) {
+            buckets[slot].push(c | RESEED);
+            pending += 1;
+        }
         let mut settling = std::mem::take(&mut buckets[slot]);
         pending -= settling.len();
-        for &c in &settling {
-            // A cell is queued once per improvement; only its last entry,
-            // at its final distance, is settled. Settled cells need no
-            // mark: no step can improve on their distance.
+        for &entry in &settling {
+            let c = entry & !RESEED;
+            // A cell is queued once per improvement; only its entries at
+            // its final distance are settled (more than one only where a
+            // lower-ranked cluster took it at the same distance, which
+            // offers nothing new). Settled cells need no mark: no step can
+            // improve on their distance.
             if dist[c as usize] != current {
                 continue;
             }
@@ -296,7 +352,9 @@ fn multi_source(
                 return;
             }
             let l = label[c as usize];
-            for &k in &graph.relax[via[c as usize] as usize] {
+            let rank = label_rank(tie_seed, l);
+            let relax = if entry & RESEED != 0 { SEED } else { via[c as usize] };
+            for &k in &graph.relax[relax as usize] {
                 let u = (c as i64 + offsets[k as usize]) as usize;
                 let d = current + weights[k as usize];
                 if d < dist[u] {
@@ -306,10 +364,20 @@ fn multi_source(
                     (dist[u], label[u], via[u]) = (d, l, k);
                     buckets[d as usize % RING].push(u as u32);
                     pending += 1;
-                } else if tie_seed != 0 && d == dist[u] && tie_rank(tie_seed, u, k) < tie_rank(tie_seed, u, via[u]) {
-                    // Not settled yet (it settles at d > current): only the
-                    // predecessor and the label change.
-                    (label[u], via[u]) = (l, k);
+                } else if d == dist[u] {
+                    // Not settled yet (it settles at d > current).
+                    if label[u] != l {
+                        if rank < label_rank(tie_seed, label[u]) {
+                            // Queued again: in an update it may not be queued
+                            // at all, and what it offers changes with it.
+                            (label[u], via[u]) = (l, k);
+                            buckets[d as usize % RING].push(u as u32);
+                            pending += 1;
+                        }
+                    } else if tie_seed != 0 && tie_rank(tie_seed, u, k) < tie_rank(tie_seed, u, via[u]) {
+                        // Only the predecessor changes.
+                        via[u] = k;
+                    }
                 }
             }
         }
@@ -319,35 +387,154 @@ fn multi_source(
     }
 }
 
+/// The source voxels that hold their cluster: `(voxel, cluster)` sorted by
+/// voxel, one per voxel (the lowest cluster of those that list it).
+fn effective_sources(sources: &[Vec<u32>]) -> Vec<(u32, i32)> {
+    let mut held: Vec<(u32, i32)> =
+        sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32))).collect();
+    held.sort_unstable();
+    held.dedup_by_key(|h| h.0);
+    held
+}
+
+/// Checks that every source voxel is a voxel of `graph` and no source set
+/// is empty.
+fn check_sources(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<()> {
+    use crate::foundation::error::ClusteringProblem;
+    let problem = if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
+        ClusteringProblem::MissingSourceVoxel { voxel: bad, voxels: graph.len() }
+    } else if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
+        ClusteringProblem::EmptySourceSet { set: empty }
+    } else {
+        return Ok(());
+    };
+    Err(Error::Clustering { element: "clustering".into(), problem })
+}
+
+/// A clustering that can follow its sources: [`Clusters::update`] to new
+/// source sets gives exactly what [`Clusters::new`] of them would, at the
+/// cost of what changed.
+#[derive(Clone)]
+pub struct Clusters {
+    /// The graph it was made on ([`VoxelGraph::key`]).
+    graph: u64,
+    search: Search,
+    /// [`effective_sources`] of the sources it holds.
+    sources: Vec<(u32, i32)>,
+}
+
+impl Clusters {
+    /// The clustering of `sources` (see [`geodesic_clusters`]).
+    pub fn new(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clusters> {
+        check_sources(graph, sources)?;
+        let held = effective_sources(sources);
+        let mut search = Search::new(graph, false);
+        multi_source(graph, &mut search, held.iter().copied(), &[], None);
+        Ok(Clusters { graph: graph.key, search, sources: held })
+    }
+
+    /// Now the clustering of `sources` (as many sets or not). Only voxels
+    /// whose nearest source was a voxel that no longer holds its cluster are
+    /// searched again — that voxel's subtree of the search — from the
+    /// voxels around them, with the sources that are new; every voxel a new
+    /// source comes nearer to follows from them. The result equals
+    /// [`Clusters::new`]`(graph, sources)`: distances are shortest
+    /// distances, and ties go by the rule of [`multi_source`], whatever the
+    /// order voxels were reached in.
+    pub fn update(&mut self, graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<()> {
+        assert_eq!(self.graph, graph.key, "clusters updated on another graph");
+        check_sources(graph, sources)?;
+        let held = effective_sources(sources);
+        // Both lists are sorted by voxel: what only the old one holds has
+        // gone, what only the new one holds has come.
+        let (mut gone, mut came) = (Vec::new(), Vec::new());
+        let (mut old, mut new) = (self.sources.iter().peekable(), held.iter().peekable());
+        loop {
+            match (old.peek(), new.peek()) {
+                (Some(a), Some(b)) if a == b => {
+                    old.next();
+                    new.next();
+                }
+                (Some(a), b) if b.is_none_or(|b| a.0 <= b.0) => gone.extend(old.next().map(|a| a.0)),
+                (_, Some(_)) => came.extend(new.next().copied()),
+                _ => break, // both at their ends
+            }
+        }
+        self.sources = held;
+        if gone.is_empty() && came.is_empty() {
+            return Ok(());
+        }
+        let Search { label, dist, via, .. } = &mut self.search;
+        // The subtrees of the sources gone: a voxel reached from one of them
+        // (by its step `via`) goes with it. Where that is a third of the
+        // graph or more, searching it all again from the sources costs less
+        // (a voxel searched again costs about what two cost from scratch);
+        // a quarter of the sources gone is about that.
+        if 4 * gone.len() > self.sources.len() {
+            self.search_all(graph);
+            return Ok(());
+        }
+        let mut lost: Vec<u32> = gone.iter().map(|&v| graph.cell_of[v as usize]).collect();
+        for &c in &lost {
+            (dist[c as usize], label[c as usize], via[c as usize]) = (UNREACHED, -1, SEED);
+        }
+        let mut k = 0;
+        while k < lost.len() {
+            if 3 * lost.len() > graph.len() {
+                self.search_all(graph);
+                return Ok(());
+            }
+            let c = lost[k] as i64;
+            k += 1;
+            for (step, &o) in graph.offsets.iter().enumerate() {
+                let u = (c + o) as usize;
+                if label[u] >= 0 && via[u] == step as u8 {
+                    (dist[u], label[u], via[u]) = (UNREACHED, -1, SEED);
+                    lost.push(u as u32);
+                }
+            }
+        }
+        // The voxels around them are settled again, with every step.
+        let mut around: Vec<(u32, u32)> = lost
+            .iter()
+            .flat_map(|&c| graph.offsets.iter().map(move |&o| (c as i64 + o) as usize))
+            .filter(|&u| label[u] >= 0)
+            .map(|u| (dist[u], u as u32))
+            .collect();
+        around.sort_unstable();
+        around.dedup();
+        multi_source(graph, &mut self.search, came.into_iter(), &around, None);
+        Ok(())
+    }
+
+    /// The whole search again, from the sources it holds.
+    fn search_all(&mut self, graph: &VoxelGraph) {
+        self.search.restart(graph);
+        multi_source(graph, &mut self.search, self.sources.iter().copied(), &[], None);
+    }
+
+    /// Cluster id per voxel, −1 where no source reaches.
+    pub fn labels(&self, graph: &VoxelGraph) -> Vec<i32> {
+        Search::gather(graph, &self.search.label)
+    }
+
+    /// The clustering, per voxel.
+    pub fn clustering(&self, graph: &VoxelGraph) -> Clustering {
+        Clustering { labels: self.labels(graph), distance: Search::gather(graph, &self.search.dist) }
+    }
+}
+
 /// Assigns every voxel to its nearest source set (cluster id = index of the
 /// set) by chamfer distance through occupied voxels.
 pub fn geodesic_clusters(graph: &VoxelGraph, sources: &[Vec<u32>]) -> Result<Clustering> {
-    if let Some(&bad) = sources.iter().flatten().find(|&&v| v as usize >= graph.len()) {
-        return Err(Error::Clustering {
-            element: "clustering".into(),
-            problem: crate::foundation::error::ClusteringProblem::MissingSourceVoxel {
-                voxel: bad,
-                voxels: graph.len(),
-            },
-        });
-    }
-    if let Some(empty) = sources.iter().position(|s| s.is_empty()) {
-        return Err(Error::Clustering {
-            element: "clustering".into(),
-            problem: crate::foundation::error::ClusteringProblem::EmptySourceSet { set: empty },
-        });
-    }
-    let seeds = sources.iter().enumerate().flat_map(|(l, s)| s.iter().map(move |&v| (v, l as i32)));
-    let mut search = Search::new(graph, false);
-    multi_source(graph, &mut search, seeds, None);
-    Ok(Clustering { labels: Search::gather(graph, &search.label), distance: Search::gather(graph, &search.dist) })
+    Ok(Clusters::new(graph, sources)?.clustering(graph))
 }
 
 /// Chamfer distance (10 per voxel step) from voxel `from` to every voxel
 /// through the material ([`UNREACHED`] where not connected).
 pub fn distances_from(graph: &VoxelGraph, from: u32) -> Vec<u32> {
     let mut search = Search::new(graph, false);
-    multi_source(graph, &mut search, std::iter::once((from, 0)), None);
+    multi_source(graph, &mut search, std::iter::once((from, 0)), &[], None);
     Search::gather(graph, &search.dist)
 }
 
@@ -355,7 +542,7 @@ pub fn distances_from(graph: &VoxelGraph, from: u32) -> Vec<u32> {
 /// (both ends included), or `None` when they are not connected.
 pub fn shortest_path(graph: &VoxelGraph, from: u32, to: u32) -> Option<Vec<u32>> {
     with_scratch(graph, |search| {
-        multi_source(graph, search, std::iter::once((from, 0)), Some(to));
+        multi_source(graph, search, std::iter::once((from, 0)), &[], Some(to));
         let mut cell = graph.cell_of[to as usize] as usize;
         if search.dist[cell] == UNREACHED {
             return None;
@@ -394,5 +581,67 @@ mod tests {
             })
             .collect();
         assert!(paths.iter().any(|p| *p != paths[0]), "every tie order gave the same path");
+    }
+
+    /// A lumpy blob with a hole and a thin bridge, so equal distances and
+    /// detours abound.
+    fn blob() -> (Vec<IVec3>, UVec3) {
+        let coords: Vec<IVec3> = (0..24)
+            .flat_map(|x| (0..18).flat_map(move |y| (0..10).map(move |z| IVec3::new(x, y, z))))
+            .filter(|c| {
+                let p = c.as_dvec3() - glam::DVec3::new(11.5, 8.5, 4.5);
+                let hole = p.x.abs() < 3.0 && p.y.abs() < 3.0;
+                let lump =
+                    (p.x / 12.0).powi(2) + (p.y / 9.0).powi(2) + (p.z / 5.0).powi(2) + 0.15 * (p.x + 0.7 * p.y).sin();
+                lump < 1.0 && !hole
+            })
+            .collect();
+        (coords, UVec3::new(24, 18, 10))
+    }
+
+    #[test]
+    fn an_update_gives_what_clustering_from_scratch_gives() {
+        let (coords, dims) = blob();
+        let mut rng = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move |n: usize| {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng % n as u64) as usize
+        };
+        for tie in [0, 7] {
+            let graph = VoxelGraph::new(&coords, dims).with_tie_order(tie);
+            let n = graph.len();
+            // Sources as agents make them: paths between voxel pairs, some
+            // overlapping (a voxel two sets hold), moved a little each step.
+            let mut ends: Vec<u32> = (0..10).map(|_| next(n) as u32).collect();
+            let sources_of = |ends: &[u32]| -> Vec<Vec<u32>> {
+                ends.chunks(2).map(|p| shortest_path(&graph, p[0], p[1]).expect("connected")).collect()
+            };
+            let mut clusters = Clusters::new(&graph, &sources_of(&ends)).unwrap();
+            let mut changed_steps = 0;
+            for step in 0..60 {
+                // Move one to three ends to a neighbour, or (now and then) far.
+                for _ in 0..1 + next(3) {
+                    let a = next(ends.len());
+                    ends[a] = if step % 17 == 16 {
+                        next(n) as u32
+                    } else {
+                        let near: Vec<u32> = graph.neighbours(ends[a]).map(|(u, _)| u).collect();
+                        near[next(near.len())]
+                    };
+                }
+                let sources = sources_of(&ends);
+                let before = clusters.labels(&graph);
+                clusters.update(&graph, &sources).unwrap();
+                let full = geodesic_clusters(&graph, &sources).unwrap();
+                let updated = clusters.clustering(&graph);
+                assert_eq!(updated.distance, full.distance, "tie order {tie}, step {step}: distances");
+                assert_eq!(updated.labels, full.labels, "tie order {tie}, step {step}: labels");
+                assert!(full.labels.iter().all(|&l| l >= 0));
+                changed_steps += usize::from(before != full.labels);
+            }
+            assert!(changed_steps > 30, "only {changed_steps} of 60 steps changed a label");
+        }
     }
 }
