@@ -221,14 +221,15 @@ struct Search {
 impl Search {
     fn new(graph: &VoxelGraph, keep_reached: bool) -> Search {
         let cells = graph.index.len();
-        let dist = graph.index.iter().map(|&id| if id == NO_VOXEL { 0 } else { UNREACHED }).collect();
-        Search {
+        let mut search = Search {
             graph: graph.key,
             label: vec![-1; cells],
-            dist,
+            dist: vec![0; cells],
             via: vec![SEED; cells],
             reached: keep_reached.then(Vec::new),
-        }
+        };
+        search.restart(graph);
+        search
     }
     /// Back to unreached, every cell (the memory kept).
     fn restart(&mut self, graph: &VoxelGraph) {
