@@ -73,6 +73,10 @@ std::unique_ptr<FloatGrid> resample_level_set(const FloatGrid& level_set, rust::
                                               float half_width);
 void volume_to_mesh(const FloatGrid& grid, double isovalue, double adaptivity, rust::Vec<double>& points,
                     rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads);
+// volume_to_mesh with the adaptivity multiplied, voxel by voxel, by `weights`
+// (openvdb::tools::VolumeToMesh::setSpatialAdaptivity; 0 keeps a voxel's polygon).
+void volume_to_mesh_weighted(const FloatGrid& grid, const FloatGrid& weights, double isovalue, double adaptivity,
+                             rust::Vec<double>& points, rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads);
 
 namespace detail {
 openvdb::math::Transform::Ptr transform_from_affine(rust::Slice<const double> affine);

@@ -56,21 +56,36 @@ std::unique_ptr<FloatGrid> resample_level_set(const FloatGrid& level_set, rust::
   return std::unique_ptr<FloatGrid>(new FloatGrid{out});
 }
 
+namespace {
+// The mesher's points and polygons into flat arrays (as volumeToMesh copies them).
+void copy_mesh(openvdb::tools::VolumeToMesh& mesher, rust::Vec<double>& points, rust::Vec<uint32_t>& triangles,
+               rust::Vec<uint32_t>& quads) {
+  points.reserve(3 * mesher.pointListSize());
+  for (size_t i = 0; i < mesher.pointListSize(); ++i)
+    for (int k = 0; k < 3; ++k) points.push_back(mesher.pointList()[i][k]);
+  for (size_t n = 0; n < mesher.polygonPoolListSize(); ++n) {
+    const openvdb::tools::PolygonPool& pool = mesher.polygonPoolList()[n];
+    for (size_t i = 0; i < pool.numQuads(); ++i)
+      for (int k = 0; k < 4; ++k) quads.push_back(pool.quad(i)[k]);
+    for (size_t i = 0; i < pool.numTriangles(); ++i)
+      for (int k = 0; k < 3; ++k) triangles.push_back(pool.triangle(i)[k]);
+  }
+}
+}  // namespace
+
 void volume_to_mesh(const FloatGrid& grid, double isovalue, double adaptivity, rust::Vec<double>& points,
                     rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads) {
-  std::vector<openvdb::Vec3s> p;
-  std::vector<openvdb::Vec3I> t;
-  std::vector<openvdb::Vec4I> q;
-  openvdb::tools::volumeToMesh(*grid.grid, p, t, q, isovalue, adaptivity);
-  points.reserve(3 * p.size());
-  for (const auto& v : p)
-    for (int k = 0; k < 3; ++k) points.push_back(v[k]);
-  triangles.reserve(3 * t.size());
-  for (const auto& f : t)
-    for (int k = 0; k < 3; ++k) triangles.push_back(f[k]);
-  quads.reserve(4 * q.size());
-  for (const auto& f : q)
-    for (int k = 0; k < 4; ++k) quads.push_back(f[k]);
+  openvdb::tools::VolumeToMesh mesher(isovalue, adaptivity);
+  mesher(*grid.grid);
+  copy_mesh(mesher, points, triangles, quads);
+}
+
+void volume_to_mesh_weighted(const FloatGrid& grid, const FloatGrid& weights, double isovalue, double adaptivity,
+                             rust::Vec<double>& points, rust::Vec<uint32_t>& triangles, rust::Vec<uint32_t>& quads) {
+  openvdb::tools::VolumeToMesh mesher(isovalue, adaptivity);
+  mesher.setSpatialAdaptivity(weights.grid);
+  mesher(*grid.grid);
+  copy_mesh(mesher, points, triangles, quads);
 }
 
 }  // namespace swarmcast

@@ -601,3 +601,58 @@ fn print_paths_match_prusaslicer_on_generated_modules() {
         );
     }
 }
+
+/// At the building-scale shell settings of `run` (an offset voxel as thick
+/// as the wall, merged flat polygons), the offset surface holds every
+/// module whole: no part of a module pokes through its formwork. Meshing
+/// the same level set with merged polygons alone does let modules through
+/// (that is what the repair in `offset_solid` is for), so the check can
+/// fail. Fixture elements and generated ones of a seed nobody tuned on,
+/// cut along random lines with the default interface.
+#[test]
+fn the_formwork_offset_holds_the_whole_module_at_building_scale() {
+    use swarmcast::app::config::Config;
+    use swarmcast::foundation::grid::{mesh_to_level_set, GridFrame};
+    use swarmcast::foundation::solid::BooleanOp;
+    use swarmcast::stages::cut::{random_line_modules, BaselineParams, CutParams};
+    use swarmcast::stages::print::offset_solid;
+    let shell = Config::default().print.shell;
+    let (t, voxel) = (shell.wall_thickness_m, shell.wall_thickness_m * shell.voxel_fraction);
+    assert!(shell.adaptivity > 0.0, "the building-scale shell merges polygons");
+    let mut modules: Vec<(String, Mesh)> = Vec::new();
+    for (name, seed) in [("combinatorial_wall_curved_01", 3), ("custom_shell_01", 5)] {
+        let cut = random_line_cut(name, seed, 0.05, CutParams::default());
+        modules
+            .extend(cut.modules.solids.iter().enumerate().map(|(i, s)| (format!("{name} {i}"), s.to_mesh().unwrap())));
+    }
+    for (name, mesh) in swarmcast::foundation::shapes::families::holdout_elements(4421, 2).unwrap() {
+        let baseline = BaselineParams {
+            modules: 3,
+            seed: 4421,
+            voxel: swarmcast::stages::voxel::VoxelParams { voxel_size: 0.05, ..Default::default() },
+            cut: CutParams::default(),
+        };
+        let cut = random_line_modules(&mesh, &name, &baseline).unwrap();
+        modules
+            .extend(cut.modules.solids.iter().enumerate().map(|(i, s)| (format!("{name} {i}"), s.to_mesh().unwrap())));
+    }
+    let mut poked_when_merged = 0;
+    for (name, mesh) in &modules {
+        let inner = Solid::from_mesh(mesh, "module").unwrap();
+        let offset = offset_solid(mesh, t, voxel, shell.adaptivity).unwrap();
+        let outside = inner.boolean(&offset, BooleanOp::Difference).unwrap();
+        assert!(outside.is_none(), "{name}: {:e} m³ of the module outside its formwork", outside.unwrap().volume());
+        // The same level set meshed with merged polygons and nothing else.
+        let b = mesh.bounds().unwrap();
+        let frame = GridFrame::axis_aligned(voxel, b.min - DVec3::splat(2.0 * t));
+        let merged = mesh_to_level_set(mesh, &frame, (t / voxel).ceil() as f32 + 3.0)
+            .unwrap()
+            .to_mesh(t, shell.adaptivity)
+            .unwrap()
+            .without_voids();
+        let merged = Solid::from_mesh(&merged, "merged offset").unwrap();
+        poked_when_merged += inner.boolean(&merged, BooleanOp::Difference).unwrap().is_some() as usize;
+    }
+    eprintln!("{} modules; merged polygons alone let {poked_when_merged} through", modules.len());
+    assert!(poked_when_merged > 0, "the check would pass without the repair");
+}

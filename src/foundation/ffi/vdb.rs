@@ -97,6 +97,15 @@ pub(crate) mod ffi {
             triangles: &mut Vec<u32>,
             quads: &mut Vec<u32>,
         ) -> Result<()>;
+        fn volume_to_mesh_weighted(
+            grid: &FloatGrid,
+            weights: &FloatGrid,
+            isovalue: f64,
+            adaptivity: f64,
+            points: &mut Vec<f64>,
+            triangles: &mut Vec<u32>,
+            quads: &mut Vec<u32>,
+        ) -> Result<()>;
     }
 }
 

@@ -54,9 +54,27 @@ impl FieldGrid {
     /// (`openvdb::tools::volumeToMesh`). Quads are split along a fixed
     /// diagonal, so the result is deterministic.
     pub fn to_mesh(&self, isovalue: f64, adaptivity: f64) -> Result<Mesh> {
+        self.to_mesh_weighted(isovalue, adaptivity, None)
+    }
+
+    /// [`to_mesh`](Self::to_mesh) with the adaptivity multiplied voxel by
+    /// voxel by `weights` (a grid in the same frame; 0 keeps a voxel's
+    /// polygon, its background applies elsewhere).
+    pub fn to_mesh_weighted(&self, isovalue: f64, adaptivity: f64, weights: Option<&FieldGrid>) -> Result<Mesh> {
         let (mut points, mut triangles, mut quads) = (Vec::new(), Vec::new(), Vec::new());
-        ffi::volume_to_mesh(self.raw(), isovalue, adaptivity, &mut points, &mut triangles, &mut quads)
-            .map_err(vdb_error("level set to mesh"))?;
+        match weights {
+            None => ffi::volume_to_mesh(self.raw(), isovalue, adaptivity, &mut points, &mut triangles, &mut quads),
+            Some(w) => ffi::volume_to_mesh_weighted(
+                self.raw(),
+                w.raw(),
+                isovalue,
+                adaptivity,
+                &mut points,
+                &mut triangles,
+                &mut quads,
+            ),
+        }
+        .map_err(vdb_error("level set to mesh"))?;
         let positions: Vec<DVec3> = points.chunks_exact(3).map(|p| DVec3::new(p[0], p[1], p[2])).collect();
         let mut tris: Vec<[u32; 3]> = triangles.chunks_exact(3).map(|t| [t[0], t[1], t[2]]).collect();
         for q in quads.chunks_exact(4) {

@@ -9,10 +9,10 @@
 //! millimetres (see [`crate::stages::print::print_module`]).
 
 use crate::foundation::error::{Error, Result};
-use crate::foundation::grid::{mesh_to_level_set, GridFrame};
+use crate::foundation::grid::{mesh_to_level_set, FieldGrid, GridFrame};
 use crate::foundation::mesh::Mesh;
-use crate::foundation::solid::Solid;
-use glam::DVec3;
+use crate::foundation::solid::{BooleanOp, Solid};
+use glam::{DVec3, IVec3};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the formwork shell.
@@ -53,7 +53,16 @@ pub fn closed_shell(module: &Mesh, params: &ShellParams) -> Result<Solid> {
 }
 
 /// The module grown outward by `distance` (a level set of voxel `voxel`,
-/// meshed with `adaptivity`), without sealed bubbles.
+/// meshed with `adaptivity`), without sealed bubbles, and holding the
+/// module whole.
+///
+/// OpenVDB's merged polygons (adaptivity > 0) are flat across up to a leaf
+/// of voxels: across a sharp edge of the module such a polygon can cut the
+/// rounded offset short by more than the distance, and the module then
+/// pokes through the formwork (on 34 of the 39 printed modules of the demo
+/// at the building-scale defaults, before this was checked). Where it
+/// does, the voxels around each protrusion are meshed again without
+/// merging, up to [`REPAIR_ROUNDS`] times; after that, the whole surface is.
 pub fn offset_solid(module: &Mesh, distance: f64, voxel: f64, adaptivity: f64) -> Result<Solid> {
     let b = module
         .bounds()
@@ -61,12 +70,54 @@ pub fn offset_solid(module: &Mesh, distance: f64, voxel: f64, adaptivity: f64) -
     let frame = GridFrame::axis_aligned(voxel, b.min - DVec3::splat(2.0 * distance));
     // The band must reach past the offset surface.
     let band = (distance / voxel).ceil() as f32 + 3.0;
-    let outer = mesh_to_level_set(module, &frame, band)?.to_mesh(distance, adaptivity.clamp(0.0, 1.0))?;
+    let level_set = mesh_to_level_set(module, &frame, band)?;
+    let adaptivity = adaptivity.clamp(0.0, 1.0);
     // In a crease of the module a pocket a little farther than the wall
     // from every side becomes a sealed bubble in the wall, a second surface
     // a slicer fills anyway: the wall is solid there.
-    Solid::from_mesh(&outer.without_voids(), "formwork offset surface")
+    let mesh = |weights: Option<&FieldGrid>, adaptivity: f64| -> Result<Solid> {
+        let outer = level_set.to_mesh_weighted(distance, adaptivity, weights)?;
+        Solid::from_mesh(&outer.without_voids(), "formwork offset surface")
+    };
+    let mut outer = mesh(None, adaptivity)?;
+    if adaptivity == 0.0 {
+        return Ok(outer);
+    }
+    let inner = Solid::from_mesh(module, "module")?;
+    let mut weights = FieldGrid::new(1.0, &frame)?;
+    for _ in 0..REPAIR_ROUNDS {
+        let Some(outside) = inner.boolean(&outer, BooleanOp::Difference)? else { return Ok(outer) };
+        let mut rigid = Vec::new();
+        for piece in outside.components()? {
+            let Some(p) = piece.to_mesh()?.bounds() else { continue };
+            // A merged polygon spans at most a leaf (8 voxels) of the grid.
+            let lo = (frame.to_index(p.min) - 8.0).floor().as_ivec3();
+            let hi = (frame.to_index(p.max) + 8.0).ceil().as_ivec3();
+            let count = (hi - lo + 1).as_dvec3().element_product();
+            if count + rigid.len() as f64 > MAX_RIGID_VOXELS {
+                return mesh(None, 0.0);
+            }
+            for k in lo.z..=hi.z {
+                for j in lo.y..=hi.y {
+                    rigid.extend((lo.x..=hi.x).map(|i| IVec3::new(i, j, k)));
+                }
+            }
+        }
+        weights.set(&rigid, &vec![0.0; rigid.len()])?;
+        outer = mesh(Some(&weights), adaptivity)?;
+    }
+    match inner.boolean(&outer, BooleanOp::Difference)? {
+        None => Ok(outer),
+        Some(_) => mesh(None, 0.0),
+    }
 }
+
+/// Rounds of meshing protrusions of the module again without merging
+/// before the whole offset surface is ([`offset_solid`]).
+pub const REPAIR_ROUNDS: usize = 3;
+
+/// Most voxels kept unmerged before the whole surface is meshed so.
+const MAX_RIGID_VOXELS: f64 = 2.0e6;
 
 impl ShellParams {
     /// How far below a module's top a cut pour face lies, m.
