@@ -569,9 +569,8 @@ fn occupied(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[
 fn sweep(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64], idx: usize) -> (f64, f64) {
     let own = candidates[dirs[idx]];
     let mut base = 0.0;
-    // (β, weight change, sample): the sample index keeps equal β in sample
-    // order, so the sums below run alike whatever sort is used.
-    let mut events: Vec<(f64, f64, u32)> = Vec::with_capacity(samples.points.len());
+    // (β, weight change), in sample order.
+    let mut events: Vec<(f64, f64)> = Vec::with_capacity(samples.points.len());
     for ((p, w), mask) in samples.points.iter().zip(&samples.weights).zip(&samples.masks) {
         let mut other = None;
         let mut top = f64::NEG_INFINITY;
@@ -590,10 +589,15 @@ fn sweep(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64
             base += w;
         }
         if fails_own != fails_other {
-            events.push((own.dot(*p) - top, if fails_own { *w } else { -*w }, events.len() as u32));
+            events.push((own.dot(*p) - top, if fails_own { *w } else { -*w }));
         }
     }
-    events.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.2.cmp(&b.2)));
+    // β descending, equal β in sample order, so the sums below run alike
+    // whatever sort is used; sorted as integer keys (comparing floats was
+    // most of the parting's time).
+    let mut order: Vec<(u64, u32)> = events.iter().enumerate().map(|(i, e)| (descending_key(e.0), i as u32)).collect();
+    order.sort_unstable();
+    let events: Vec<(f64, f64)> = order.iter().map(|&(_, i)| events[i as usize]).collect();
     let mut area = base;
     // (area, interval below, interval above)
     let mut best = (base, events.first().map_or(f64::NEG_INFINITY, |e| e.0), f64::INFINITY);
@@ -618,6 +622,13 @@ fn sweep(samples: &Samples, dirs: &[usize], candidates: &[DVec3], offsets: &[f64
         (true, true) => 0.5 * (lo + hi),
     };
     (b, area.max(0.0))
+}
+
+/// An integer that orders as `x` does under `f64::total_cmp`, reversed.
+fn descending_key(x: f64) -> u64 {
+    let bits = x.to_bits();
+    let ascending = if bits >> 63 == 1 { !bits } else { bits | 1 << 63 };
+    !ascending
 }
 
 /// Length of the cells' boundaries on `module`'s faces below `top_z`.
@@ -681,6 +692,16 @@ mod tests {
         assert_eq!(toml::from_str::<T>("parts = 1").unwrap().parts, PartsMode::One);
         let e = toml::from_str::<T>("parts = 3").err().unwrap().to_string();
         assert!(e.contains("max_parts"), "{e}");
+    }
+
+    #[test]
+    fn descending_keys_order_as_total_cmp_reversed() {
+        let xs = [f64::NEG_INFINITY, -3.5, -1e-300, -0.0, 0.0, 1e-300, 2.0, 7.25e10, f64::INFINITY];
+        for a in xs {
+            for b in xs {
+                assert_eq!(descending_key(a).cmp(&descending_key(b)), b.total_cmp(&a), "{a} {b}");
+            }
+        }
     }
 
     #[test]
