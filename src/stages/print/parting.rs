@@ -394,32 +394,43 @@ pub fn choose_parting(module: &Mesh, top_z: f64, params: &FormworkParams) -> Par
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let covering = pairs.iter().take_while(|p| p.0 <= tiny).count();
     let tried = &pairs[..covering.max(16.min(pairs.len()))];
-    // (failing, parting line, directions, offsets) of each pair, best first.
-    let mut two: Vec<(f64, f64, Vec<usize>, Vec<f64>)> = tried
-        .par_iter()
-        .map(|&(_, i, j)| {
-            let dirs = vec![i, j];
-            let (b, failing) = sweep(&samples, &dirs, &candidates, &[0.0, f64::INFINITY], 1);
-            let offsets = vec![0.0, b];
-            let line = if failing <= tiny {
-                let (d, o) = occupied(&samples, &dirs, &candidates, &offsets);
-                parting_line(module, top_z, &d, &o)
-            } else {
-                f64::INFINITY
-            };
-            (failing, line, dirs, offsets)
-        })
-        .collect();
+    // (failing, parting line, directions, offsets) of a pair.
+    let two_parts = |&(_, i, j): &(f64, usize, usize)| {
+        let dirs = vec![i, j];
+        let (b, failing) = sweep(&samples, &dirs, &candidates, &[0.0, f64::INFINITY], 1);
+        let offsets = vec![0.0, b];
+        let line = if failing <= tiny {
+            let (d, o) = occupied(&samples, &dirs, &candidates, &offsets);
+            parting_line(module, top_z, &d, &o)
+        } else {
+            f64::INFINITY
+        };
+        (failing, line, dirs, offsets)
+    };
     // Failing area to the tolerance, then the parting line; the sort is stable.
-    two.sort_by(|a, b| {
-        let fa = (a.0 / tiny).floor();
-        let fb = (b.0 / tiny).floor();
-        fa.total_cmp(&fb).then(a.1.total_cmp(&b.1))
-    });
-    if two[0].0 <= tiny {
+    let rank = |two: &mut Vec<(f64, f64, Vec<usize>, Vec<f64>)>| {
+        two.sort_by(|a, b| {
+            let fa = (a.0 / tiny).floor();
+            let fb = (b.0 / tiny).floor();
+            fa.total_cmp(&fb).then(a.1.total_cmp(&b.1))
+        })
+    };
+    // Pairs that release sort before every pair that does not (finite
+    // parting line, failing area under the tolerance), so when one does,
+    // those whose bound rules release out need no sweep: the first of the
+    // rest, in the same order, is the first of all.
+    let may_release: Vec<bool> =
+        tried.par_iter().map(|&(_, i, j)| pair_bound(&samples, &candidates, i, j) <= tiny).collect();
+    let mut two: Vec<(f64, f64, Vec<usize>, Vec<f64>)> =
+        tried.par_iter().zip(&may_release).filter(|(_, &may)| may).map(|(pair, _)| two_parts(pair)).collect();
+    rank(&mut two);
+    if two.first().is_some_and(|t| t.0 <= tiny) {
         let (failing, _, dirs, offsets) = &two[0];
         return finish(dirs, offsets, *failing);
     }
+    // None releases: every pair swept, best first.
+    let mut two: Vec<(f64, f64, Vec<usize>, Vec<f64>)> = tried.par_iter().map(two_parts).collect();
+    rank(&mut two);
     // More parts, from each of the best few pairs: keep the one that
     // releases with the fewest parts, else the least failing area.
     let mut best: Option<(f64, Vec<usize>, Vec<f64>)> = None;
@@ -440,6 +451,42 @@ pub fn choose_parting(module: &Mesh, top_z: f64, params: &FormworkParams) -> Par
     }
     let (failing, dirs, offsets) = best.expect("one start at least");
     finish(&dirs, &offsets, failing)
+}
+
+/// A lower bound on the failing area [`sweep`] finds for the two cells of
+/// directions `i` (offset 0) and `j`, in linear time: what neither takes,
+/// and where the samples only `j` takes do not all lie beyond those only
+/// `i` takes along dⱼ − dᵢ, the lighter of the two extreme ones (a plane
+/// that keeps one on its side loses the other).
+fn pair_bound(samples: &Samples, candidates: &[DVec3], i: usize, j: usize) -> f64 {
+    let along = candidates[j] - candidates[i];
+    let mut neither = 0.0;
+    // The lowest sample only j takes and the highest only i takes: (β, weight).
+    let mut low_j = (f64::INFINITY, 0.0);
+    let mut high_i = (f64::NEG_INFINITY, 0.0);
+    for ((p, w), mask) in samples.points.iter().zip(&samples.weights).zip(&samples.masks) {
+        match (mask & bit(i) != 0, mask & bit(j) != 0) {
+            (false, false) => neither += w,
+            (false, true) => {
+                let beta = along.dot(*p);
+                if beta < low_j.0 {
+                    low_j = (beta, *w);
+                }
+            }
+            (true, false) => {
+                let beta = along.dot(*p);
+                if beta > high_i.0 {
+                    high_i = (beta, *w);
+                }
+            }
+            (true, true) => {}
+        }
+    }
+    if low_j.0 <= high_i.0 {
+        neither + low_j.1.min(high_i.1)
+    } else {
+        neither
+    }
 }
 
 /// Pairs the search for more parts starts from.
@@ -702,6 +749,48 @@ mod tests {
                 assert_eq!(descending_key(a).cmp(&descending_key(b)), b.total_cmp(&a), "{a} {b}");
             }
         }
+    }
+
+    #[test]
+    fn the_pair_bound_never_exceeds_what_the_sweep_finds() {
+        // Random samples, masks and weights (a fixed LCG): the bound that
+        // spares a pair its sweep must be a bound, and tight where a plane
+        // separates the two cells' samples.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let candidates: Vec<DVec3> = super::super::orient::fibonacci_sphere(6);
+        let mut tight = 0;
+        for round in 0..200 {
+            let n = 5 + round % 40;
+            let mut samples = Samples { points: Vec::new(), weights: Vec::new(), masks: Vec::new() };
+            for _ in 0..n {
+                let p = DVec3::new(next(), next(), next()) - 0.5;
+                samples.points.push(p);
+                samples.weights.push(0.1 + next());
+                // Separable when direction 0 takes the samples on one side of a plane and 1 the rest.
+                let mask: Mask = if round % 2 == 0 {
+                    if (candidates[1] - candidates[0]).dot(p) > 0.05 {
+                        bit(1)
+                    } else {
+                        bit(0)
+                    }
+                } else {
+                    (next() * 4.0) as Mask
+                };
+                samples.masks.push(mask);
+            }
+            let bound = pair_bound(&samples, &candidates, 0, 1);
+            let (_, failing) = sweep(&samples, &[0, 1], &candidates, &[0.0, f64::INFINITY], 1);
+            assert!(bound <= failing + 1e-12, "round {round}: bound {bound} > sweep {failing}");
+            if round % 2 == 0 {
+                assert!(failing <= 1e-12, "round {round}: a separable pair fails {failing}");
+                tight += 1;
+            }
+        }
+        assert_eq!(tight, 100);
     }
 
     #[test]
