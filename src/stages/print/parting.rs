@@ -394,7 +394,7 @@ pub fn choose_parting(module: &Mesh, top_z: f64, params: &FormworkParams) -> Par
     pairs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     let covering = pairs.iter().take_while(|p| p.0 <= tiny).count();
     let tried = &pairs[..covering.max(16.min(pairs.len()))];
-    // (failing, parting line, directions, offsets) of a pair.
+    // A pair's two-part parting.
     let two_parts = |&(_, i, j): &(f64, usize, usize)| {
         let dirs = vec![i, j];
         let (b, failing) = sweep(&samples, &dirs, &candidates, &[0.0, f64::INFINITY], 1);
@@ -408,7 +408,7 @@ pub fn choose_parting(module: &Mesh, top_z: f64, params: &FormworkParams) -> Par
         (failing, line, dirs, offsets)
     };
     // Failing area to the tolerance, then the parting line; the sort is stable.
-    let rank = |two: &mut Vec<(f64, f64, Vec<usize>, Vec<f64>)>| {
+    let rank = |two: &mut Vec<TwoParts>| {
         two.sort_by(|a, b| {
             let fa = (a.0 / tiny).floor();
             let fb = (b.0 / tiny).floor();
@@ -421,15 +421,17 @@ pub fn choose_parting(module: &Mesh, top_z: f64, params: &FormworkParams) -> Par
     // rest, in the same order, is the first of all.
     let may_release: Vec<bool> =
         tried.par_iter().map(|&(_, i, j)| pair_bound(&samples, &candidates, i, j) <= tiny).collect();
-    let mut two: Vec<(f64, f64, Vec<usize>, Vec<f64>)> =
-        tried.par_iter().zip(&may_release).filter(|(_, &may)| may).map(|(pair, _)| two_parts(pair)).collect();
+    let mut swept: Vec<Option<TwoParts>> =
+        tried.par_iter().zip(&may_release).map(|(pair, &may)| may.then(|| two_parts(pair))).collect();
+    let mut two: Vec<TwoParts> = swept.iter().flatten().cloned().collect();
     rank(&mut two);
     if two.first().is_some_and(|t| t.0 <= tiny) {
         let (failing, _, dirs, offsets) = &two[0];
         return finish(dirs, offsets, *failing);
     }
-    // None releases: every pair swept, best first.
-    let mut two: Vec<(f64, f64, Vec<usize>, Vec<f64>)> = tried.par_iter().map(two_parts).collect();
+    // None releases: the other pairs swept too, all in their order, best first.
+    swept.par_iter_mut().zip(tried).filter(|(t, _)| t.is_none()).for_each(|(t, pair)| *t = Some(two_parts(pair)));
+    let mut two: Vec<TwoParts> = swept.into_iter().flatten().collect();
     rank(&mut two);
     // More parts, from each of the best few pairs: keep the one that
     // releases with the fewest parts, else the least failing area.
@@ -488,6 +490,10 @@ fn pair_bound(samples: &Samples, candidates: &[DVec3], i: usize, j: usize) -> f6
         neither
     }
 }
+
+/// A two-part parting tried: failing area, parting line, directions and
+/// offsets.
+type TwoParts = (f64, f64, Vec<usize>, Vec<f64>);
 
 /// Pairs the search for more parts starts from.
 const GREEDY_STARTS: usize = 4;
